@@ -1,0 +1,1 @@
+//! p3d-protocol
