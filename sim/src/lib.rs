@@ -1,1 +1,3 @@
 //! p3d-sim
+
+pub mod world;

@@ -1,0 +1,35 @@
+//! Worlds shipped inside the crate (`sim/worlds/*.map`), so a binary finds them from any directory.
+//!
+//! They rebuild the thesis's test worlds (thesis-digest.md section 3) in ARIA map format:
+//! * `world1`: 6 x 4 m room, robot 400 mm from the wall on its right, heading along it (pure
+//!   right-wall following, 90 deg concave corners).
+//! * `world2`: 7 x 5 m room, robot near the middle with no wall within 1 m on its right (find wall,
+//!   then follow).
+//! * `world3`: 10 x 8 m room with a thin partition on the south wall (going around its end is a
+//!   180 deg convex corner) and a 2 x 2 m block on the east wall (two 90 deg convex corners); every
+//!   passage is at least 3 m wide.
+//! * `mapping-room`: 8 x 6 m room with an alcove, a chamfered corner and a box on a wall, for
+//!   mapping while wall following (thesis figure 6.19).
+//! * `box10m`: 10 x 10 m box centred on the origin with a 0.5 x 2 m block, robot at the origin.
+
+const WORLDS: [(&str, &str); 5] = [
+    ("world1", include_str!("../../worlds/world1.map")),
+    ("world2", include_str!("../../worlds/world2.map")),
+    ("world3", include_str!("../../worlds/world3.map")),
+    ("mapping-room", include_str!("../../worlds/mapping-room.map")),
+    ("box10m", include_str!("../../worlds/box10m.map")),
+];
+
+/// The `.map` text of a bundled world, by name with or without the `.map` extension.
+pub fn bundled(name: &str) -> Option<&'static str> {
+    let name = name.strip_suffix(".map").unwrap_or(name);
+    WORLDS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, text)| *text)
+}
+
+/// Names accepted by [`bundled`].
+pub fn bundled_names() -> impl Iterator<Item = &'static str> {
+    WORLDS.iter().map(|(n, _)| *n)
+}

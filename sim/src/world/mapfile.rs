@@ -1,0 +1,222 @@
+//! ARIA `.map` files: the world description MobileSim loads with `-m` (protocol.md §7.1).
+//!
+//! [`MapFile::parse`] turns the text into typed data and [`MapFile::to_map_string`] writes it back,
+//! so maps built by the mapper can be saved in the format every ARIA tool reads and loaded again.
+//!
+//! What is kept and what is derived:
+//! * `LINES`, `DATA`, `Cairn:`, `Resolution:` and `OriginLatLongAlt:` are parsed into typed fields.
+//! * `MinPos`, `MaxPos`, `NumPoints`, `LineMinPos`, `LineMaxPos`, `NumLines`, `PointsAreSorted` and
+//!   `LinesAreSorted` describe the data, so they are checked (a malformed number is an error) and then
+//!   dropped; the writer recomputes them. The reference says not to trust the counts, and keeping stale
+//!   copies would let an edited map lie about itself.
+//! * Every other `Keyword: value` line (`MapInfo`, `Sources`, `Display`, `CustomInfo`, per-source
+//!   `<src>MinPos`, unknown keywords, ...) is preserved verbatim, in file order, in [`MapFile::extra`].
+//! * `<src>_LINES` / `<src>_DATA` sections of `2D-Map-Ex*` maps are parsed and preserved in
+//!   [`MapFile::sources`]; the simulator's [`World`](super::World) does **not** treat them as obstacles,
+//!   because they are other sensors' views of the same surfaces and would double every wall.
+//!
+//! Tolerances beyond the reference: coordinates may carry decimals or exponents (written back in the
+//! shortest exact form), CRLF line ends and a UTF-8 byte-order mark are accepted, and keyword lines are
+//! accepted anywhere, including inside a data section. Parsing never panics; every malformed line is a
+//! [`MapError`] naming its 1-based line number.
+
+mod grammar;
+mod writer;
+
+#[cfg(test)]
+mod tests;
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry2, Point2, Vector2};
+use thiserror::Error;
+
+/// The intro line (line 1) of a map file.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum MapFormat {
+    /// `2D-Map`.
+    #[default]
+    Plain,
+    /// `2D-Map-Ex<suffix>`, e.g. suffix `""`, `"2"`, `"4"`: maps with several sensor sources.
+    Extended(String),
+}
+
+/// One `LINES` entry: a wall segment, millimetres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapLine {
+    pub a: Point2<f64>,
+    pub b: Point2<f64>,
+}
+
+/// Georeference of map (0,0): `OriginLatLongAlt: lat lon alt` (WGS84 degrees, metres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatLongAlt {
+    pub lat_deg: f64,
+    pub lon_deg: f64,
+    pub alt_m: f64,
+}
+
+/// A map object: `Cairn: <Type> <X> <Y> <Theta> "<InternalName>" <IconName> "<Label>" [type data]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cairn {
+    /// `RobotHome`, `Dock`, `Goal`, `ForbiddenLine`, or a custom type from `MapInfo`.
+    pub kind: String,
+    pub x_mm: f64,
+    pub y_mm: f64,
+    /// Counter-clockwise degrees, as written in the file.
+    pub theta_deg: f64,
+    /// Unquoted; normally empty.
+    pub internal_name: String,
+    /// Normally `ICON`.
+    pub icon: String,
+    /// Unquoted label.
+    pub label: String,
+    /// Type-specific tokens (e.g. `x1 y1 x2 y2` of a `ForbiddenLine`), kept as written, quotes included.
+    pub data: Vec<String>,
+}
+
+impl Cairn {
+    /// Pose in map coordinates (mm, radians).
+    pub fn pose(&self) -> Isometry2<f64> {
+        Isometry2::new(Vector2::new(self.x_mm, self.y_mm), self.theta_deg.to_radians())
+    }
+}
+
+/// A `Keyword: value` line kept verbatim (keyword without its colon, value trimmed).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MetaEntry {
+    pub keyword: String,
+    pub value: String,
+}
+
+/// The `<name>_LINES` and `<name>_DATA` sections of one extra sensor source in an Ex map.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SourceSection {
+    pub name: String,
+    pub lines: Vec<MapLine>,
+    pub points: Vec<Point2<f64>>,
+}
+
+/// A parsed ARIA map file. Units: millimetres, x right, y up, angles as documented per field.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MapFile {
+    pub format: MapFormat,
+    /// `Resolution:` in mm; `Some(0.0)` is common in hand-drawn maps.
+    pub resolution_mm: Option<f64>,
+    pub origin: Option<LatLongAlt>,
+    pub lines: Vec<MapLine>,
+    pub points: Vec<Point2<f64>>,
+    pub cairns: Vec<Cairn>,
+    pub sources: Vec<SourceSection>,
+    /// Keyword lines not interpreted above, in file order.
+    pub extra: Vec<MetaEntry>,
+}
+
+/// Why a map file could not be read. Every parse variant carries the 1-based line number.
+#[derive(Debug, Error)]
+pub enum MapError {
+    #[error("cannot read map file {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("line 1: not an ARIA map: expected `2D-Map` or `2D-Map-Ex...`, found {found:?}")]
+    BadIntro { found: String },
+    #[error("line {line}: a {section} entry needs {expected} numbers, found {found} values")]
+    WrongTokenCount {
+        line: usize,
+        section: String,
+        expected: usize,
+        found: usize,
+    },
+    #[error("line {line}: {token:?} is not a finite number")]
+    NotANumber { line: usize, token: String },
+    #[error("line {line}: bad Cairn: {reason}")]
+    BadCairn { line: usize, reason: String },
+    #[error("line {line}: bad {keyword}: {reason}")]
+    BadKeyword {
+        line: usize,
+        keyword: String,
+        reason: String,
+    },
+    #[error("line {line}: unexpected text before the first LINES/DATA section: {text:?}")]
+    UnexpectedLine { line: usize, text: String },
+}
+
+impl MapError {
+    /// The 1-based line the error refers to (`None` for I/O errors).
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            MapError::Io { .. } => None,
+            MapError::BadIntro { .. } => Some(1),
+            MapError::WrongTokenCount { line, .. }
+            | MapError::NotANumber { line, .. }
+            | MapError::BadCairn { line, .. }
+            | MapError::BadKeyword { line, .. }
+            | MapError::UnexpectedLine { line, .. } => Some(*line),
+        }
+    }
+}
+
+impl MapFile {
+    /// Parses the text of a `.map` file.
+    pub fn parse(text: &str) -> Result<MapFile, MapError> {
+        grammar::parse(text)
+    }
+
+    /// Reads and parses a `.map` file.
+    pub fn load(path: impl AsRef<Path>) -> Result<MapFile, MapError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        MapFile::parse(&text)
+    }
+
+    /// Writes the map in ARIA's format; [`MapFile::parse`] reads it back to an equal `MapFile`.
+    ///
+    /// Strings that the format cannot carry are made safe rather than rejected: double quotes in
+    /// labels and names become `'`, line breaks become spaces, whitespace in bare tokens (type, icon)
+    /// becomes `_`.
+    pub fn to_map_string(&self) -> String {
+        writer::write(self)
+    }
+
+    /// Where MobileSim puts the robot: the first `RobotHome` cairn (exact name, case-insensitive),
+    /// else the first `Dock`, else the origin (protocol.md §7.3).
+    pub fn start_pose(&self) -> Isometry2<f64> {
+        self.first_cairn_of_kind("RobotHome")
+            .or_else(|| self.first_cairn_of_kind("Dock"))
+            .map_or_else(Isometry2::identity, Cairn::pose)
+    }
+
+    fn first_cairn_of_kind(&self, kind: &str) -> Option<&Cairn> {
+        self.cairns
+            .iter()
+            .find(|c| c.kind.eq_ignore_ascii_case(kind))
+    }
+
+    /// Bounding box (min, max) of the `DATA` points, as the writer's `MinPos`/`MaxPos`.
+    pub fn points_bounds(&self) -> Option<(Point2<f64>, Point2<f64>)> {
+        bounds_of(self.points.iter().copied())
+    }
+
+    /// Bounding box (min, max) of the `LINES` endpoints, as the writer's `LineMinPos`/`LineMaxPos`.
+    pub fn lines_bounds(&self) -> Option<(Point2<f64>, Point2<f64>)> {
+        bounds_of(self.lines.iter().flat_map(|l| [l.a, l.b]))
+    }
+}
+
+fn bounds_of(points: impl Iterator<Item = Point2<f64>>) -> Option<(Point2<f64>, Point2<f64>)> {
+    points.fold(None, |acc, p| {
+        Some(match acc {
+            None => (p, p),
+            Some((lo, hi)) => (
+                Point2::new(lo.x.min(p.x), lo.y.min(p.y)),
+                Point2::new(hi.x.max(p.x), hi.y.max(p.y)),
+            ),
+        })
+    })
+}
