@@ -32,6 +32,16 @@ fn load(name: &str) -> World {
     World::from_map(&MapFile::parse(text).unwrap_or_else(|e| panic!("{name}: {e}")))
 }
 
+/// Angle wrapped to `(-pi, pi]`.
+fn wrap(a: f64) -> f64 {
+    let r = a.rem_euclid(2.0 * PI);
+    if r > PI {
+        r - 2.0 * PI
+    } else {
+        r
+    }
+}
+
 fn heading(w: &World) -> f64 {
     w.start_pose().rotation.angle()
 }
@@ -72,7 +82,8 @@ fn world1_wall_is_on_the_right() {
     let w = load("world1");
     let p = start(&w);
     let nearest = w.nearest_surface(p, f64::INFINITY).unwrap();
-    let relative = super::query::wrap(nearest.bearing - heading(&w));
+    let v = nearest.point - p;
+    let relative = wrap(v.y.atan2(v.x) - heading(&w));
     assert!((relative + FRAC_PI_2).abs() < 1e-9, "nearest wall at {relative} rad");
     assert!((300.0..=500.0).contains(&nearest.distance));
     let right = w.ray_cast(p, heading(&w) - FRAC_PI_2, 5000.0).unwrap();

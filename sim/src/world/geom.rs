@@ -62,6 +62,7 @@ pub(crate) fn ray_segment(o: Point2<f64>, u: Vector2<f64>, seg: &Prepared, max: 
 }
 
 /// Angle in `[0, pi/2]` between a direction and the surface normal of `seg`: 0 is head-on.
+/// (`acos` of the normalised dot product measured cheaper than an `atan2` of the components.)
 pub(crate) fn incidence(dir: Vector2<f64>, seg: &Prepared) -> f64 {
     let n = dir.norm();
     if n == 0.0 {
@@ -76,23 +77,40 @@ pub(crate) fn incidence(dir: Vector2<f64>, seg: &Prepared) -> f64 {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Wedge {
     pub o: Point2<f64>,
-    pub heading: f64,
+    /// Unit vectors along the axis and the right and left edges.
+    pub axis: Vector2<f64>,
+    pub right: Vector2<f64>,
+    pub left: Vector2<f64>,
+    /// `cos(half_width)`: a direction `e` is inside iff `e . axis >= cos_half_width`.
+    pub cos_half_width: f64,
     pub g: [Vector2<f64>; 3],
     pub max: f64,
 }
 
 impl Wedge {
     pub fn new(o: Point2<f64>, heading: f64, half_width: f64, max: f64) -> Wedge {
-        let (sr, cr) = (heading - half_width).sin_cos();
-        let (sl, cl) = (heading + half_width).sin_cos();
-        let (sh, ch) = heading.sin_cos();
+        Wedge::from_sin_cos(o, heading.sin_cos(), half_width.sin_cos(), max)
+    }
+
+    /// From `(sin, cos)` of heading and half-width, so callers that already have them skip the
+    /// trigonometry: the edges are the axis rotated by -/+ half_width.
+    pub fn from_sin_cos(
+        o: Point2<f64>,
+        (sh, ch): (f64, f64),
+        (sw, cw): (f64, f64),
+        max: f64,
+    ) -> Wedge {        let right = Vector2::new(ch * cw + sh * sw, sh * cw - ch * sw);
+        let left = Vector2::new(ch * cw - sh * sw, sh * cw + ch * sw);
         Wedge {
             o,
-            heading,
-            // cross(u_right, q) >= 0, cross(q, u_left) >= 0, u_heading . q >= 0.
+            axis: Vector2::new(ch, sh),
+            right,
+            left,
+            cos_half_width: cw,
+            // cross(right, q) >= 0, cross(q, left) >= 0, axis . q >= 0.
             g: [
-                Vector2::new(-sr, cr),
-                Vector2::new(sl, -cl),
+                Vector2::new(-right.y, right.x),
+                Vector2::new(left.y, -left.x),
                 Vector2::new(ch, sh),
             ],
             max,
@@ -100,13 +118,14 @@ impl Wedge {
     }
 
     /// The closest point of `seg` inside the wedge, as `(distance^2, t)` with the point at
-    /// `a + t d`, if closer than `best` (a distance, not squared).
+    /// `a + t d`, if not farther than `best` (`best2` = `best^2`, passed to keep a sqrt out of the
+    /// loop).
     ///
     /// Method: clip the segment's parameter range `[0, 1]` by each half-plane (linear in `t`), then
     /// minimise `|a + t d - o|^2` over what is left; the minimiser of a convex quadratic over an
     /// interval is the clamped vertex, so the answer is exact.
     #[inline]
-    pub fn closest(&self, seg: &Prepared, best: f64) -> Option<(f64, f64)> {
+    pub fn closest(&self, seg: &Prepared, best: f64, best2: f64) -> Option<(f64, f64)> {
         let a = seg.a - self.o;
         // Perpendicular distance to the carrier line bounds the answer from below.
         if cross(a, seg.d).abs() * seg.inv_len > best {
@@ -123,11 +142,14 @@ impl Wedge {
             if c0 < 0.0 && c_end < 0.0 {
                 return None;
             }
+            // The endpoints straddle the line, so c1 != 0 and the root is within [0, 1].
             let root = -c0 / c1;
             if c1 > 0.0 {
-                t0 = t0.max(root);
-            } else {
-                t1 = t1.min(root);
+                if root > t0 {
+                    t0 = root;
+                }
+            } else if root < t1 {
+                t1 = root;
             }
             if t0 > t1 {
                 return None;
@@ -136,7 +158,7 @@ impl Wedge {
         let t = (-a.dot(&seg.d) * seg.inv_len2).clamp(t0, t1);
         let q = a + seg.d * t;
         let d2 = q.norm_squared();
-        (d2 <= best * best).then_some((d2, t))
+        (d2 <= best2).then_some((d2, t))
     }
 
     /// Whether the closed axis-aligned box `[lo, hi]` may touch the wedge: false only if the box lies

@@ -97,12 +97,12 @@ impl Grid {
     /// Cell column containing `x`, unclamped (may be negative or past the end).
     #[inline]
     pub fn col(&self, x: f64) -> i64 {
-        ((x - self.lo.x) * self.inv_cell).floor() as i64
+        floor_i64((x - self.lo.x) * self.inv_cell)
     }
 
     #[inline]
     pub fn row(&self, y: f64) -> i64 {
-        ((y - self.lo.y) * self.inv_cell).floor() as i64
+        floor_i64((y - self.lo.y) * self.inv_cell)
     }
 
     /// Lower-left corner of cell `(i, j)`.
@@ -178,10 +178,10 @@ impl GridGeometry {
         let eps = self.cell * 1e-6 + 1e-9;
         let b = seg.a + seg.d;
         let clamp_col = |x: f64| {
-            (((x - self.lo.x) * self.inv_cell).floor() as i64).clamp(0, self.nx as i64 - 1) as usize
+            floor_i64((x - self.lo.x) * self.inv_cell).clamp(0, self.nx as i64 - 1) as usize
         };
         let clamp_row = |y: f64| {
-            (((y - self.lo.y) * self.inv_cell).floor() as i64).clamp(0, self.ny as i64 - 1) as usize
+            floor_i64((y - self.lo.y) * self.inv_cell).clamp(0, self.ny as i64 - 1) as usize
         };
         let (x_min, x_max) = (seg.a.x.min(b.x), seg.a.x.max(b.x));
         for i in clamp_col(x_min - eps)..=clamp_col(x_max + eps) {
@@ -205,6 +205,14 @@ impl GridGeometry {
     }
 }
 
+/// `floor` as an integer without the libm call `f64::floor` becomes on baseline x86-64 (it showed
+/// up in profiles of the cone walk). Saturates like `as`; NaN gives 0.
+#[inline]
+pub(crate) fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t.saturating_sub(i64::from((t as f64) > v))
+}
+
 fn bounds(segments: &[Prepared]) -> (Point2<f64>, Point2<f64>) {
     let mut lo = Point2::new(f64::INFINITY, f64::INFINITY);
     let mut hi = Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
@@ -223,4 +231,19 @@ fn bounds(segments: &[Prepared]) -> (Point2<f64>, Point2<f64>) {
         Point2::new(lo.x - margin, lo.y - margin),
         Point2::new(hi.x + margin, hi.y + margin),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_i64_matches_floor() {
+        for v in [-2.5, -2.0, -1e-300, -0.0, 0.0, 0.5, 1.0, 3.999, 1e300, -1e300] {
+            assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+        }
+        assert_eq!(floor_i64(f64::NAN), 0);
+        assert_eq!(floor_i64(f64::NEG_INFINITY), i64::MIN);
+        assert_eq!(floor_i64(f64::INFINITY), i64::MAX);
+    }
 }

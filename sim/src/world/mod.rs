@@ -21,6 +21,7 @@ use nalgebra::{Isometry2, Point2};
 
 pub use bundled::{bundled, bundled_names};
 pub use mapfile::{Cairn, LatLongAlt, MapError, MapFile, MapFormat, MapLine};
+pub use query::Beam;
 
 use geom::Prepared;
 use index::Grid;
@@ -85,8 +86,6 @@ pub struct ConeHit {
     /// point is the foot of the perpendicular from the apex (a wall squarely in view); a larger value
     /// means the nearest point is an edge of the cone or a segment end, seen obliquely.
     pub incidence_angle: f64,
-    /// Direction of the point relative to the cone heading, `[-half_width, half_width]` rad.
-    pub bearing: f64,
 }
 
 /// Where a body polygon overlaps one world segment.

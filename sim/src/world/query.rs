@@ -7,14 +7,47 @@
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use nalgebra::{Point2, Vector2};
+use nalgebra::{Point2, UnitComplex, Vector2};
 
 use super::geom::{self, ConvexPolygon, Prepared, Wedge};
+use super::index::floor_i64;
 use super::{ConeHit, Contact, RayHit, World};
 
-/// Worlds with at most this many segments are scanned linearly: for a handful of walls that beats
-/// any traversal (measured in `benches/raycast.rs`).
+/// Worlds with at most this many segments are scanned linearly by rays and polygons: for a handful
+/// of walls that beats any traversal (crossover measured at 16-25 segments).
 const LINEAR_MAX: usize = 16;
+/// The same for sectors, whose grid walk costs more to set up (crossover measured near 36).
+const CONE_LINEAR_MAX: usize = 32;
+
+/// A sensor beam: a sector of half-width `half_width` (clamped to `[0, pi]` rad) and radius
+/// `max_range` (mm, may be infinite), with its trigonometry done once for [`World::beam_cast`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Beam {
+    half_width: f64,
+    sin_cos: (f64, f64),
+    max_range: f64,
+}
+
+impl Beam {
+    /// A NaN half-width counts as 0 (a ray), a NaN range as 0.
+    pub fn new(half_width: f64, max_range: f64) -> Beam {
+        let half_width = if half_width.is_nan() { 0.0 } else { half_width.abs().min(PI) };
+        let max_range = if max_range.is_nan() { 0.0 } else { max_range.max(0.0) };
+        Beam {
+            half_width,
+            sin_cos: half_width.sin_cos(),
+            max_range,
+        }
+    }
+
+    pub fn half_width(&self) -> f64 {
+        self.half_width
+    }
+
+    pub fn max_range(&self) -> f64 {
+        self.max_range
+    }
+}
 
 /// Best candidate so far: squared distance (or ray distance), segment, parameter on the segment.
 #[derive(Debug, Clone, Copy)]
@@ -40,11 +73,25 @@ impl World {
     /// The nearest surface hit by the ray from `origin` in direction `angle`, within `max_range`
     /// (which may be infinite). A ray exactly along a segment does not hit it.
     pub fn ray_cast(&self, origin: Point2<f64>, angle: f64, max_range: f64) -> Option<RayHit> {
-        if !(origin.x.is_finite() && origin.y.is_finite() && angle.is_finite()) || max_range.is_nan()
-        {
+        if !angle.is_finite() {
             return None;
         }
-        let u = Vector2::new(angle.cos(), angle.sin());
+        self.ray_cast_heading(origin, UnitComplex::new(angle), max_range)
+    }
+
+    /// [`World::ray_cast`] with the direction as a rotation, so a caller that composes poses
+    /// (`pose.rotation * beam_offset`) casts without any trigonometry.
+    pub fn ray_cast_heading(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        max_range: f64,
+    ) -> Option<RayHit> {
+        let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
+        let finite = origin.x.is_finite() && origin.y.is_finite() && u.x.is_finite() && u.y.is_finite();
+        if !finite || max_range.is_nan() {
+            return None;
+        }
         let max = max_range.max(0.0);
         let best = if self.prepared.len() <= LINEAR_MAX {
             let mut best = None;
@@ -156,36 +203,41 @@ impl World {
         half_width: f64,
         max_range: f64,
     ) -> Option<ConeHit> {
-        let finite = origin.x.is_finite() && origin.y.is_finite() && heading.is_finite();
-        if !finite || half_width.is_nan() || max_range.is_nan() {
+        if !heading.is_finite() {
             return None;
         }
-        let half_width = half_width.abs().min(PI);
-        let max = max_range.max(0.0);
-        if half_width < 1e-9 {
-            return self.ray_cast(origin, heading, max).map(|h| ConeHit {
+        self.beam_cast(origin, UnitComplex::new(heading), &Beam::new(half_width, max_range))
+    }
+
+    /// [`World::cone_cast`] with the heading as a rotation and the beam's trigonometry done once:
+    /// what a simulator casting the same 16 sonar beams every step wants.
+    pub fn beam_cast(&self, origin: Point2<f64>, heading: UnitComplex<f64>, beam: &Beam) -> Option<ConeHit> {
+        let (sin_h, cos_h) = (heading.sin_angle(), heading.cos_angle());
+        let finite = origin.x.is_finite() && origin.y.is_finite() && sin_h.is_finite() && cos_h.is_finite();
+        if !finite {
+            return None;
+        }
+        if beam.half_width < 1e-9 {
+            return self.ray_cast_heading(origin, heading, beam.max_range).map(|h| ConeHit {
                 distance: h.distance,
                 point: h.point,
                 segment_index: h.segment_index,
                 incidence_angle: h.incidence_angle,
-                bearing: 0.0,
             });
         }
-        let best = self.cone_best(origin, heading, half_width, max)?;
+        let best = if beam.half_width >= FRAC_PI_2 {
+            self.cone_split(origin, heading.angle(), beam.half_width, beam.max_range)
+        } else {
+            let wedge = Wedge::from_sin_cos(origin, (sin_h, cos_h), beam.sin_cos, beam.max_range);
+            self.cone_wedge(&wedge)
+        }?;
         let seg = self.prepared.get(best.index)?;
         let point = seg.a + seg.d * best.t;
-        let v = point - origin;
-        let bearing = if v.norm_squared() == 0.0 {
-            0.0
-        } else {
-            wrap(v.y.atan2(v.x) - heading).clamp(-half_width, half_width)
-        };
         Some(ConeHit {
             distance: best.key.sqrt(),
             point,
             segment_index: best.index,
-            incidence_angle: geom::incidence(v, seg),
-            bearing,
+            incidence_angle: geom::incidence(point - origin, seg),
         })
     }
 
@@ -194,89 +246,161 @@ impl World {
         self.cone_cast(point, 0.0, PI, max_range)
     }
 
-    fn cone_best(&self, o: Point2<f64>, heading: f64, half_width: f64, max: f64) -> Option<Best> {
-        if half_width >= FRAC_PI_2 {
-            let half = half_width / 2.0;
-            let right = self.cone_best(o, heading - half, half, max);
-            let left = self.cone_best(o, heading + half, half, max);
-            let mut best = right;
-            if let Some(b) = left {
+    /// Sectors of 90 deg half-width or more are not convex: halve them until they are.
+    fn cone_split(&self, o: Point2<f64>, heading: f64, half_width: f64, max: f64) -> Option<Best> {
+        let half = half_width / 2.0;
+        let mut best = None;
+        for h in [heading - half, heading + half] {
+            let part = if half >= FRAC_PI_2 {
+                self.cone_split(o, h, half, max)
+            } else {
+                self.cone_wedge(&Wedge::new(o, h, half, max))
+            };
+            if let Some(b) = part {
                 Best::offer(&mut best, b.key, b.index, b.t);
-            }
-            return best;
-        }
-        let wedge = Wedge::new(o, heading, half_width, max);
-        if self.prepared.len() <= LINEAR_MAX {
-            let mut best = None;
-            for (index, seg) in self.prepared.iter().enumerate() {
-                offer_cone(&mut best, &wedge, index, seg);
-            }
-            return best;
-        }
-        self.cone_grid(&wedge, half_width)
-    }
-
-    fn cone_grid(&self, wedge: &Wedge, half_width: f64) -> Option<Best> {
-        let g = &self.grid;
-        let o = wedge.o;
-        let (lo, hi) = sector_box(wedge, half_width, g.lo, g.hi());
-        let (i0, i1, j0, j1) = g.cell_range(lo, hi)?;
-        let (sin_h, cos_h) = wedge.heading.sin_cos();
-        let x_major = cos_h.abs() >= sin_h.abs();
-        // Indices as (major, minor); `cell` maps them back to (column, row).
-        let (major, minor) = if x_major {
-            ((i0, i1, g.col(o.x), o.x, g.lo.x, cos_h >= 0.0), (j0, j1, g.row(o.y), o.y, g.lo.y))
-        } else {
-            ((j0, j1, g.row(o.y), o.y, g.lo.y, sin_h >= 0.0), (i0, i1, g.col(o.x), o.x, g.lo.x))
-        };
-        let cell = |a: usize, b: usize| if x_major { (a, b) } else { (b, a) };
-        let gap = |k: usize, o: f64, lo: f64| {
-            let k0 = lo + k as f64 * g.cell;
-            (k0 - o).max(o - (k0 + g.cell)).max(0.0)
-        };
-        let mut best: Option<Best> = None;
-        let limit = |best: &Option<Best>| best.map_or(wedge.max * wedge.max, |b| b.key);
-        for (start, end, step) in sides(major.0, major.1, major.2, major.5) {
-            let mut a = start;
-            while in_range(a, end, step) {
-                let ka = a as usize;
-                let da = gap(ka, major.3, major.4);
-                if da * da > limit(&best) {
-                    break;
-                }
-                for (mstart, mend, mstep) in sides(minor.0, minor.1, minor.2, true) {
-                    let mut b = mstart;
-                    let mut seen = false;
-                    while in_range(b, mend, mstep) {
-                        let kb = b as usize;
-                        let db = gap(kb, minor.3, minor.4);
-                        if da * da + db * db > limit(&best) {
-                            break;
-                        }
-                        let (i, j) = cell(ka, kb);
-                        let clo = g.cell_lo(i, j);
-                        let chi = Point2::new(clo.x + g.cell, clo.y + g.cell);
-                        if !wedge.may_touch_box(clo, chi) {
-                            if seen {
-                                break;
-                            }
-                            b += mstep;
-                            continue;
-                        }
-                        seen = true;
-                        for &index in g.cell_items(i, j) {
-                            let index = index as usize;
-                            if let Some(seg) = self.prepared.get(index) {
-                                offer_cone(&mut best, wedge, index, seg);
-                            }
-                        }
-                        b += mstep;
-                    }
-                }
-                a += step;
             }
         }
         best
+    }
+
+    fn cone_wedge(&self, wedge: &Wedge) -> Option<Best> {
+        if self.prepared.len() > CONE_LINEAR_MAX {
+            return self.cone_grid(wedge);
+        }
+        let mut best = ConeBest::new(wedge.max);
+        for (index, seg) in self.prepared.iter().enumerate() {
+            best.offer(wedge, index, seg);
+        }
+        best.best
+    }
+
+    fn cone_grid(&self, wedge: &Wedge) -> Option<Best> {
+        let g = &self.grid;
+        let (lo, hi) = sector_box(wedge, g.lo, g.hi());
+        let (i0, i1, j0, j1) = g.cell_range(lo, hi)?;
+        let mut best = ConeBest::new(wedge.max);
+        if wedge.axis.x.abs() >= wedge.axis.y.abs() {
+            self.sector_walk::<true>(wedge, (i0, i1), (j0, j1), &mut best);
+        } else {
+            self.sector_walk::<false>(wedge, (j0, j1), (i0, i1), &mut best);
+        }
+        best.best
+    }
+
+    /// Visits the cells of index box `major` x `minor` near to far: lines (columns if `X_MAJOR`,
+    /// else rows) outward from the apex, the side the sector points to first, and within each line
+    /// cells outward from the apex. Along each such run the distance from the apex only grows, so a
+    /// run stops at the first cell farther than the best point so far, or (the sector being convex)
+    /// at the first cell past the sector.
+    fn sector_walk<const X_MAJOR: bool>(
+        &self,
+        wedge: &Wedge,
+        major: (usize, usize),
+        minor: (usize, usize),
+        best: &mut ConeBest,
+    ) {
+        let g = &self.grid;
+        let (o, lo, ahead) = if X_MAJOR {
+            ((wedge.o.x, wedge.o.y), (g.lo.x, g.lo.y), (wedge.axis.x, wedge.axis.y))
+        } else {
+            ((wedge.o.y, wedge.o.x), (g.lo.y, g.lo.x), (wedge.axis.y, wedge.axis.x))
+        };
+        let pivot = |o: f64, lo: f64, (k0, k1): (usize, usize)| {
+            floor_i64((o - lo) * g.inv_cell).clamp(k0 as i64, k1 as i64) as usize
+        };
+        let walk = Walk {
+            o_a: o.0,
+            o_b: o.1,
+            lo_a: lo.0,
+            lo_b: lo.1,
+            pb: pivot(o.1, lo.1, minor),
+            minor,
+            ahead_b: ahead.1 >= 0.0,
+        };
+        let pa = pivot(o.0, lo.0, major);
+        if ahead.0 >= 0.0 {
+            for a in pa..=major.1 {
+                if !self.sector_line::<X_MAJOR>(wedge, &walk, a, best) {
+                    break;
+                }
+            }
+            for a in (major.0..pa).rev() {
+                if !self.sector_line::<X_MAJOR>(wedge, &walk, a, best) {
+                    break;
+                }
+            }
+        } else {
+            for a in (major.0..=pa).rev() {
+                if !self.sector_line::<X_MAJOR>(wedge, &walk, a, best) {
+                    break;
+                }
+            }
+            for a in pa + 1..=major.1 {
+                if !self.sector_line::<X_MAJOR>(wedge, &walk, a, best) {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// One line of the sector walk; false if the whole line is farther than the best point.
+    #[inline]
+    fn sector_line<const X_MAJOR: bool>(
+        &self,
+        wedge: &Wedge,
+        walk: &Walk,
+        a: usize,
+        best: &mut ConeBest,
+    ) -> bool {
+        let da = gap(a, walk.o_a, walk.lo_a, self.grid.cell);
+        if da > best.dist {
+            return false;
+        }
+        let (pb, (b0, b1)) = (walk.pb, walk.minor);
+        if walk.ahead_b {
+            self.sector_run::<X_MAJOR>(wedge, walk, a, da * da, pb..=b1, best);
+            self.sector_run::<X_MAJOR>(wedge, walk, a, da * da, (b0..pb).rev(), best);
+        } else {
+            self.sector_run::<X_MAJOR>(wedge, walk, a, da * da, (b0..=pb).rev(), best);
+            self.sector_run::<X_MAJOR>(wedge, walk, a, da * da, pb + 1..=b1, best);
+        }
+        true
+    }
+
+    /// Cells `cells` (ordered away from the apex) of line `a`.
+    #[inline]
+    fn sector_run<const X_MAJOR: bool>(
+        &self,
+        wedge: &Wedge,
+        walk: &Walk,
+        a: usize,
+        da2: f64,
+        cells: impl Iterator<Item = usize>,
+        best: &mut ConeBest,
+    ) {
+        let g = &self.grid;
+        let mut seen = false;
+        for b in cells {
+            let db = gap(b, walk.o_b, walk.lo_b, g.cell);
+            if da2 + db * db > best.dist2 {
+                return;
+            }
+            let (i, j) = if X_MAJOR { (a, b) } else { (b, a) };
+            let clo = g.cell_lo(i, j);
+            let chi = Point2::new(clo.x + g.cell, clo.y + g.cell);
+            if !wedge.may_touch_box(clo, chi) {
+                if seen {
+                    return;
+                }
+                continue;
+            }
+            seen = true;
+            for &index in g.cell_items(i, j) {
+                if let Some(seg) = self.prepared.get(index as usize) {
+                    best.offer(wedge, index as usize, seg);
+                }
+            }
+        }
     }
 
     /// Whether the closed convex polygon (any winding) touches or overlaps any segment. A polygon
@@ -338,73 +462,91 @@ impl World {
     }
 }
 
+/// Nearest point so far in a sector walk, with the distance kept beside its square.
+#[derive(Debug, Clone, Copy)]
+struct ConeBest {
+    best: Option<Best>,
+    dist: f64,
+    dist2: f64,
+}
+
+impl ConeBest {
+    fn new(max: f64) -> ConeBest {
+        ConeBest {
+            best: None,
+            dist: max,
+            dist2: max * max,
+        }
+    }
+
+    #[inline]
+    fn offer(&mut self, wedge: &Wedge, index: usize, seg: &Prepared) {
+        if let Some((d2, t)) = wedge.closest(seg, self.dist, self.dist2) {
+            Best::offer(&mut self.best, d2, index, t);
+            if d2 < self.dist2 {
+                self.dist2 = d2;
+                self.dist = d2.sqrt();
+            }
+        }
+    }
+}
+
+/// The constants of one sector walk, in (major, minor) axis order.
+struct Walk {
+    o_a: f64,
+    o_b: f64,
+    lo_a: f64,
+    lo_b: f64,
+    /// Minor index of the apex, clamped into `minor`.
+    pb: usize,
+    minor: (usize, usize),
+    /// Whether the sector points towards increasing minor indices.
+    ahead_b: bool,
+}
+
+/// Distance along one axis from coordinate `o` to cell `k` of pitch `cell` starting at `lo`.
 #[inline]
-fn offer_cone(best: &mut Option<Best>, wedge: &Wedge, index: usize, seg: &Prepared) {
-    let limit = best.map_or(wedge.max, |b| b.key.sqrt());
-    if let Some((d2, t)) = wedge.closest(seg, limit) {
-        Best::offer(best, d2, index, t);
-    }
-}
-
-/// Index ranges on both sides of `pivot` within `[lo, hi]`, each ordered away from the pivot, the
-/// side ahead (`forward` = increasing indices) first: `(start, end, step)`.
-fn sides(lo: usize, hi: usize, pivot: i64, forward: bool) -> [(i64, i64, i64); 2] {
-    let (lo, hi) = (lo as i64, hi as i64);
-    let up = (pivot.max(lo), hi, 1);
-    let down = (pivot.saturating_sub(1).min(hi), lo, -1);
-    if forward {
-        [up, down]
+fn gap(k: usize, o: f64, lo: f64, cell: f64) -> f64 {
+    let k0 = lo + k as f64 * cell;
+    // Plain comparisons: `f64::max` is NaN-aware and measurably slower in this loop.
+    if o < k0 {
+        k0 - o
+    } else if o > k0 + cell {
+        o - (k0 + cell)
     } else {
-        [(pivot.min(hi), lo, -1), (pivot.saturating_add(1).max(lo), hi, 1)]
+        0.0
     }
 }
 
-fn in_range(k: i64, end: i64, step: i64) -> bool {
-    if step > 0 {
-        k <= end
-    } else {
-        k >= end
-    }
-}
-
-/// Bounding box of the sector (apex, both edge ends and any axis-extreme point of the arc), with the
-/// radius capped where the sector leaves the grid so infinite ranges stay finite.
-fn sector_box(
-    w: &Wedge,
-    half_width: f64,
-    grid_lo: Point2<f64>,
-    grid_hi: Point2<f64>,
-) -> (Point2<f64>, Point2<f64>) {
+/// Bounding box of the sector (apex, both edge ends and any axis-extreme point of the arc). The
+/// radius is capped by an upper bound on the distance to the farthest grid corner, so infinite
+/// ranges stay finite; no trigonometry, the wedge carries its unit vectors.
+fn sector_box(w: &Wedge, grid_lo: Point2<f64>, grid_hi: Point2<f64>) -> (Point2<f64>, Point2<f64>) {
     let o = w.o;
-    let far = [grid_lo, grid_hi, Point2::new(grid_lo.x, grid_hi.y), Point2::new(grid_hi.x, grid_lo.y)]
-        .iter()
-        .map(|c| (c - o).norm())
-        .fold(0.0, f64::max);
+    let far = (o.x - grid_lo.x).abs().max((o.x - grid_hi.x).abs())
+        + (o.y - grid_lo.y).abs().max((o.y - grid_hi.y).abs());
     let r = w.max.min(far);
     let mut lo = o;
     let mut hi = o;
-    let mut add = |angle: f64| {
-        let p = o + Vector2::new(angle.cos(), angle.sin()) * r;
+    let mut add = |u: Vector2<f64>| {
+        let p = o + u * r;
         lo = Point2::new(lo.x.min(p.x), lo.y.min(p.y));
         hi = Point2::new(hi.x.max(p.x), hi.y.max(p.y));
     };
-    add(w.heading - half_width);
-    add(w.heading + half_width);
-    for k in 0..4 {
-        let axis = f64::from(k) * FRAC_PI_2;
-        if wrap(axis - w.heading).abs() <= half_width {
-            add(axis);
-        }
+    add(w.right);
+    add(w.left);
+    let c = w.cos_half_width;
+    if w.axis.x >= c {
+        hi.x = hi.x.max(o.x + r);
+    }
+    if -w.axis.x >= c {
+        lo.x = lo.x.min(o.x - r);
+    }
+    if w.axis.y >= c {
+        hi.y = hi.y.max(o.y + r);
+    }
+    if -w.axis.y >= c {
+        lo.y = lo.y.min(o.y - r);
     }
     (lo, hi)
-}
-
-/// Angle wrapped to `(-pi, pi]`.
-pub(crate) fn wrap(a: f64) -> f64 {
-    let r = a.rem_euclid(2.0 * PI);
-    if r > PI {
-        r - 2.0 * PI
-    } else {
-        r
-    }
 }

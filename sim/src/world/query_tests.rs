@@ -2,13 +2,13 @@
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
-use nalgebra::{Isometry2, Point2, Vector2};
+use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 
 use super::bundled_tests::body_at;
 use super::geom::{self, Prepared, Wedge};
-use super::{bundled, generate, MapFile, Segment, Surface, World};
+use super::{bundled, generate, Beam, MapFile, Segment, Surface, World};
 
 fn box10m() -> World {
     World::from_map(&MapFile::parse(bundled("box10m").unwrap()).unwrap())
@@ -20,6 +20,13 @@ fn seg(ax: f64, ay: f64, bx: f64, by: f64) -> Segment {
         b: Point2::new(bx, by),
         surface: Surface::Smooth,
     }
+}
+
+/// Direction of `p` seen from `o`, relative to `heading`, in `(-pi, pi]`.
+fn bearing(p: Point2<f64>, o: Point2<f64>, heading: f64) -> f64 {
+    let v = p - o;
+    let (s, c) = heading.sin_cos();
+    (c * v.y - s * v.x).atan2(c * v.x + s * v.y)
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -54,14 +61,14 @@ fn cones_in_box10m() {
     let w = box10m();
     let o = Point2::origin();
     let hit = w.cone_cast(o, 0.0, 15f64.to_radians(), 5000.0).unwrap();
-    assert!(close(hit.distance, 2000.0) && close(hit.incidence_angle, 0.0) && close(hit.bearing, 0.0));
+    assert!(close(hit.distance, 2000.0) && close(hit.incidence_angle, 0.0) && close(bearing(hit.point, o, 0.0), 0.0));
     // Off to the side, only the edge of the beam catches the block's corner at (2000, 1000), well
     // before the central ray reaches the outer wall at 5000 mm.
     let o = Point2::new(0.0, 1500.0);
     assert!(close(w.ray_cast(o, 0.0, 6000.0).unwrap().distance, 5000.0));
     let hit = w.cone_cast(o, 0.0, 15f64.to_radians(), 5000.0).unwrap();
     assert!(close(hit.distance, (2000f64.powi(2) + 500f64.powi(2)).sqrt()), "{hit:?}");
-    assert!(close(hit.bearing, -(500f64 / 2000.0).atan()));
+    assert!(close(bearing(hit.point, o, 0.0), -(500f64 / 2000.0).atan()));
     assert!(hit.incidence_angle > 1e-3);
     assert!(w.cone_cast(o, 0.0, 10f64.to_radians(), 5000.0).unwrap().distance > 4999.0);
     // Too short a range sees nothing; a zero-width cone is a ray.
@@ -69,8 +76,9 @@ fn cones_in_box10m() {
     let ray = w.cone_cast(Point2::origin(), 0.0, 0.0, 5000.0).unwrap();
     assert!(close(ray.distance, 2000.0));
     // All around: the nearest wall of the block.
-    let near = w.nearest_surface(Point2::new(1500.0, 0.0), f64::INFINITY).unwrap();
-    assert!(close(near.distance, 500.0) && close(near.bearing, 0.0));
+    let p = Point2::new(1500.0, 0.0);
+    let near = w.nearest_surface(p, f64::INFINITY).unwrap();
+    assert!(close(near.distance, 500.0) && close(bearing(near.point, p, 0.0), 0.0));
 }
 
 #[test]
@@ -167,7 +175,7 @@ fn brute_cone(w: &World, o: Point2<f64>, h: f64, hw: f64, max: f64) -> Option<(f
     let mut best: Option<(f64, usize)> = None;
     for (i, s) in w.segments().iter().enumerate() {
         let Some(p) = Prepared::new(s.a, s.b) else { continue };
-        if let Some((d2, _)) = wedge.closest(&p, max) {
+        if let Some((d2, _)) = wedge.closest(&p, max, max * max) {
             if best.is_none_or(|(bd, _)| d2 < bd) {
                 best = Some((d2, i));
             }
@@ -218,6 +226,7 @@ proptest! {
         let w = world_of(segs);
         let got = w.ray_cast(o, angle, max).map(|h| (h.distance, h.segment_index));
         prop_assert_eq!(got, brute_ray(&w, o, angle, max));
+        prop_assert_eq!(w.ray_cast_heading(o, UnitComplex::new(angle), max), w.ray_cast(o, angle, max));
         if let Some(h) = w.ray_cast(o, angle, max) {
             let u = Vector2::new(angle.cos(), angle.sin());
             prop_assert!((h.point - (o + u * h.distance)).norm() < 1e-9);
@@ -243,10 +252,12 @@ proptest! {
         let got = w.cone_cast(o, h, hw, max).map(|c| (c.distance, c.segment_index));
         let want = brute_cone(&w, o, h, hw, max);
         prop_assert_eq!(got, want);
+        let beam = w.beam_cast(o, UnitComplex::new(h), &Beam::new(hw, max));
+        prop_assert_eq!(beam, w.cone_cast(o, h, hw, max));
         if let Some(c) = w.cone_cast(o, h, hw, max) {
             // The point is in the sector, on its segment, and no ray in the beam hits closer.
             prop_assert!(c.distance <= max + 1e-9);
-            prop_assert!(c.bearing.abs() <= hw + 1e-12);
+            prop_assert!(bearing(c.point, o, h).abs() <= hw + 1e-9);
             prop_assert!(((c.point - o).norm() - c.distance).abs() < 1e-6);
             for k in 0..=32 {
                 let a = h - hw + 2.0 * hw * f64::from(k) / 32.0;

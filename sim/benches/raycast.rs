@@ -1,0 +1,161 @@
+//! World query throughput: laser-like rays, sonar-like cones (30 deg, 5 m) and one robot physics
+//! step (16 sonar cones + 181 laser rays + 1 body collision check), in the largest bundled world and
+//! in a generated 10 201-segment maze.
+//!
+//! Run: `cargo bench -p p3d-sim --bench raycast`. Throughput is per query (elements/s) or per step.
+
+use std::f64::consts::PI;
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use nalgebra::{Isometry2, Point2, Vector2};
+use p3d_sim::world::{bundled, bundled_names, generate, MapFile, World};
+use rand::{Rng, SeedableRng};
+
+/// P3-DX sonar ring (protocol.md 5.2): x mm, y mm, heading deg.
+const SONARS: [(f64, f64, f64); 16] = [
+    (69.0, 136.0, 90.0),
+    (114.0, 119.0, 50.0),
+    (148.0, 78.0, 30.0),
+    (166.0, 27.0, 10.0),
+    (166.0, -27.0, -10.0),
+    (148.0, -78.0, -30.0),
+    (114.0, -119.0, -50.0),
+    (69.0, -136.0, -90.0),
+    (-157.0, -136.0, -90.0),
+    (-203.0, -119.0, -130.0),
+    (-237.0, -78.0, -150.0),
+    (-255.0, -27.0, -170.0),
+    (-255.0, 27.0, 170.0),
+    (-237.0, 78.0, 150.0),
+    (-203.0, 119.0, 130.0),
+    (-157.0, 136.0, 90.0),
+];
+
+const BODY: [(f64, f64); 8] = [
+    (210.0, -130.0),
+    (210.0, 130.0),
+    (150.0, 212.5),
+    (-240.0, 212.5),
+    (-301.0, 130.0),
+    (-301.0, -130.0),
+    (-240.0, -212.5),
+    (150.0, -212.5),
+];
+
+const SONAR_HALF_WIDTH: f64 = 15.0 * PI / 180.0;
+const SONAR_RANGE: f64 = 5000.0;
+const LASER_RANGE: f64 = 8000.0;
+
+/// The largest bundled world by segment count, and the 10k maze.
+fn worlds() -> Vec<(String, World)> {
+    let largest = bundled_names()
+        .filter_map(|n| Some((n, World::from_map(&MapFile::parse(bundled(n)?).ok()?))))
+        .max_by_key(|(_, w)| w.segments().len())
+        .map(|(n, w)| (n.to_owned(), w));
+    let maze = World::from_map(&generate::maze(1, 100, 100, 1500.0));
+    largest
+        .into_iter()
+        .chain([(format!("maze{}", maze.segments().len()), maze)])
+        .collect()
+}
+
+/// Robot poses spread over the world, clear of walls (where a real robot could be).
+fn poses(world: &World, n: usize) -> Vec<Isometry2<f64>> {
+    let b = world.bounds();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let p = Point2::new(
+            rng.random_range(b.min.x..b.max.x),
+            rng.random_range(b.min.y..b.max.y),
+        );
+        let inside = (0..4).all(|k| world.ray_cast(p, f64::from(k) * PI / 2.0, f64::INFINITY).is_some());
+        if inside && world.nearest_surface(p, 350.0).is_none() {
+            out.push(Isometry2::new(p.coords, rng.random_range(-PI..PI)));
+        }
+    }
+    out
+}
+
+fn bench(c: &mut Criterion) {
+    for (name, world) in worlds() {
+        let poses = poses(&world, 1024);
+        let mut group = c.benchmark_group(format!("world/{name}"));
+        group.throughput(Throughput::Elements(poses.len() as u64));
+        group.bench_function("ray_cast_8m", |b| {
+            b.iter(|| {
+                for p in &poses {
+                    let o: Point2<f64> = p.translation.vector.into();
+                    black_box(world.ray_cast(o, p.rotation.angle(), LASER_RANGE));
+                }
+            });
+        });
+        group.bench_function("cone_cast_30deg_5m", |b| {
+            b.iter(|| {
+                for p in &poses {
+                    let o: Point2<f64> = p.translation.vector.into();
+                    black_box(world.cone_cast(o, p.rotation.angle(), SONAR_HALF_WIDTH, SONAR_RANGE));
+                }
+            });
+        });
+        group.finish();
+
+        let mut group = c.benchmark_group(format!("robot_step/{name}"));
+        group.throughput(Throughput::Elements(1));
+        let mut k = 0usize;
+        group.bench_function("16_cones_181_rays_1_collision", |b| {
+            b.iter(|| {
+                k = (k + 1) % poses.len();
+                let pose = poses.get(k).copied().unwrap_or_else(Isometry2::identity);
+                black_box(robot_step(&world, &pose))
+            });
+        });
+        group.bench_function("16_cones", |b| {
+            b.iter(|| {
+                k = (k + 1) % poses.len();
+                let pose = poses.get(k).copied().unwrap_or_else(Isometry2::identity);
+                black_box(sonar_ring(&world, &pose))
+            });
+        });
+        group.finish();
+    }
+}
+
+fn sonar_ring(world: &World, pose: &Isometry2<f64>) -> f64 {
+    let th = pose.rotation.angle();
+    SONARS
+        .iter()
+        .map(|&(x, y, h)| {
+            let o = pose.transform_point(&Point2::new(x, y));
+            world
+                .cone_cast(o, th + h.to_radians(), SONAR_HALF_WIDTH, SONAR_RANGE)
+                .map_or(SONAR_RANGE, |hit| hit.distance)
+        })
+        .sum()
+}
+
+fn robot_step(world: &World, pose: &Isometry2<f64>) -> (f64, f64, bool) {
+    let sonar = sonar_ring(world, pose);
+    let o: Point2<f64> = pose.translation.vector.into();
+    let th = pose.rotation.angle();
+    let laser: f64 = (0..181)
+        .map(|k| {
+            let a = th + (f64::from(k) - 90.0).to_radians();
+            world.ray_cast(o, a, LASER_RANGE).map_or(LASER_RANGE, |h| h.distance)
+        })
+        .sum();
+    let ahead = Isometry2::new(pose.translation.vector + Vector2::new(th.cos(), th.sin()) * 5.0, th);
+    let body: Vec<Point2<f64>> = BODY
+        .iter()
+        .map(|&(x, y)| ahead.transform_point(&Point2::new(x, y)))
+        .collect();
+    (sonar, laser, world.intersects_polygon(&body))
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
+    targets = bench
+}
+criterion_main!(benches);
