@@ -86,6 +86,9 @@ pub struct DecoderStats {
     pub bytes_skipped: u64,
     /// Times the decoder lost sync and had to hunt (one per run of skipped bytes).
     pub resyncs: u64,
+    /// Incomplete candidates given up: a complete frame followed them (their COUNT was
+    /// corrupt), the stream ended, or the link went idle ([`FrameDecoder::abandon_partial`]).
+    pub abandoned: u64,
 }
 
 /// Result of scanning a buffer for the next frame.
@@ -97,45 +100,88 @@ enum Scan {
     NeedMore { discard: usize },
 }
 
-/// Finds the next verified frame in `buf`. Pure: counts bad checksums into `bad`.
+/// Counters the scan itself updates.
+#[derive(Debug, Default, Clone, Copy)]
+struct ScanCounts {
+    bad_checksum: u64,
+    abandoned: u64,
+}
+
+/// Where a frame candidate starting at `i` stands.
+enum Candidate {
+    /// Not a frame start; move on by one byte.
+    No,
+    /// Could be a frame once more bytes arrive.
+    Incomplete,
+    /// A complete frame of this length whose checksum matches.
+    Verified(usize),
+    /// A complete frame whose checksum does not match.
+    BadChecksum,
+}
+
 #[inline]
-fn scan(buf: &[u8], bad: &mut u64) -> Scan {
+fn candidate(rest: &[u8]) -> Candidate {
+    match rest {
+        [] | [_] => Candidate::Incomplete,
+        // Unlike ARIA we re-examine the second byte, so `FA FA FB` starts a frame.
+        [_, second, ..] if *second != SYNC_2 => Candidate::No,
+        [_, _] => Candidate::Incomplete,
+        // COUNT must cover at least the ID and the checksum.
+        [_, _, count, ..] if *count < 3 => Candidate::No,
+        [_, _, count, ..] => {
+            let len = usize::from(*count) + 3;
+            let Some(frame) = rest.get(..len) else {
+                return Candidate::Incomplete;
+            };
+            match frame.get(3..).and_then(|d| d.split_last_chunk::<2>()) {
+                Some((data, ck)) if checksum(data) == u16::from_be_bytes(*ck) => {
+                    Candidate::Verified(len)
+                }
+                _ => Candidate::BadChecksum,
+            }
+        }
+    }
+}
+
+/// Finds the next verified frame in `buf`.
+///
+/// A candidate that is still incomplete is normally waited for. But when a complete,
+/// verified frame already starts after it, the candidate's COUNT byte must have been
+/// corrupted (a real frame cannot be followed by bytes that belong to it), so it is
+/// abandoned and the later frame taken: otherwise one bad COUNT would hold up every frame
+/// behind it until up to 258 bytes had arrived, which on a quiet command link is many
+/// seconds.
+#[inline]
+fn scan(buf: &[u8], counts: &mut ScanCounts) -> Scan {
     let mut pos = 0;
+    let mut waiting: Option<usize> = None;
     loop {
         let Some(off) = buf.get(pos..).and_then(|b| memchr::memchr(SYNC_1, b)) else {
-            return Scan::NeedMore { discard: buf.len() };
+            return Scan::NeedMore {
+                discard: waiting.unwrap_or(buf.len()),
+            };
         };
         let i = pos + off;
-        let rest = buf.get(i..).unwrap_or_default();
-        match rest {
-            [_] => return Scan::NeedMore { discard: i },
-            [_, second, ..] if *second != SYNC_2 => {
-                // Unlike ARIA we re-examine the second byte: `FA FA FB` starts a frame.
-                pos = i + 1;
-                continue;
-            }
-            [_, _] => return Scan::NeedMore { discard: i },
-            [_, _, count, ..] => {
-                let count = usize::from(*count);
-                if count < 3 {
-                    // COUNT must cover at least the ID and the checksum.
-                    pos = i + 1;
-                    continue;
+        match candidate(buf.get(i..).unwrap_or_default()) {
+            Candidate::Verified(len) => {
+                if waiting.is_some() {
+                    counts.abandoned += 1;
                 }
-                let len = count + 3;
-                let Some(frame) = rest.get(..len) else {
-                    return Scan::NeedMore { discard: i };
-                };
-                if let Some((data, ck)) = frame.get(3..).and_then(|d| d.split_last_chunk::<2>()) {
-                    if checksum(data) == u16::from_be_bytes(*ck) {
-                        return Scan::Frame { start: i, len };
-                    }
-                }
-                *bad += 1;
-                pos = i + 1;
+                return Scan::Frame { start: i, len };
             }
-            [] => return Scan::NeedMore { discard: i },
+            Candidate::Incomplete => {
+                // Keep the earliest incomplete candidate, but look further for a complete
+                // frame behind it.
+                waiting.get_or_insert(i);
+            }
+            Candidate::BadChecksum => {
+                if waiting.is_none() {
+                    counts.bad_checksum += 1;
+                }
+            }
+            Candidate::No => {}
         }
+        pos = i + 1;
     }
 }
 
@@ -147,6 +193,14 @@ struct SyncTracker {
 }
 
 impl SyncTracker {
+    fn scan(&mut self, buf: &[u8]) -> Scan {
+        let mut c = ScanCounts::default();
+        let r = scan(buf, &mut c);
+        self.stats.bad_checksum += c.bad_checksum;
+        self.stats.abandoned += c.abandoned;
+        r
+    }
+
     fn skipped(&mut self, n: usize) {
         if n == 0 {
             return;
@@ -201,7 +255,7 @@ impl FrameDecoder {
     /// needed.
     pub fn next_frame(&mut self) -> Option<FrameRef<'_>> {
         let pending = self.buf.get(self.start..).unwrap_or_default();
-        match scan(pending, &mut self.sync.stats.bad_checksum) {
+        match self.sync.scan(pending) {
             Scan::Frame { start, len } => {
                 self.sync.skipped(start);
                 self.sync.framed();
@@ -229,6 +283,20 @@ impl FrameDecoder {
     /// Bytes held that are not yet a frame.
     pub fn buffered(&self) -> usize {
         self.buf.len() - self.start
+    }
+
+    /// Gives up the incomplete frame candidate at the head of the buffer, if any, so the
+    /// bytes after its `FA` are scanned again. Call it when the link has been idle for a
+    /// while in the middle of a frame (ARIA abandons a packet after 100 ms without a byte)
+    /// and at the end of a finite stream. Returns whether there was one.
+    pub fn abandon_partial(&mut self) -> bool {
+        if self.buffered() == 0 {
+            return false;
+        }
+        self.sync.stats.abandoned += 1;
+        self.sync.skipped(1);
+        self.start += 1;
+        true
     }
 
     /// Drops buffered bytes (after a baud change, say), counting them as skipped.
@@ -263,7 +331,7 @@ impl tokio_util::codec::Decoder for FrameCodec {
     type Error = std::io::Error;
 
     fn decode(&mut self, src: &mut BytesMut) -> Result<Option<Frame>, std::io::Error> {
-        match scan(src, &mut self.sync.stats.bad_checksum) {
+        match self.sync.scan(src) {
             Scan::Frame { start, len } => {
                 self.sync.skipped(start);
                 self.sync.framed();
@@ -299,11 +367,16 @@ pub fn decode_all(bytes: &[u8]) -> (Vec<Frame>, DecoderStats) {
     let mut d = FrameDecoder::new();
     d.push(bytes);
     let mut frames = Vec::new();
-    while let Some(f) = d.next_frame() {
-        frames.push(f.to_owned());
+    loop {
+        while let Some(f) = d.next_frame() {
+            frames.push(f.to_owned());
+        }
+        // The stream is over: an incomplete candidate will never complete, so look again
+        // at the bytes behind it.
+        if !d.abandon_partial() {
+            break;
+        }
     }
-    // A truncated frame at the very end is garbage of the stream as a whole.
-    d.clear();
     (frames, d.stats())
 }
 
@@ -401,6 +474,31 @@ mod tests {
         d.push(&[0xFA, 0xFB, 0x02, 0xFA, 0xFB, 0x03, 0x00, 0x00, 0x00]);
         assert_eq!(frames_of(&mut d), vec![(0, vec![])]);
         assert_eq!(d.stats().bytes_skipped, 3);
+    }
+
+    #[test]
+    fn corrupt_count_does_not_hold_up_later_frames() {
+        // PULSE with its COUNT corrupted to 0xFC, then a good SYNC1: the decoder must not
+        // wait for 252 more bytes before delivering SYNC1.
+        let mut d = FrameDecoder::new();
+        d.push(&[0xFA, 0xFB, 0xFC, 0x00, 0x00, 0x00]);
+        assert!(d.next_frame().is_none());
+        d.push(&[0xFA, 0xFB, 0x03, 0x01, 0x00, 0x01]);
+        assert_eq!(frames_of(&mut d), vec![(1, vec![])]);
+        assert_eq!(d.stats().abandoned, 1);
+        assert_eq!(d.stats().bytes_skipped, 6);
+    }
+
+    #[test]
+    fn idle_abandon_rescans_behind_the_candidate() {
+        let mut d = FrameDecoder::new();
+        // A bogus long candidate that hides a complete frame inside its would-be payload
+        // is resolved by the look-ahead; one with nothing behind it by abandon_partial.
+        d.push(&[0xFA, 0xFB, 0x40, 0x01]);
+        assert!(d.next_frame().is_none());
+        assert!(d.abandon_partial());
+        assert!(d.next_frame().is_none());
+        assert!(d.buffered() < 4);
     }
 
     #[test]

@@ -16,11 +16,15 @@
 )]
 #![warn(missing_docs)]
 
+pub mod capture;
 pub mod checksum;
 pub mod command;
 pub mod error;
 pub mod frame;
+pub mod odometry;
 pub mod packet;
+pub mod params;
+pub mod units;
 mod wire;
 
 pub use command::{ByteString, Command, SimCtrl};

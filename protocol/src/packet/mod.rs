@@ -121,7 +121,7 @@ impl ServerPacket {
     pub fn parse(frame: FrameRef<'_>) -> Result<ServerPacket, ParseError> {
         let p = frame.payload;
         Ok(match frame.id {
-            id @ (0 | 1 | 2) if p.is_empty() => Self::SyncEcho(id),
+            id @ 0..=2 if p.is_empty() => Self::SyncEcho(id),
             2 => Self::RobotId(RobotId::parse(p)?),
             id @ (sip::SIP_STOPPED | sip::SIP_MOVING) => Self::Sip(Sip::parse(id, p)?),
             config::CONFIG_ID => Self::Config(ConfigPacket::parse(p)?),
