@@ -118,6 +118,7 @@ pub fn packet_name(id: u8) -> &'static str {
 impl ServerPacket {
     /// Parses a verified frame. A payload that does not fit its type is an error value;
     /// unknown types are [`ServerPacket::Unknown`].
+    #[inline]
     pub fn parse(frame: FrameRef<'_>) -> Result<ServerPacket, ParseError> {
         let p = frame.payload;
         Ok(match frame.id {

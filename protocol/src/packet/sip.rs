@@ -113,36 +113,82 @@ pub struct Sip {
 }
 
 const NAME: &str = "SIP";
+/// Bytes of the fixed part, XPOS through SONAR_COUNT.
+const FIXED_LEN: usize = 19;
 
 impl Sip {
     /// Parses the payload of a 0x32/0x33 frame.
+    #[inline]
     pub fn parse(id: u8, payload: &[u8]) -> Result<Self, ParseError> {
-        let mut r = Reader::new(id, NAME, payload);
+        // The hot path of every client: take the fixed part as one array, so the field
+        // reads below are bounds-check free.
+        let Some((fixed, rest)) = payload.split_first_chunk::<FIXED_LEN>() else {
+            return Err(Self::short_fixed(id, payload));
+        };
+        // Constant indices into an array: checked at compile time.
+        macro_rules! u16_at {
+            ($i:literal) => {
+                u16::from_le_bytes([fixed[$i], fixed[$i + 1]])
+            };
+        }
         let mut sip = Sip {
             moving: id == SIP_MOVING,
-            x_raw: r.u16("XPOS")?,
-            y_raw: r.u16("YPOS")?,
-            th_raw: r.i16("THPOS")?,
-            left_vel_raw: r.i16("L VEL")?,
-            right_vel_raw: r.i16("R VEL")?,
-            battery_dv: r.u8("BATTERY")?,
-            stall_bumpers: r.u16("STALL_AND_BUMPERS")?,
-            control_raw: r.i16("CONTROL")?,
-            flags: r.u16("FLAGS")?,
-            compass_raw: r.u8("COMPASS")?,
-            ..Sip::default()
+            x_raw: u16_at!(0),
+            y_raw: u16_at!(2),
+            th_raw: u16_at!(4) as i16,
+            left_vel_raw: u16_at!(6) as i16,
+            right_vel_raw: u16_at!(8) as i16,
+            battery_dv: fixed[10],
+            stall_bumpers: u16_at!(11),
+            control_raw: u16_at!(13) as i16,
+            flags: u16_at!(15),
+            compass_raw: fixed[17],
+            sonar: ArrayVec::new(),
+            tail: SipTail::default(),
         };
-        let declared = usize::from(r.u8("SONAR_COUNT")?);
         // Trust the count only as far as the payload goes (a peer may lie, and MobileSim's
         // count can exceed what it packed).
-        let n = declared.min(r.remaining() / 3).min(MAX_SONAR_PER_SIP);
-        for _ in 0..n {
-            let number = r.u8("sonar NUMBER")?;
-            let range_raw = r.u16("sonar RANGE")?;
-            sip.sonar.push(SonarReading { number, range_raw });
+        let (readings, _) = rest.as_chunks::<3>();
+        let n = usize::from(fixed[18]).min(readings.len()).min(MAX_SONAR_PER_SIP);
+        for r in readings.iter().take(n) {
+            // Cannot fail: n is at most the capacity.
+            let _ = sip.sonar.try_push(SonarReading {
+                number: r[0],
+                range_raw: u16::from_le_bytes([r[1], r[2]]),
+            });
         }
+        let mut r = Reader::new(id, NAME, rest.get(n * 3..).unwrap_or_default());
         sip.tail = parse_tail(&mut r);
         Ok(sip)
+    }
+
+    /// The error for a payload shorter than the fixed part, naming the first missing field.
+    fn short_fixed(id: u8, payload: &[u8]) -> ParseError {
+        let mut r = Reader::new(id, NAME, payload);
+        let err = (|| {
+            r.u16("XPOS")?;
+            r.u16("YPOS")?;
+            r.i16("THPOS")?;
+            r.i16("L VEL")?;
+            r.i16("R VEL")?;
+            r.u8("BATTERY")?;
+            r.u16("STALL_AND_BUMPERS")?;
+            r.i16("CONTROL")?;
+            r.u16("FLAGS")?;
+            r.u8("COMPASS")?;
+            r.u8("SONAR_COUNT")
+        })();
+        match err {
+            Err(e) => e,
+            // Unreachable for a payload shorter than FIXED_LEN; kept total anyway.
+            Ok(_) => ParseError::Short {
+                id,
+                packet: NAME,
+                field: "SONAR_COUNT",
+                needed: 1,
+                available: 0,
+            },
+        }
     }
 
     /// Appends the SIP frame to `dst`.
