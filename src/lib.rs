@@ -1,1 +1,8 @@
-//! p3d
+//! p3d: a driver, simulator and control stack for Pioneer P3-DX robots.
+//!
+//! The protocol lives in [`p3d_protocol`], the simulator in [`p3d_sim`]; this crate holds
+//! what runs on the robot's computer: replay of recorded sessions, the robot client, the
+//! behaviour controller, mapping, and the command line.
+
+pub mod cli;
+pub mod replay;

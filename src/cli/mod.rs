@@ -1,0 +1,68 @@
+//! The `p3d` command line: argument types and dispatch. Each subcommand lives in its own
+//! module; `main.rs` only installs logging and turns errors into a message and exit code.
+
+mod replay;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// Errors a command reports to the user: one clear sentence each.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A file is not what the command needs.
+    #[error("{path}: {reason}")]
+    BadFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Writing output failed.
+    #[error("cannot write {what}: {source}")]
+    Write {
+        /// What was being written.
+        what: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Anything else, already phrased for the user.
+    #[error("{0}")]
+    Other(String),
+}
+
+/// p3d: driver, simulator and control stack for Pioneer P3-DX robots.
+#[derive(Debug, Parser)]
+#[command(name = "p3d", version, about, long_about = None)]
+pub struct Cli {
+    /// More log output (-v info, -vv debug, -vvv trace); RUST_LOG overrides.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
+    /// The command.
+    #[command(subcommand)]
+    pub command: Commands,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Commands {
+    /// Decode a recorded session (JSON-lines capture or raw .bin) and summarise it.
+    Replay(replay::ReplayArgs),
+}
+
+impl Cli {
+    /// Runs the chosen command.
+    pub fn run(self) -> Result<(), CliError> {
+        match self.command {
+            Commands::Replay(a) => replay::run(a),
+        }
+    }
+}
