@@ -15,8 +15,16 @@ fn fixture(name: &str) -> String {
 
 #[test]
 fn summary_json_has_the_documented_shape() {
-    let out = p3d(&["replay", &fixture("amrisim_b_driveSonar.jsonl"), "--summary-json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = p3d(&[
+        "replay",
+        &fixture("amrisim_b_driveSonar.jsonl"),
+        "--summary-json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for dir in ["c2s", "s2c"] {
         for k in ["frames", "bad_checksum", "bytes_skipped"] {
@@ -42,7 +50,10 @@ fn human_summary_and_packets_json() {
     let out = p3d(&["replay", &fixture("amrisim_a_simpleConnect.jsonl")]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("robot: AMRISim (class Pioneer, subclass p3dx)"), "{text}");
+    assert!(
+        text.contains("robot: AMRISim (class Pioneer, subclass p3dx)"),
+        "{text}"
+    );
     assert!(text.contains("SIPs: 32"), "{text}");
 
     let out = p3d(&[
@@ -99,7 +110,10 @@ fn unreadable_or_foreign_files_fail_clearly() {
     let out = p3d(&["replay", "/nonexistent/file.jsonl"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.starts_with("p3d: error: cannot read /nonexistent/file.jsonl"), "{err}");
+    assert!(
+        err.starts_with("p3d: error: cannot read /nonexistent/file.jsonl"),
+        "{err}"
+    );
 
     let dir = std::env::temp_dir().join(format!("p3d-replay-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -99,8 +99,8 @@ fn print(a: ReplayArgs) -> Result<(), CliError> {
             writeln!(out, "{line}").map_err(write_err)?;
         }
     } else if a.summary_json {
-        let s = serde_json::to_string(&summarize(&cap))
-            .map_err(|e| CliError::Other(e.to_string()))?;
+        let s =
+            serde_json::to_string(&summarize(&cap)).map_err(|e| CliError::Other(e.to_string()))?;
         writeln!(out, "{s}").map_err(write_err)?;
     } else {
         write!(out, "{}", summarize(&cap)).map_err(write_err)?;

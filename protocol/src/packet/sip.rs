@@ -149,7 +149,9 @@ impl Sip {
         // Trust the count only as far as the payload goes (a peer may lie, and MobileSim's
         // count can exceed what it packed).
         let (readings, _) = rest.as_chunks::<3>();
-        let n = usize::from(fixed[18]).min(readings.len()).min(MAX_SONAR_PER_SIP);
+        let n = usize::from(fixed[18])
+            .min(readings.len())
+            .min(MAX_SONAR_PER_SIP);
         for r in readings.iter().take(n) {
             // Cannot fail: n is at most the capacity.
             let _ = sip.sonar.try_push(SonarReading {
