@@ -1,0 +1,473 @@
+//! One simulated robot: true pose, motion controller, odometry with error, sensors, body
+//! collision with stall and bumper bits, and the SIP it would send.
+//!
+//! The robot knows nothing about sockets or sessions; [`crate::session`] drives it. Every
+//! random draw comes from the robot's own seeded generator, so a run is reproducible from
+//! `--seed`.
+
+use nalgebra::{Isometry2, Point2, Vector2};
+use p3d_protocol::packet::sip::{flag_bits, stall_bits};
+use p3d_protocol::packet::{EncoderPacket, IoPacket, SimStat, Sip, SipTail};
+use p3d_protocol::units::{fix_angle_deg, fix_angle_rad, THPOS_RAD};
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+use crate::compass::Compass;
+use crate::drive::{Drive, Limits};
+use crate::laser::Laser;
+use crate::model::RobotModel;
+use crate::odometry_error::{OdometryError, OdometryErrorMode};
+use crate::sonar::{SonarModel, SonarRing};
+use crate::world::World;
+
+/// How a robot is configured.
+#[derive(Debug, Clone)]
+pub struct RobotConfig {
+    /// Physical model.
+    pub model: RobotModel,
+    /// Sonar model.
+    pub sonar: SonarModel,
+    /// Compass.
+    pub compass: Compass,
+    /// Odometry error.
+    pub odometry_error: OdometryErrorMode,
+    /// Simulate the bump rings (MobileSim does not).
+    pub bumpers: bool,
+    /// Motors enabled at power-on (MobileSim: yes for the first session; firmware: no).
+    pub motors_at_start: bool,
+    /// Battery, decivolts.
+    pub battery_dv: u16,
+    /// Random seed.
+    pub seed: u64,
+}
+
+/// One recorded moment of the true trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TrajectoryPoint {
+    /// Simulated seconds.
+    pub t: f64,
+    /// True x, mm.
+    pub x_mm: f64,
+    /// True y, mm.
+    pub y_mm: f64,
+    /// True heading, rad.
+    pub th_rad: f64,
+    /// Stalled at this moment.
+    pub stalled: bool,
+    /// Any bumper pressed.
+    pub bumped: bool,
+}
+
+/// The odometric pose the firmware integrates: mm, mm, rad.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OdoPose {
+    /// mm
+    pub x: f64,
+    /// mm
+    pub y: f64,
+    /// rad
+    pub th: f64,
+}
+
+/// A simulated robot.
+#[derive(Debug, Clone)]
+pub struct SimRobot {
+    /// Configuration it was built with.
+    pub config: RobotConfig,
+    /// True pose in the world, mm / rad.
+    pub true_pose: Isometry2<f64>,
+    /// Where SIM_RESET puts it.
+    pub home: Isometry2<f64>,
+    /// Odometric pose.
+    pub odo: OdoPose,
+    /// Motion controller.
+    pub drive: Drive,
+    sonar: SonarRing,
+    /// Sonar switched on.
+    pub sonar_on: bool,
+    /// Laser.
+    pub laser: Laser,
+    odom_error: OdometryError,
+    rng: Pcg64,
+    stalled: bool,
+    front_bumps: u8,
+    rear_bumps: u8,
+    /// Battery, decivolts.
+    pub battery_dv: u16,
+    /// Fault flags (bit 1: temperature warning).
+    pub fault_flags: u16,
+    /// Temperature, °C (−127 = none).
+    pub temperature_c: i8,
+    /// Digital outputs.
+    pub dig_out: u8,
+    /// BUMPSTALL setting (stored).
+    pub bump_stall: i16,
+    encoders: (f64, f64),
+    /// Simulated seconds since power-on.
+    pub time: f64,
+    /// Number of times translation was blocked by a collision (rising edges).
+    pub collisions: u64,
+    trajectory: Option<Vec<TrajectoryPoint>>,
+}
+
+impl SimRobot {
+    /// A robot at `pose`.
+    pub fn new(config: RobotConfig, pose: Isometry2<f64>) -> Self {
+        let m = &config.model;
+        let limits = Limits {
+            max_vel: m.default_vel_mm_s,
+            max_rot_vel: m.default_rot_vel_deg_s,
+            accel: m.default_accel_mm_s2,
+            decel: m.default_decel_mm_s2,
+            rot_accel: m.default_rot_accel_deg_s2,
+            rot_decel: m.default_rot_decel_deg_s2,
+        };
+        let hard = Limits {
+            max_vel: m.max_vel_mm_s,
+            max_rot_vel: m.max_rot_vel_deg_s,
+            accel: m.max_accel_mm_s2,
+            decel: m.max_accel_mm_s2,
+            rot_accel: m.max_rot_accel_deg_s2,
+            rot_decel: m.max_rot_accel_deg_s2,
+        };
+        let sonar = SonarRing::new(config.sonar, &m.params.sonar);
+        let laser = Laser::new(m.laser_x_mm);
+        SimRobot {
+            drive: Drive::new(limits, hard, config.motors_at_start),
+            sonar,
+            sonar_on: true,
+            laser,
+            odom_error: OdometryError::new(config.odometry_error),
+            rng: Pcg64::seed_from_u64(config.seed),
+            battery_dv: config.battery_dv,
+            true_pose: pose,
+            home: pose,
+            odo: OdoPose::default(),
+            stalled: false,
+            front_bumps: 0,
+            rear_bumps: 0,
+            fault_flags: 0,
+            temperature_c: -127,
+            dig_out: 0xFF,
+            bump_stall: 0,
+            encoders: (0.0, 0.0),
+            time: 0.0,
+            collisions: 0,
+            trajectory: None,
+            config,
+        }
+    }
+
+    /// Starts keeping the true trajectory (one point per [`SimRobot::record_trajectory`]).
+    pub fn keep_trajectory(&mut self) {
+        self.trajectory.get_or_insert_with(Vec::new);
+    }
+
+    /// Adds the current true pose to the kept trajectory.
+    pub fn record_trajectory(&mut self) {
+        let point = TrajectoryPoint {
+            t: self.time,
+            x_mm: self.true_pose.translation.x,
+            y_mm: self.true_pose.translation.y,
+            th_rad: self.true_pose.rotation.angle(),
+            stalled: self.stalled,
+            bumped: self.front_bumps != 0 || self.rear_bumps != 0,
+        };
+        if let Some(t) = self.trajectory.as_mut() {
+            t.push(point);
+        }
+    }
+
+    /// The kept trajectory.
+    pub fn trajectory(&self) -> &[TrajectoryPoint] {
+        self.trajectory.as_deref().unwrap_or_default()
+    }
+
+    /// The body polygon at a pose, world frame.
+    pub fn body_at(&self, pose: &Isometry2<f64>) -> Vec<Point2<f64>> {
+        self.config.model.body.iter().map(|p| pose * p).collect()
+    }
+
+    /// Whether the robot is stalled now.
+    pub fn stalled(&self) -> bool {
+        self.stalled
+    }
+
+    /// (front, rear) bumper segments pressed now, bit i = segment i.
+    pub fn bumpers(&self) -> (u8, u8) {
+        (self.front_bumps, self.rear_bumps)
+    }
+
+    /// Switches sonar on or off (SONAR command, session start).
+    pub fn set_sonar(&mut self, on: bool) {
+        if on && !self.sonar_on {
+            self.sonar.reset(self.time);
+        }
+        self.sonar_on = on;
+    }
+
+    /// SETO: odometry back to 0,0,0.
+    pub fn reset_odometry(&mut self) {
+        self.odo = OdoPose::default();
+    }
+
+    /// SETO with MobileSim's extension: odometry to this pose (mm, mm, deg).
+    pub fn set_odometry(&mut self, x: f64, y: f64, th_deg: f64) {
+        self.odo = OdoPose {
+            x,
+            y,
+            th: fix_angle_rad(th_deg.to_radians()),
+        };
+    }
+
+    /// SIM_SET_POSE: the true pose only.
+    pub fn teleport(&mut self, pose: Isometry2<f64>) {
+        self.true_pose = pose;
+        self.laser.moved = true;
+    }
+
+    /// SIM_RESET: true pose home, odometry zero.
+    pub fn reset_to_home(&mut self) {
+        self.true_pose = self.home;
+        self.reset_odometry();
+        self.laser.moved = true;
+    }
+
+    /// Advances the robot by `dt` seconds in `world`.
+    pub fn step(&mut self, dt: f64, world: &World) {
+        let out = self.drive.step(dt, self.odo.th.to_degrees());
+        let dth = out.rot_vel.to_radians() * dt;
+        let dist = out.vel * dt;
+        let candidate = advance(&self.true_pose, dist, dth);
+        let body_next = self.body_at(&candidate);
+        let (applied_dist, applied_dth) = if world.intersects_polygon(&body_next) {
+            self.collide(world, &candidate, dist, dth)
+        } else {
+            self.stalled = false;
+            self.front_bumps = 0;
+            self.rear_bumps = 0;
+            self.true_pose = candidate;
+            (dist, dth)
+        };
+        self.drive.settle_heading(self.odo.th.to_degrees());
+        self.integrate_odometry(applied_dist, applied_dth, dt, out.rot_vel);
+        self.time += dt;
+        if self.sonar_on {
+            let pose = self.true_pose;
+            self.sonar.step(self.time, &pose, world, &mut self.rng);
+        }
+    }
+
+    /// Handles a step whose end pose would overlap the world. Translation is blocked (stall,
+    /// as MobileSim); rotation goes ahead only if it does not push the body into a wall. A
+    /// robot already overlapping a wall (teleported there) may make any move that does not
+    /// deepen the overlap, so it can back out.
+    fn collide(
+        &mut self,
+        world: &World,
+        candidate: &Isometry2<f64>,
+        dist: f64,
+        dth: f64,
+    ) -> (f64, f64) {
+        let current_overlap = overlap(world, &self.body_at(&self.true_pose));
+        let bumps = self.bump_bits(world, candidate);
+        if current_overlap > 0.0 {
+            if overlap(world, &self.body_at(candidate)) <= current_overlap {
+                self.true_pose = *candidate;
+                return (dist, dth);
+            }
+        } else {
+            let turned = advance(&self.true_pose, 0.0, dth);
+            if dth != 0.0 && !world.intersects_polygon(&self.body_at(&turned)) {
+                self.true_pose = turned;
+                self.mark_stall(dist, bumps);
+                return (0.0, dth);
+            }
+        }
+        self.mark_stall(dist, bumps);
+        (0.0, 0.0)
+    }
+
+    fn mark_stall(&mut self, dist: f64, bumps: (u8, u8)) {
+        if dist != 0.0 {
+            if !self.stalled {
+                self.collisions += 1;
+            }
+            self.stalled = true;
+            self.drive.blocked();
+        }
+        if self.config.bumpers {
+            (self.front_bumps, self.rear_bumps) = bumps;
+        }
+    }
+
+    /// Bumper segments touched by the body at `pose`: each contact's bearing from the robot
+    /// centre picks a segment of the front ring (bearing within ±90°) or the rear ring,
+    /// 5 segments of 27° each, numbered as ARIA's `ArBumpers` places them (front segment 0
+    /// at +54°, rear segment 0 at −126°).
+    fn bump_bits(&self, world: &World, pose: &Isometry2<f64>) -> (u8, u8) {
+        let mut front = 0u8;
+        let mut rear = 0u8;
+        for c in world.contacts(&self.body_at(pose)) {
+            let local = pose.inverse_transform_point(&c.point);
+            let bearing = local.y.atan2(local.x).to_degrees();
+            let seg = |b: f64| ((67.5 - b) / 27.0).floor().clamp(0.0, 4.0) as u8;
+            if local.x >= 0.0 {
+                front |= 1 << seg(bearing);
+            } else {
+                rear |= 1 << seg(fix_angle_deg(bearing - 180.0));
+            }
+        }
+        (front, rear)
+    }
+
+    fn integrate_odometry(&mut self, dist: f64, dth: f64, dt: f64, rot_vel_deg: f64) {
+        let e = self.odom_error.next(&mut self.rng);
+        let dth_o = dth * (1.0 + e.th);
+        let mid = self.odo.th + dth_o / 2.0;
+        self.odo.x += dist * (1.0 + e.x) * mid.cos();
+        self.odo.y += dist * (1.0 + e.y) * mid.sin();
+        self.odo.th = fix_angle_rad(self.odo.th + dth_o);
+        // Wheel travel from the odometric motion, for ENCODER packets.
+        let tpm = self.config.model.ticks_per_mm;
+        let half_track = self.config.model.track_mm / 2.0;
+        let _ = (dt, rot_vel_deg);
+        self.encoders.0 += (dist - dth_o * half_track) * tpm;
+        self.encoders.1 += (dist + dth_o * half_track) * tpm;
+    }
+
+    /// The SIP for this moment (protocol.md §4.5, MobileSim's layout and tail).
+    pub fn sip(&mut self, world: &World) -> Sip {
+        let conv = self.config.model.conversions();
+        let (vel, rot_vel) = self.drive.velocities();
+        let wheel = (rot_vel / conv.diff_conv).to_radians();
+        let i16r = |v: f64| v.round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16;
+        let mut stall = 0u16;
+        if self.stalled {
+            stall |= stall_bits::LEFT_STALL | stall_bits::RIGHT_STALL;
+        }
+        for i in 0..5u8 {
+            if self.front_bumps & (1 << i) != 0 {
+                stall |= stall_bits::front_segment(i);
+            }
+            if self.rear_bumps & (1 << i) != 0 {
+                stall |= stall_bits::rear_segment(i);
+            }
+        }
+        let mut flags = 0u16;
+        if self.drive.motors_enabled() {
+            flags |= flag_bits::MOTORS;
+        }
+        if self.sonar_on {
+            flags |= flag_bits::SONAR_ALL;
+        }
+        let sonar = if self.sonar_on {
+            let pose = self.true_pose;
+            self.sonar.take_for_sip(&pose, world, &mut self.rng)
+        } else {
+            Vec::new()
+        };
+        let th_units = (self.odo.th / THPOS_RAD).round() as i64;
+        let compass = self.config.compass;
+        let compass_raw = compass.reading(self.true_pose.rotation.angle(), &mut self.rng);
+        let battery = self.battery_dv.min(255) as u8;
+        let mut tail = SipTail::mobilesim(battery, self.dig_out, i16r(rot_vel * 10.0));
+        tail.battery_x10 = Some(self.battery_dv);
+        tail.fault_flags = Some(self.fault_flags);
+        tail.temperature_c = Some(self.temperature_c);
+        Sip {
+            moving: false,
+            x_raw: conv.mm_to_pos_units(self.odo.x),
+            y_raw: conv.mm_to_pos_units(self.odo.y),
+            th_raw: th_units as i16,
+            left_vel_raw: i16r(vel - wheel),
+            right_vel_raw: i16r(vel + wheel),
+            battery_dv: battery,
+            stall_bumpers: stall,
+            control_raw: 0,
+            flags,
+            compass_raw,
+            sonar: sonar.into_iter().take(p3d_protocol::packet::sip::MAX_SONAR_PER_SIP).collect(),
+            tail,
+        }
+    }
+
+    /// SIMSTAT (protocol.md §4.8) with this robot's true pose.
+    pub fn simstat(&self, step_ms: u16, real_ms: u16, last_ms: u16) -> SimStat {
+        let p = &self.true_pose;
+        let e = self.odom_error.last;
+        let e7 = |v: f64| (v * 1e7).round() as i32;
+        SimStat {
+            flags: SimStat::FLAG_ODOM_ERROR,
+            sim_interval_ms: step_ms,
+            real_interval_ms: real_ms,
+            last_interval_ms: last_ms,
+            true_x_mm: p.translation.x.round() as i32,
+            true_y_mm: p.translation.y.round() as i32,
+            true_z_mm: 0,
+            true_th_deg: fix_angle_deg(p.rotation.angle().to_degrees()).round() as i32,
+            gps_quality: -1,
+            odom_err_x_e7: e7(e.x),
+            odom_err_y_e7: e7(e.y),
+            odom_err_th_e7: e7(e.th),
+            ..SimStat::default()
+        }
+    }
+
+    /// ENCODERpac.
+    pub fn encoder_packet(&self) -> EncoderPacket {
+        let t = |v: f64| v.round().clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32;
+        EncoderPacket {
+            left_ticks: t(self.encoders.0),
+            right_ticks: t(self.encoders.1),
+        }
+    }
+
+    /// IOpac: one digital input byte (all high), the digital outputs, and one analog channel
+    /// carrying the battery voltage divided down to the 0–5 V input (×0.2).
+    pub fn io_packet(&self) -> IoPacket {
+        let analog = (f64::from(self.battery_dv) / 10.0 * 0.2 / 0.004_882_8).round() as u16;
+        IoPacket {
+            digital_in: vec![0xFF],
+            digital_out: vec![self.dig_out],
+            analog_raw: vec![analog.min(0x0FFF)],
+        }
+    }
+
+    /// One laser scan's packets.
+    pub fn laser_packets(&mut self, world: &World) -> Vec<p3d_protocol::ServerPacket> {
+        let odo = (self.odo.x, self.odo.y, self.odo.th.to_degrees());
+        let pose = self.true_pose;
+        self.laser.scan_packets(&pose, odo, world, &mut self.rng)
+    }
+}
+
+/// The pose after moving `dist` along the heading while turning `dth` (exact arc).
+fn advance(pose: &Isometry2<f64>, dist: f64, dth: f64) -> Isometry2<f64> {
+    let th = pose.rotation.angle();
+    let (dx, dy) = if dth.abs() < 1e-9 {
+        (dist * th.cos(), dist * th.sin())
+    } else {
+        let r = dist / dth;
+        (
+            r * ((th + dth).sin() - th.sin()),
+            -r * ((th + dth).cos() - th.cos()),
+        )
+    };
+    Isometry2::new(
+        pose.translation.vector + Vector2::new(dx, dy),
+        fix_angle_rad(th + dth),
+    )
+}
+
+/// How much wall lies inside a body polygon (total length of overlapping segment parts).
+fn overlap(world: &World, body: &[Point2<f64>]) -> f64 {
+    world
+        .contacts(body)
+        .iter()
+        .map(|c| (c.exit - c.entry).norm())
+        .sum()
+}
+
+#[cfg(test)]
+mod tests;

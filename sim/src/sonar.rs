@@ -1,0 +1,374 @@
+//! Simulated sonar, two models (`--sonar`).
+//!
+//! * [`SonarModel::MobileSim`]: parity with MobileSim 0.9.8 (protocol.md §7.4): one ray on
+//!   each transducer's axis, all 16 readings in every SIP, uniform ±0.25 mm noise, exactly
+//!   5000 mm when nothing is hit, readings below 100 mm clamped up to 100 mm.
+//! * [`SonarModel::Realistic`] (default): what a P3-DX's sonar actually does, with the
+//!   parameters of [`RealisticSonar`]:
+//!   - firing timing: two banks (front 0–7, rear 8–15) fire one transducer each every
+//!     `fire_period` (40 ms), in order, so each SIP carries only the readings taken since the
+//!     previous SIP (about five), each taken at its own instant and robot pose;
+//!   - a beam of `half_beam` (15°) whose echo is the nearest surface anywhere in the cone;
+//!   - specular reflection: a smooth surface seen more than `specular_limit` (27°) off its
+//!     normal reflects the pulse away and there is no echo (the reading is max range);
+//!   - range noise growing with range: Gaussian with σ = `noise_base` + `noise_per_mm` × r;
+//!   - a minimum range (`min_range`, 100 mm): closer surfaces read as the minimum (the
+//!     transducer is still ringing).
+
+use nalgebra::{Isometry2, Point2, UnitComplex};
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::world::{Beam, Surface, World};
+use p3d_protocol::packet::SonarReading;
+use p3d_protocol::params::SonarUnit;
+
+/// Parameters of the realistic model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RealisticSonar {
+    /// Half the beam width, rad.
+    pub half_beam: f64,
+    /// Maximum range, mm; also the value of a reading with no echo.
+    pub max_range: f64,
+    /// Minimum range, mm.
+    pub min_range: f64,
+    /// Incidence beyond which a smooth surface gives no echo, rad.
+    pub specular_limit: f64,
+    /// Noise σ at zero range, mm.
+    pub noise_base: f64,
+    /// Additional noise σ per mm of range.
+    pub noise_per_mm: f64,
+    /// Time between two firings of one bank, s.
+    pub fire_period: f64,
+}
+
+impl Default for RealisticSonar {
+    fn default() -> Self {
+        Self {
+            half_beam: 15f64.to_radians(),
+            max_range: 5000.0,
+            min_range: 100.0,
+            specular_limit: 27f64.to_radians(),
+            noise_base: 2.0,
+            noise_per_mm: 0.005,
+            fire_period: 0.040,
+        }
+    }
+}
+
+/// The sonar model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SonarModel {
+    /// MobileSim parity.
+    MobileSim,
+    /// The realistic model.
+    Realistic(RealisticSonar),
+}
+
+/// MobileSim's sonar range limits and noise.
+const MS_MAX: f64 = 5000.0;
+const MS_MIN: f64 = 100.0;
+const MS_NOISE: f64 = 0.5;
+
+/// One transducer, with its mounting precomputed.
+#[derive(Debug, Clone, Copy)]
+struct Transducer {
+    number: u8,
+    offset: Point2<f64>,
+    axis: UnitComplex<f64>,
+}
+
+/// The sonar ring of one robot.
+#[derive(Debug, Clone)]
+pub struct SonarRing {
+    model: SonarModel,
+    units: Vec<Transducer>,
+    banks: [Vec<usize>; 2],
+    next_in_bank: [usize; 2],
+    next_fire: f64,
+    pending: Vec<SonarReading>,
+    beam: Beam,
+}
+
+impl SonarRing {
+    /// A ring with the given transducers (numbers < 8 form the front bank, the rest the
+    /// rear bank).
+    pub fn new(model: SonarModel, units: &[SonarUnit]) -> Self {
+        let units: Vec<Transducer> = units
+            .iter()
+            .map(|u| Transducer {
+                number: u.number,
+                offset: Point2::new(u.x_mm, u.y_mm),
+                axis: UnitComplex::new(u.heading_deg.to_radians()),
+            })
+            .collect();
+        let mut banks = [Vec::new(), Vec::new()];
+        for (i, u) in units.iter().enumerate() {
+            banks[usize::from(u.number >= 8)].push(i);
+        }
+        let beam = match model {
+            SonarModel::MobileSim => Beam::new(0.0, MS_MAX),
+            SonarModel::Realistic(p) => Beam::new(p.half_beam, p.max_range),
+        };
+        Self {
+            model,
+            units,
+            banks,
+            next_in_bank: [0, 0],
+            next_fire: 0.0,
+            pending: Vec::new(),
+            beam,
+        }
+    }
+
+    /// The model.
+    pub fn model(&self) -> SonarModel {
+        self.model
+    }
+
+    /// Starts firing again from the first transducer of each bank at time `t`, dropping
+    /// readings not yet sent (sonar switched on, session start).
+    pub fn reset(&mut self, t: f64) {
+        self.next_in_bank = [0, 0];
+        self.next_fire = t;
+        self.pending.clear();
+    }
+
+    /// Fires the transducers due in `(t0, t1]` from the robot's true pose at `t1` (the step
+    /// is short against the firing period). Only the realistic model fires between SIPs.
+    pub fn step<R: Rng>(&mut self, t1: f64, pose: &Isometry2<f64>, world: &World, rng: &mut R) {
+        let SonarModel::Realistic(p) = self.model else {
+            return;
+        };
+        while self.next_fire <= t1 + 1e-9 {
+            for bank in 0..2 {
+                let Some(list) = self.banks.get(bank) else { continue };
+                if list.is_empty() {
+                    continue;
+                }
+                let k = self.next_in_bank[bank] % list.len();
+                self.next_in_bank[bank] = (k + 1) % list.len();
+                if let Some(u) = list.get(k).and_then(|&i| self.units.get(i)).copied() {
+                    let range = self.realistic_reading(&p, &u, pose, world, rng);
+                    self.pending.push(SonarReading {
+                        number: u.number,
+                        range_raw: range,
+                    });
+                }
+            }
+            self.next_fire += p.fire_period;
+        }
+    }
+
+    fn realistic_reading<R: Rng>(
+        &self,
+        p: &RealisticSonar,
+        u: &Transducer,
+        pose: &Isometry2<f64>,
+        world: &World,
+        rng: &mut R,
+    ) -> u16 {
+        let origin = pose * u.offset;
+        let heading = pose.rotation * u.axis;
+        let Some(hit) = world.beam_cast(origin, heading, &self.beam) else {
+            return to_raw(p.max_range);
+        };
+        let smooth = world
+            .segments()
+            .get(hit.segment_index)
+            .is_some_and(|s| s.surface == Surface::Smooth);
+        if smooth && hit.incidence_angle > p.specular_limit {
+            return to_raw(p.max_range);
+        }
+        let sigma = p.noise_base + p.noise_per_mm * hit.distance;
+        let noise = Normal::new(0.0, sigma).map(|n| n.sample(rng)).unwrap_or(0.0);
+        let r = (hit.distance + noise).clamp(p.min_range, p.max_range);
+        to_raw(r)
+    }
+
+    /// The readings for the SIP about to be sent. MobileSim's model computes all transducers
+    /// now, from `pose`; the realistic model hands over what fired since the last SIP.
+    pub fn take_for_sip<R: Rng>(
+        &mut self,
+        pose: &Isometry2<f64>,
+        world: &World,
+        rng: &mut R,
+    ) -> Vec<SonarReading> {
+        match self.model {
+            SonarModel::Realistic(_) => std::mem::take(&mut self.pending),
+            SonarModel::MobileSim => self
+                .units
+                .iter()
+                .map(|u| {
+                    let origin = pose * u.offset;
+                    let heading = pose.rotation * u.axis;
+                    let range = match world.ray_cast_heading(origin, heading, MS_MAX) {
+                        Some(h) => {
+                            let noise = rng.random_range(-0.5..=0.5) * MS_NOISE;
+                            (h.distance + noise).clamp(MS_MIN, MS_MAX)
+                        }
+                        None => MS_MAX,
+                    };
+                    SonarReading {
+                        number: u.number,
+                        range_raw: to_raw(range),
+                    }
+                })
+                .collect(),
+        }
+    }
+}
+
+fn to_raw(mm: f64) -> u16 {
+    mm.round().clamp(0.0, f64::from(u16::MAX)) as u16
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::Segment;
+    use nalgebra::{Isometry2, Vector2};
+    use p3d_protocol::params::RobotParams;
+    use rand::SeedableRng;
+
+    fn wall_world(x: f64, surface: Surface) -> World {
+        // A long wall across the x axis at distance `x`.
+        World::from_segments(
+            vec![Segment {
+                a: Point2::new(x, -5000.0),
+                b: Point2::new(x, 5000.0),
+                surface,
+            }],
+            Isometry2::identity(),
+        )
+    }
+
+    fn rng() -> rand_pcg::Pcg64 {
+        rand_pcg::Pcg64::seed_from_u64(7)
+    }
+
+    fn one_unit(heading_deg: f64) -> Vec<SonarUnit> {
+        vec![SonarUnit {
+            number: 3,
+            x_mm: 0.0,
+            y_mm: 0.0,
+            heading_deg,
+        }]
+    }
+
+    #[test]
+    fn mobilesim_model_sends_every_transducer_every_sip() {
+        let params = RobotParams::p3dx();
+        let mut ring = SonarRing::new(SonarModel::MobileSim, &params.sonar);
+        let w = wall_world(2000.0, Surface::Smooth);
+        let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut rng());
+        assert_eq!(r.len(), 16);
+        // Sonar 3 at x = 166 pointing 10° left: 1834 / cos(10°).
+        let s3 = r.iter().find(|s| s.number == 3).unwrap();
+        let expected = (2000.0 - 166.0) / 10f64.to_radians().cos();
+        assert!((f64::from(s3.range_raw) - expected).abs() <= 1.0, "{s3:?}");
+        // Rear sonar see nothing: exactly max range.
+        assert!(r.iter().filter(|s| s.number >= 8).all(|s| s.range_raw == 5000));
+    }
+
+    #[test]
+    fn cone_sees_the_nearest_surface_off_axis() {
+        // A wall 1000 mm away whose nearest point is 12° off the axis: a ray on the axis
+        // misses it, the cone does not.
+        let w = World::from_segments(
+            vec![Segment {
+                a: Point2::new(1000.0, 150.0),
+                b: Point2::new(1000.0, 400.0),
+                surface: Surface::Rough,
+            }],
+            Isometry2::identity(),
+        );
+        let p = RealisticSonar {
+            noise_base: 0.0,
+            noise_per_mm: 0.0,
+            ..RealisticSonar::default()
+        };
+        let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
+        ring.step(0.0, &Isometry2::identity(), &w, &mut rng());
+        let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut rng());
+        assert_eq!(r.len(), 1);
+        let expected = (1000.0f64.powi(2) + 150.0f64.powi(2)).sqrt();
+        assert!((f64::from(r[0].range_raw) - expected).abs() <= 1.0, "{r:?}");
+        let mut ms = SonarRing::new(SonarModel::MobileSim, &one_unit(0.0));
+        let r = ms.take_for_sip(&Isometry2::identity(), &w, &mut rng());
+        assert_eq!(r[0].range_raw, 5000);
+    }
+
+    #[test]
+    fn specular_dropout_on_smooth_walls_only() {
+        let p = RealisticSonar {
+            noise_base: 0.0,
+            noise_per_mm: 0.0,
+            ..RealisticSonar::default()
+        };
+        for (heading, smooth_echo) in [(0.0, true), (20.0, true), (35.0, false), (60.0, false)] {
+            for surface in [Surface::Smooth, Surface::Rough] {
+                let w = wall_world(1500.0, surface);
+                let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(heading));
+                ring.step(0.0, &Isometry2::identity(), &w, &mut rng());
+                let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw;
+                let echo = r < 5000;
+                let want = smooth_echo || surface == Surface::Rough;
+                assert_eq!(echo, want, "heading {heading} {surface:?}: {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn firing_order_and_timing() {
+        let params = RobotParams::p3dx();
+        let mut ring = SonarRing::new(SonarModel::Realistic(RealisticSonar::default()), &params.sonar);
+        let w = World::empty();
+        let mut g = rng();
+        ring.reset(0.0);
+        let mut per_sip = Vec::new();
+        let mut order = Vec::new();
+        let mut t = 0.0;
+        for sip in 1..=32 {
+            while t < sip as f64 * 0.1 - 1e-9 {
+                t += 0.01;
+                ring.step(t, &Isometry2::identity(), &w, &mut g);
+            }
+            let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut g);
+            per_sip.push(r.len());
+            order.extend(r.iter().map(|s| s.number));
+        }
+        // Two transducers every 40 ms: 5 per 100 ms on average.
+        let total: usize = per_sip.iter().sum();
+        assert_eq!(total, 2 * (3200 / 40 + 1));
+        assert!(per_sip.iter().all(|n| (4..=6).contains(n)), "{per_sip:?}");
+        // Banks fire in step: 0 and 8, then 1 and 9, …
+        assert_eq!(&order[..6], &[0, 8, 1, 9, 2, 10]);
+        assert_eq!(order[16], 0);
+    }
+
+    #[test]
+    fn noise_grows_with_range_and_min_range_clamps() {
+        let p = RealisticSonar::default();
+        let spread = |x: f64| {
+            let w = wall_world(x, Surface::Rough);
+            let mut g = rng();
+            let vals: Vec<f64> = (0..400)
+                .map(|_| {
+                    let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
+                    ring.step(0.0, &Isometry2::identity(), &w, &mut g);
+                    f64::from(ring.take_for_sip(&Isometry2::identity(), &w, &mut g)[0].range_raw)
+                })
+                .collect();
+            let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+            (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / vals.len() as f64).sqrt()
+        };
+        let near = spread(500.0);
+        let far = spread(4000.0);
+        assert!(far > 3.0 * near, "near {near} far {far}");
+        let w = wall_world(40.0, Surface::Rough);
+        let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
+        ring.step(0.0, &Isometry2::new(Vector2::zeros(), 0.0), &w, &mut rng());
+        assert_eq!(ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw, 100);
+    }
+}
