@@ -3,13 +3,15 @@
 //! in a generated 10 201-segment maze.
 //!
 //! Run: `cargo bench -p p3d-sim --bench raycast`. Throughput is per query (elements/s) or per step.
+//! `cone_cast` takes angles (two `sin_cos` per call); `beam_cast` takes a rotation and a prepared
+//! [`Beam`], which is how the simulator should cast its fixed sonar ring (the robot step does so).
 
 use std::f64::consts::PI;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use nalgebra::{Isometry2, Point2, Vector2};
-use p3d_sim::world::{bundled, bundled_names, generate, MapFile, World};
+use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
+use p3d_sim::world::{bundled, bundled_names, generate, Beam, MapFile, World};
 use rand::{Rng, SeedableRng};
 
 /// P3-DX sonar ring (protocol.md 5.2): x mm, y mm, heading deg.
@@ -70,7 +72,11 @@ fn poses(world: &World, n: usize) -> Vec<Isometry2<f64>> {
             rng.random_range(b.min.x..b.max.x),
             rng.random_range(b.min.y..b.max.y),
         );
-        let inside = (0..4).all(|k| world.ray_cast(p, f64::from(k) * PI / 2.0, f64::INFINITY).is_some());
+        let inside = (0..4).all(|k| {
+            world
+                .ray_cast(p, f64::from(k) * PI / 2.0, f64::INFINITY)
+                .is_some()
+        });
         if inside && world.nearest_surface(p, 350.0).is_none() {
             out.push(Isometry2::new(p.coords, rng.random_range(-PI..PI)));
         }
@@ -95,7 +101,20 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 for p in &poses {
                     let o: Point2<f64> = p.translation.vector.into();
-                    black_box(world.cone_cast(o, p.rotation.angle(), SONAR_HALF_WIDTH, SONAR_RANGE));
+                    black_box(world.cone_cast(
+                        o,
+                        p.rotation.angle(),
+                        SONAR_HALF_WIDTH,
+                        SONAR_RANGE,
+                    ));
+                }
+            });
+        });
+        let beam = Beam::new(SONAR_HALF_WIDTH, SONAR_RANGE);
+        group.bench_function("beam_cast_30deg_5m", |b| {
+            b.iter(|| {
+                for p in &poses {
+                    black_box(world.beam_cast(p.translation.vector.into(), p.rotation, &beam));
                 }
             });
         });
@@ -103,49 +122,77 @@ fn bench(c: &mut Criterion) {
 
         let mut group = c.benchmark_group(format!("robot_step/{name}"));
         group.throughput(Throughput::Elements(1));
+        let rig = Rig::p3dx();
         let mut k = 0usize;
         group.bench_function("16_cones_181_rays_1_collision", |b| {
             b.iter(|| {
                 k = (k + 1) % poses.len();
                 let pose = poses.get(k).copied().unwrap_or_else(Isometry2::identity);
-                black_box(robot_step(&world, &pose))
+                black_box(robot_step(&world, &rig, &pose))
             });
         });
         group.bench_function("16_cones", |b| {
             b.iter(|| {
                 k = (k + 1) % poses.len();
                 let pose = poses.get(k).copied().unwrap_or_else(Isometry2::identity);
-                black_box(sonar_ring(&world, &pose))
+                black_box(sonar_ring(&world, &rig, &pose))
             });
         });
         group.finish();
     }
 }
 
-fn sonar_ring(world: &World, pose: &Isometry2<f64>) -> f64 {
-    let th = pose.rotation.angle();
-    SONARS
+/// Sensor geometry in the robot frame, with the trigonometry done once as a simulator would.
+struct Rig {
+    beam: Beam,
+    sonars: Vec<Isometry2<f64>>,
+    laser: Vec<UnitComplex<f64>>,
+}
+
+impl Rig {
+    fn p3dx() -> Rig {
+        Rig {
+            beam: Beam::new(SONAR_HALF_WIDTH, SONAR_RANGE),
+            sonars: SONARS
+                .iter()
+                .map(|&(x, y, h)| Isometry2::new(Vector2::new(x, y), h.to_radians()))
+                .collect(),
+            laser: (0..181)
+                .map(|k| UnitComplex::new((f64::from(k) - 90.0).to_radians()))
+                .collect(),
+        }
+    }
+}
+
+fn sonar_ring(world: &World, rig: &Rig, pose: &Isometry2<f64>) -> f64 {
+    rig.sonars
         .iter()
-        .map(|&(x, y, h)| {
-            let o = pose.transform_point(&Point2::new(x, y));
+        .map(|s| {
+            let at = pose * s;
             world
-                .cone_cast(o, th + h.to_radians(), SONAR_HALF_WIDTH, SONAR_RANGE)
+                .beam_cast(at.translation.vector.into(), at.rotation, &rig.beam)
                 .map_or(SONAR_RANGE, |hit| hit.distance)
         })
         .sum()
 }
 
-fn robot_step(world: &World, pose: &Isometry2<f64>) -> (f64, f64, bool) {
-    let sonar = sonar_ring(world, pose);
+fn robot_step(world: &World, rig: &Rig, pose: &Isometry2<f64>) -> (f64, f64, bool) {
+    let sonar = sonar_ring(world, rig, pose);
     let o: Point2<f64> = pose.translation.vector.into();
-    let th = pose.rotation.angle();
-    let laser: f64 = (0..181)
-        .map(|k| {
-            let a = th + (f64::from(k) - 90.0).to_radians();
-            world.ray_cast(o, a, LASER_RANGE).map_or(LASER_RANGE, |h| h.distance)
+    let laser: f64 = rig
+        .laser
+        .iter()
+        .map(|d| {
+            world
+                .ray_cast_heading(o, pose.rotation * d, LASER_RANGE)
+                .map_or(LASER_RANGE, |h| h.distance)
         })
         .sum();
-    let ahead = Isometry2::new(pose.translation.vector + Vector2::new(th.cos(), th.sin()) * 5.0, th);
+    let th = pose.rotation.angle();
+    let ahead = Isometry2::new(
+        pose.translation.vector + Vector2::new(th.cos(), th.sin()) * 5.0,
+        th,
+    );
     let body: Vec<Point2<f64>> = BODY
         .iter()
         .map(|&(x, y)| ahead.transform_point(&Point2::new(x, y)))

@@ -16,7 +16,10 @@ const WORLDS: [(&str, &str); 5] = [
     ("world1", include_str!("../../worlds/world1.map")),
     ("world2", include_str!("../../worlds/world2.map")),
     ("world3", include_str!("../../worlds/world3.map")),
-    ("mapping-room", include_str!("../../worlds/mapping-room.map")),
+    (
+        "mapping-room",
+        include_str!("../../worlds/mapping-room.map"),
+    ),
     ("box10m", include_str!("../../worlds/box10m.map")),
 ];
 

@@ -53,7 +53,10 @@ fn start(w: &World) -> Point2<f64> {
 #[test]
 fn bundled_lookup() {
     let names: Vec<_> = bundled_names().collect();
-    assert_eq!(names, ["world1", "world2", "world3", "mapping-room", "box10m"]);
+    assert_eq!(
+        names,
+        ["world1", "world2", "world3", "mapping-room", "box10m"]
+    );
     assert_eq!(bundled("world1.map"), bundled("world1"));
     assert_eq!(bundled("nope"), None);
 }
@@ -71,8 +74,15 @@ fn every_world_starts_enclosed_clear_and_collision_free() {
             );
         }
         let nearest = w.nearest_surface(p, f64::INFINITY).unwrap();
-        assert!(nearest.distance >= 300.0, "{name}: wall {} mm from start", nearest.distance);
-        assert!(!w.intersects_polygon(&body_at(&w.start_pose())), "{name}: body overlaps a wall");
+        assert!(
+            nearest.distance >= 300.0,
+            "{name}: wall {} mm from start",
+            nearest.distance
+        );
+        assert!(
+            !w.intersects_polygon(&body_at(&w.start_pose())),
+            "{name}: body overlaps a wall"
+        );
         assert!(w.bounds().contains(p));
     }
 }
@@ -84,7 +94,10 @@ fn world1_wall_is_on_the_right() {
     let nearest = w.nearest_surface(p, f64::INFINITY).unwrap();
     let v = nearest.point - p;
     let relative = wrap(v.y.atan2(v.x) - heading(&w));
-    assert!((relative + FRAC_PI_2).abs() < 1e-9, "nearest wall at {relative} rad");
+    assert!(
+        (relative + FRAC_PI_2).abs() < 1e-9,
+        "nearest wall at {relative} rad"
+    );
     assert!((300.0..=500.0).contains(&nearest.distance));
     let right = w.ray_cast(p, heading(&w) - FRAC_PI_2, 5000.0).unwrap();
     assert!((right.distance - nearest.distance).abs() < 1e-9);
@@ -98,7 +111,12 @@ fn world2_starts_away_from_walls() {
     let p = start(&w);
     assert!(w.nearest_surface(p, f64::INFINITY).unwrap().distance > 1000.0);
     // No wall within the find-wall threshold on the right.
-    assert!(w.ray_cast(p, heading(&w) - FRAC_PI_2, 5000.0).unwrap().distance > 1000.0);
+    assert!(
+        w.ray_cast(p, heading(&w) - FRAC_PI_2, 5000.0)
+            .unwrap()
+            .distance
+            > 1000.0
+    );
 }
 
 fn cross(o: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -> f64 {
@@ -125,7 +143,13 @@ fn closest_pair(s: &Segment, t: &Segment) -> (f64, Point2<f64>, Point2<f64>) {
     ]
     .into_iter()
     .map(|(p, q)| ((p - q).norm(), p, q))
-    .fold((f64::INFINITY, s.a, s.a), |best, c| if c.0 < best.0 { c } else { best })
+    .fold((f64::INFINITY, s.a, s.a), |best, c| {
+        if c.0 < best.0 {
+            c
+        } else {
+            best
+        }
+    })
 }
 
 fn segment_distance(s: &Segment, t: &Segment) -> f64 {
@@ -184,8 +208,12 @@ fn world3_has_both_convex_corner_kinds_on_the_wall() {
     let w = load("world3");
     let segs = w.segments();
     let (partition, block) = (&segs[1..4], &segs[6..9]);
-    let touches = |group: &[Segment], wall: &Segment| group.iter().any(|s| segment_distance(s, wall) == 0.0);
-    assert!(touches(partition, &segs[0]), "partition stands on the south wall");
+    let touches =
+        |group: &[Segment], wall: &Segment| group.iter().any(|s| segment_distance(s, wall) == 0.0);
+    assert!(
+        touches(partition, &segs[0]),
+        "partition stands on the south wall"
+    );
     assert!(touches(block, &segs[5]), "block stands on the east wall");
     let thickness = segment_distance(&partition[0], &partition[2]);
     assert!(thickness <= 150.0 && thickness > 0.0);

@@ -71,18 +71,30 @@ pub fn maze(seed: u64, cols: usize, rows: usize, cell_mm: f64) -> MapFile {
     let p = |c: usize, r: usize| Point2::new(c as f64 * cell, r as f64 * cell);
     let mut lines = Vec::new();
     for c in 0..cols {
-        lines.push(MapLine { a: p(c, 0), b: p(c + 1, 0) });
+        lines.push(MapLine {
+            a: p(c, 0),
+            b: p(c + 1, 0),
+        });
     }
     for r in 0..rows {
-        lines.push(MapLine { a: p(0, r), b: p(0, r + 1) });
+        lines.push(MapLine {
+            a: p(0, r),
+            b: p(0, r + 1),
+        });
     }
     for r in 0..rows {
         for c in 0..cols {
             if east.get(c + r * cols).copied().unwrap_or(false) {
-                lines.push(MapLine { a: p(c + 1, r), b: p(c + 1, r + 1) });
+                lines.push(MapLine {
+                    a: p(c + 1, r),
+                    b: p(c + 1, r + 1),
+                });
             }
             if north.get(c + r * cols).copied().unwrap_or(false) {
-                lines.push(MapLine { a: p(c, r + 1), b: p(c + 1, r + 1) });
+                lines.push(MapLine {
+                    a: p(c, r + 1),
+                    b: p(c + 1, r + 1),
+                });
             }
         }
     }

@@ -43,7 +43,12 @@ fn cross(u: Vector2<f64>, v: Vector2<f64>) -> f64 {
 /// Distance along the unit ray `o + s u` to the segment, if `0 <= s <= max`. A ray exactly parallel
 /// to the segment (including running along it) does not hit: it grazes a surface of zero width.
 #[inline]
-pub(crate) fn ray_segment(o: Point2<f64>, u: Vector2<f64>, seg: &Prepared, max: f64) -> Option<f64> {
+pub(crate) fn ray_segment(
+    o: Point2<f64>,
+    u: Vector2<f64>,
+    seg: &Prepared,
+    max: f64,
+) -> Option<f64> {
     let w = seg.a - o;
     let denom = cross(u, seg.d);
     if denom == 0.0 {
@@ -99,7 +104,8 @@ impl Wedge {
         (sh, ch): (f64, f64),
         (sw, cw): (f64, f64),
         max: f64,
-    ) -> Wedge {        let right = Vector2::new(ch * cw + sh * sw, sh * cw - ch * sw);
+    ) -> Wedge {
+        let right = Vector2::new(ch * cw + sh * sw, sh * cw - ch * sw);
         let left = Vector2::new(ch * cw - sh * sw, sh * cw + ch * sw);
         Wedge {
             o,
@@ -185,7 +191,11 @@ pub(crate) struct ConvexPolygon {
 impl ConvexPolygon {
     /// `None` for fewer than 3 vertices, non-finite vertices or zero area.
     pub fn new(vertices: &[Point2<f64>]) -> Option<ConvexPolygon> {
-        if vertices.len() < 3 || vertices.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+        if vertices.len() < 3
+            || vertices
+                .iter()
+                .any(|p| !p.x.is_finite() || !p.y.is_finite())
+        {
             return None;
         }
         let next = vertices.iter().cycle().skip(1);

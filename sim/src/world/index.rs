@@ -239,7 +239,9 @@ mod tests {
 
     #[test]
     fn floor_i64_matches_floor() {
-        for v in [-2.5, -2.0, -1e-300, -0.0, 0.0, 0.5, 1.0, 3.999, 1e300, -1e300] {
+        for v in [
+            -2.5, -2.0, -1e-300, -0.0, 0.0, 0.5, 1.0, 3.999, 1e300, -1e300,
+        ] {
             assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
         }
         assert_eq!(floor_i64(f64::NAN), 0);

@@ -78,7 +78,10 @@ pub struct Cairn {
 impl Cairn {
     /// Pose in map coordinates (mm, radians).
     pub fn pose(&self) -> Isometry2<f64> {
-        Isometry2::new(Vector2::new(self.x_mm, self.y_mm), self.theta_deg.to_radians())
+        Isometry2::new(
+            Vector2::new(self.x_mm, self.y_mm),
+            self.theta_deg.to_radians(),
+        )
     }
 }
 

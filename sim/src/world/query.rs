@@ -31,8 +31,16 @@ pub struct Beam {
 impl Beam {
     /// A NaN half-width counts as 0 (a ray), a NaN range as 0.
     pub fn new(half_width: f64, max_range: f64) -> Beam {
-        let half_width = if half_width.is_nan() { 0.0 } else { half_width.abs().min(PI) };
-        let max_range = if max_range.is_nan() { 0.0 } else { max_range.max(0.0) };
+        let half_width = if half_width.is_nan() {
+            0.0
+        } else {
+            half_width.abs().min(PI)
+        };
+        let max_range = if max_range.is_nan() {
+            0.0
+        } else {
+            max_range.max(0.0)
+        };
         Beam {
             half_width,
             sin_cos: half_width.sin_cos(),
@@ -88,7 +96,8 @@ impl World {
         max_range: f64,
     ) -> Option<RayHit> {
         let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
-        let finite = origin.x.is_finite() && origin.y.is_finite() && u.x.is_finite() && u.y.is_finite();
+        let finite =
+            origin.x.is_finite() && origin.y.is_finite() && u.x.is_finite() && u.y.is_finite();
         if !finite || max_range.is_nan() {
             return None;
         }
@@ -206,24 +215,36 @@ impl World {
         if !heading.is_finite() {
             return None;
         }
-        self.beam_cast(origin, UnitComplex::new(heading), &Beam::new(half_width, max_range))
+        self.beam_cast(
+            origin,
+            UnitComplex::new(heading),
+            &Beam::new(half_width, max_range),
+        )
     }
 
     /// [`World::cone_cast`] with the heading as a rotation and the beam's trigonometry done once:
     /// what a simulator casting the same 16 sonar beams every step wants.
-    pub fn beam_cast(&self, origin: Point2<f64>, heading: UnitComplex<f64>, beam: &Beam) -> Option<ConeHit> {
+    pub fn beam_cast(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        beam: &Beam,
+    ) -> Option<ConeHit> {
         let (sin_h, cos_h) = (heading.sin_angle(), heading.cos_angle());
-        let finite = origin.x.is_finite() && origin.y.is_finite() && sin_h.is_finite() && cos_h.is_finite();
+        let finite =
+            origin.x.is_finite() && origin.y.is_finite() && sin_h.is_finite() && cos_h.is_finite();
         if !finite {
             return None;
         }
         if beam.half_width < 1e-9 {
-            return self.ray_cast_heading(origin, heading, beam.max_range).map(|h| ConeHit {
-                distance: h.distance,
-                point: h.point,
-                segment_index: h.segment_index,
-                incidence_angle: h.incidence_angle,
-            });
+            return self
+                .ray_cast_heading(origin, heading, beam.max_range)
+                .map(|h| ConeHit {
+                    distance: h.distance,
+                    point: h.point,
+                    segment_index: h.segment_index,
+                    incidence_angle: h.incidence_angle,
+                });
         }
         let best = if beam.half_width >= FRAC_PI_2 {
             self.cone_split(origin, heading.angle(), beam.half_width, beam.max_range)
@@ -301,9 +322,17 @@ impl World {
     ) {
         let g = &self.grid;
         let (o, lo, ahead) = if X_MAJOR {
-            ((wedge.o.x, wedge.o.y), (g.lo.x, g.lo.y), (wedge.axis.x, wedge.axis.y))
+            (
+                (wedge.o.x, wedge.o.y),
+                (g.lo.x, g.lo.y),
+                (wedge.axis.x, wedge.axis.y),
+            )
         } else {
-            ((wedge.o.y, wedge.o.x), (g.lo.y, g.lo.x), (wedge.axis.y, wedge.axis.x))
+            (
+                (wedge.o.y, wedge.o.x),
+                (g.lo.y, g.lo.x),
+                (wedge.axis.y, wedge.axis.x),
+            )
         };
         let pivot = |o: f64, lo: f64, (k0, k1): (usize, usize)| {
             floor_i64((o - lo) * g.inv_cell).clamp(k0 as i64, k1 as i64) as usize
@@ -409,9 +438,12 @@ impl World {
         let Some(poly) = ConvexPolygon::new(polygon) else {
             return false;
         };
-        self.candidates(&poly)
-            .iter()
-            .any(|&index| self.prepared.get(index).and_then(|s| poly.clip(s)).is_some())
+        self.candidates(&poly).iter().any(|&index| {
+            self.prepared
+                .get(index)
+                .and_then(|s| poly.clip(s))
+                .is_some()
+        })
     }
 
     /// Every segment the closed convex polygon touches, in segment order, with the overlap.

@@ -47,8 +47,12 @@ fn rays_in_box10m() {
     assert!(w.ray_cast(o, PI, f64::INFINITY).is_some());
     // Along a wall: grazing a zero-width surface is not a hit (but its corner with the next is).
     let lone = World::from_segments(vec![seg(0.0, 0.0, 1000.0, 0.0)], Isometry2::identity());
-    assert!(lone.ray_cast(Point2::new(-100.0, 0.0), 0.0, 5000.0).is_none());
-    let corner = w.ray_cast(Point2::new(-5000.0, -6000.0), FRAC_PI_2, 20_000.0).unwrap();
+    assert!(lone
+        .ray_cast(Point2::new(-100.0, 0.0), 0.0, 5000.0)
+        .is_none());
+    let corner = w
+        .ray_cast(Point2::new(-5000.0, -6000.0), FRAC_PI_2, 20_000.0)
+        .unwrap();
     assert!(close(corner.distance, 1000.0));
     // From outside the map the ray enters and hits the outer wall.
     let outside = w.ray_cast(Point2::new(-8000.0, 0.0), 0.0, 5000.0).unwrap();
@@ -61,16 +65,28 @@ fn cones_in_box10m() {
     let w = box10m();
     let o = Point2::origin();
     let hit = w.cone_cast(o, 0.0, 15f64.to_radians(), 5000.0).unwrap();
-    assert!(close(hit.distance, 2000.0) && close(hit.incidence_angle, 0.0) && close(bearing(hit.point, o, 0.0), 0.0));
+    assert!(
+        close(hit.distance, 2000.0)
+            && close(hit.incidence_angle, 0.0)
+            && close(bearing(hit.point, o, 0.0), 0.0)
+    );
     // Off to the side, only the edge of the beam catches the block's corner at (2000, 1000), well
     // before the central ray reaches the outer wall at 5000 mm.
     let o = Point2::new(0.0, 1500.0);
     assert!(close(w.ray_cast(o, 0.0, 6000.0).unwrap().distance, 5000.0));
     let hit = w.cone_cast(o, 0.0, 15f64.to_radians(), 5000.0).unwrap();
-    assert!(close(hit.distance, (2000f64.powi(2) + 500f64.powi(2)).sqrt()), "{hit:?}");
+    assert!(
+        close(hit.distance, (2000f64.powi(2) + 500f64.powi(2)).sqrt()),
+        "{hit:?}"
+    );
     assert!(close(bearing(hit.point, o, 0.0), -(500f64 / 2000.0).atan()));
     assert!(hit.incidence_angle > 1e-3);
-    assert!(w.cone_cast(o, 0.0, 10f64.to_radians(), 5000.0).unwrap().distance > 4999.0);
+    assert!(
+        w.cone_cast(o, 0.0, 10f64.to_radians(), 5000.0)
+            .unwrap()
+            .distance
+            > 4999.0
+    );
     // Too short a range sees nothing; a zero-width cone is a ray.
     assert!(w.cone_cast(Point2::origin(), 0.0, 0.2, 1000.0).is_none());
     let ray = w.cone_cast(Point2::origin(), 0.0, 0.0, 5000.0).unwrap();
@@ -89,7 +105,13 @@ fn data_points_become_rough_squares() {
     let hit = w.ray_cast(Point2::origin(), 0.0, 5000.0).unwrap();
     assert!(close(hit.distance, 990.0));
     let m = MapFile::parse("2D-Map\nResolution: 100\nDATA\n1000 0\n").unwrap();
-    assert!(close(World::from_map(&m).ray_cast(Point2::origin(), 0.0, 5000.0).unwrap().distance, 950.0));
+    assert!(close(
+        World::from_map(&m)
+            .ray_cast(Point2::origin(), 0.0, 5000.0)
+            .unwrap()
+            .distance,
+        950.0
+    ));
 }
 
 #[test]
@@ -99,7 +121,11 @@ fn empty_and_degenerate_worlds() {
     assert!(w.nearest_surface(Point2::origin(), f64::INFINITY).is_none());
     assert!(!w.intersects_polygon(&body_at(&Isometry2::identity())));
     let w = World::from_segments(
-        vec![seg(0.0, 0.0, 0.0, 0.0), seg(f64::NAN, 0.0, 1.0, 1.0), seg(1.0, -1.0, 1.0, 1.0)],
+        vec![
+            seg(0.0, 0.0, 0.0, 0.0),
+            seg(f64::NAN, 0.0, 1.0, 1.0),
+            seg(1.0, -1.0, 1.0, 1.0),
+        ],
         Isometry2::identity(),
     );
     assert_eq!(w.segments().len(), 1);
@@ -119,9 +145,15 @@ fn body_collisions_and_contacts() {
     let c = contacts[0];
     assert_eq!(c.segment_index, 4);
     assert!(close(c.entry.x, 2000.0) && close(c.exit.x, 2000.0));
-    assert!(close((c.exit - c.entry).norm(), 260.0), "front edge overlap {c:?}");
+    assert!(
+        close((c.exit - c.entry).norm(), 260.0),
+        "front edge overlap {c:?}"
+    );
     let local = pose.inverse_transform_point(&c.point);
-    assert!(close(local.x, 210.0) && close(local.y, 0.0), "contact dead ahead: {local}");
+    assert!(
+        close(local.x, 210.0) && close(local.y, 0.0),
+        "contact dead ahead: {local}"
+    );
     // 10 mm further in, the chamfers overlap too.
     let deeper = w.first_contact(&at(1800.0, 0.0, 0.0)).unwrap();
     assert!(close((deeper.exit - deeper.entry).norm(), 287.5));
@@ -131,22 +163,35 @@ fn body_collisions_and_contacts() {
     assert_eq!(rear.first().map(|c| c.segment_index), Some(6));
     // In the corner of the outer box both walls are in contact.
     assert_eq!(w.contacts(&at(-4850.0, -4850.0, 0.0)).len(), 2);
-    assert!(w.contacts(&[Point2::origin(), Point2::new(1.0, 1.0)]).is_empty());
+    assert!(w
+        .contacts(&[Point2::origin(), Point2::new(1.0, 1.0)])
+        .is_empty());
 }
 
 /// Segments in a 10 m square: random, plus axis-aligned integer ones that create exact ties.
 fn segments() -> impl Strategy<Value = Vec<Segment>> {
     let c = -5000.0f64..5000.0;
-    let free = (c.clone(), c.clone(), c.clone(), c).prop_map(|(ax, ay, bx, by)| seg(ax, ay, bx, by));
-    let grid = (-50i32..50, -50i32..50, 1i32..30, any::<bool>()).prop_map(|(x, y, len, horizontal)| {
-        let (x, y, len) = (f64::from(x) * 100.0, f64::from(y) * 100.0, f64::from(len) * 100.0);
-        if horizontal {
-            seg(x, y, x + len, y)
-        } else {
-            seg(x, y, x, y + len)
-        }
-    });
-    let short = (-5000.0f64..5000.0, -5000.0f64..5000.0, -300.0f64..300.0, -300.0f64..300.0)
+    let free =
+        (c.clone(), c.clone(), c.clone(), c).prop_map(|(ax, ay, bx, by)| seg(ax, ay, bx, by));
+    let grid =
+        (-50i32..50, -50i32..50, 1i32..30, any::<bool>()).prop_map(|(x, y, len, horizontal)| {
+            let (x, y, len) = (
+                f64::from(x) * 100.0,
+                f64::from(y) * 100.0,
+                f64::from(len) * 100.0,
+            );
+            if horizontal {
+                seg(x, y, x + len, y)
+            } else {
+                seg(x, y, x, y + len)
+            }
+        });
+    let short = (
+        -5000.0f64..5000.0,
+        -5000.0f64..5000.0,
+        -300.0f64..300.0,
+        -300.0f64..300.0,
+    )
         .prop_map(|(x, y, dx, dy)| seg(x, y, x + dx, y + dy));
     proptest::collection::vec(prop_oneof![free, grid, short], 0..120)
 }
@@ -160,7 +205,9 @@ fn brute_ray(w: &World, o: Point2<f64>, angle: f64, max: f64) -> Option<(f64, us
     let u = Vector2::new(angle.cos(), angle.sin());
     let mut best: Option<(f64, usize)> = None;
     for (i, s) in w.segments().iter().enumerate() {
-        let Some(p) = Prepared::new(s.a, s.b) else { continue };
+        let Some(p) = Prepared::new(s.a, s.b) else {
+            continue;
+        };
         if let Some(d) = geom::ray_segment(o, u, &p, max) {
             if best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, i));
@@ -174,7 +221,9 @@ fn brute_cone(w: &World, o: Point2<f64>, h: f64, hw: f64, max: f64) -> Option<(f
     let wedge = Wedge::new(o, h, hw, max);
     let mut best: Option<(f64, usize)> = None;
     for (i, s) in w.segments().iter().enumerate() {
-        let Some(p) = Prepared::new(s.a, s.b) else { continue };
+        let Some(p) = Prepared::new(s.a, s.b) else {
+            continue;
+        };
         if let Some((d2, _)) = wedge.closest(&p, max, max * max) {
             if best.is_none_or(|(bd, _)| d2 < bd) {
                 best = Some((d2, i));
@@ -208,7 +257,8 @@ fn brute_touches(poly: &[Point2<f64>], s: &Segment) -> bool {
     inside(s.a)
         || inside(s.b)
         || edges().any(|(a, b)| {
-            orient(a, b, s.a) * orient(a, b, s.b) < 0.0 && orient(s.a, s.b, a) * orient(s.a, s.b, b) < 0.0
+            orient(a, b, s.a) * orient(a, b, s.b) < 0.0
+                && orient(s.a, s.b, a) * orient(s.a, s.b, b) < 0.0
         })
 }
 
@@ -308,7 +358,10 @@ fn large_generated_world_matches_brute_force() {
     assert!(w.segments().len() > 1600);
     let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
     for _ in 0..3000 {
-        let o = Point2::new(rng.random_range(-1000.0..61_000.0), rng.random_range(-1000.0..61_000.0));
+        let o = Point2::new(
+            rng.random_range(-1000.0..61_000.0),
+            rng.random_range(-1000.0..61_000.0),
+        );
         let h = rng.random_range(-PI..PI);
         let got = w.ray_cast(o, h, 8000.0).map(|r| r.distance);
         assert_eq!(got, brute_ray(&w, o, h, 8000.0).map(|b| b.0));

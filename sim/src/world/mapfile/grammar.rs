@@ -238,7 +238,10 @@ impl Declared {
         ];
         for (keyword, declared, actual) in pairs {
             if let Some(declared) = declared.filter(|&d| usize::try_from(d).ok() != Some(actual)) {
-                debug!(keyword, declared, actual, "map count does not match its data");
+                debug!(
+                    keyword,
+                    declared, actual, "map count does not match its data"
+                );
             }
         }
     }
@@ -320,7 +323,12 @@ fn parse_cairn(line: usize, value: &str) -> Result<Cairn, MapError> {
         number(line, token).map_err(|_| bad(format!("{what} {:?} is not a number", excerpt(token))))
     };
     let quoted = |what: &str, token: &str| {
-        unquote(token).ok_or_else(|| bad(format!("{what} {:?} is not a quoted string", excerpt(token))))
+        unquote(token).ok_or_else(|| {
+            bad(format!(
+                "{what} {:?} is not a quoted string",
+                excerpt(token)
+            ))
+        })
     };
     Ok(Cairn {
         kind: (*kind).to_owned(),

@@ -89,7 +89,10 @@ fn cairns_with_quotes_decimals_and_type_data() {
     let m = MapFile::parse(FULL).unwrap();
     let goal = &m.cairns[0];
     assert_eq!(goal.kind, "Goal");
-    assert_eq!((goal.x_mm, goal.y_mm, goal.theta_deg), (1234.5, -200.0, -38.2063));
+    assert_eq!(
+        (goal.x_mm, goal.y_mm, goal.theta_deg),
+        (1234.5, -200.0, -38.2063)
+    );
     assert_eq!(goal.internal_name, "");
     assert_eq!(goal.icon, "ICON");
     assert_eq!(goal.label, "Normal Goal");
@@ -105,7 +108,11 @@ fn cairns_with_quotes_decimals_and_type_data() {
 
 #[test]
 fn start_pose_rules() {
-    let with = |cairns: &str| MapFile::parse(&format!("2D-Map\n{cairns}")).unwrap().start_pose();
+    let with = |cairns: &str| {
+        MapFile::parse(&format!("2D-Map\n{cairns}"))
+            .unwrap()
+            .start_pose()
+    };
     let xy = |p: nalgebra::Isometry2<f64>| (p.translation.vector.x, p.translation.vector.y);
     assert_eq!(xy(with("")), (0.0, 0.0));
     let dock = "Cairn: Dock 7 8 90 \"\" ICON \"d\"\n";
@@ -143,7 +150,14 @@ fn err(text: &str) -> MapError {
 
 #[test]
 fn malformed_intro() {
-    for text in ["", "\n", "2D-Mapx\n", "3D-Map\nLINES\n", "2D-Map-Ex 2\n", "LINES\n0 0 1 1\n"] {
+    for text in [
+        "",
+        "\n",
+        "2D-Mapx\n",
+        "3D-Map\nLINES\n",
+        "2D-Map-Ex 2\n",
+        "LINES\n0 0 1 1\n",
+    ] {
         let e = err(text);
         assert!(matches!(e, MapError::BadIntro { .. }), "{text:?}: {e}");
         assert_eq!(e.line(), Some(1));
@@ -156,15 +170,34 @@ fn malformed_intro() {
 fn malformed_data_names_the_line() {
     // Line numbers count every physical line, blank ones included.
     let e = err("2D-Map\n\nLINES\n0 0 10 10\n0 0 x 10\n");
-    assert!(matches!(&e, MapError::NotANumber { line: 5, token } if token == "x"), "{e}");
+    assert!(
+        matches!(&e, MapError::NotANumber { line: 5, token } if token == "x"),
+        "{e}"
+    );
     assert!(e.to_string().starts_with("line 5:"), "{e}");
     let e = err("2D-Map\r\nDATA\r\n1 2\r\n1 2 3\r\n");
     assert!(
-        matches!(e, MapError::WrongTokenCount { line: 4, expected: 2, found: 3, .. }),
+        matches!(
+            e,
+            MapError::WrongTokenCount {
+                line: 4,
+                expected: 2,
+                found: 3,
+                ..
+            }
+        ),
         "{e}"
     );
     let e = err("2D-Map\nLINES\n0 0 1\n");
-    assert!(matches!(e, MapError::WrongTokenCount { line: 3, expected: 4, found: 3, .. }));
+    assert!(matches!(
+        e,
+        MapError::WrongTokenCount {
+            line: 3,
+            expected: 4,
+            found: 3,
+            ..
+        }
+    ));
     let e = err("2D-Map\nLINES\n0 0 1 inf\n");
     assert!(matches!(e, MapError::NotANumber { line: 3, .. }));
     let e = err("2D-Map\nLINES\n0 0 1 1e400\n");
@@ -185,7 +218,10 @@ fn malformed_cairns() {
     ];
     for cairn in cases {
         let e = err(&format!("2D-Map\nResolution: 0\n{cairn}\n"));
-        assert!(matches!(e, MapError::BadCairn { line: 3, .. }), "{cairn}: {e}");
+        assert!(
+            matches!(e, MapError::BadCairn { line: 3, .. }),
+            "{cairn}: {e}"
+        );
         assert!(e.to_string().starts_with("line 3: bad Cairn"), "{e}");
     }
     // A bare (unquoted) label is tolerated.
@@ -206,7 +242,10 @@ fn malformed_keywords_and_stray_lines() {
     ];
     for (line, keyword) in cases {
         let e = err(&format!("2D-Map\n{line}\n"));
-        assert!(matches!(&e, MapError::BadKeyword { line: 2, keyword: k, .. } if k == keyword), "{line}: {e}");
+        assert!(
+            matches!(&e, MapError::BadKeyword { line: 2, keyword: k, .. } if k == keyword),
+            "{line}: {e}"
+        );
     }
     let e = err("2D-Map\nNumLines: 1\n0 0 1 1\nLINES\n");
     assert!(matches!(e, MapError::UnexpectedLine { line: 3, .. }), "{e}");
@@ -218,8 +257,10 @@ fn malformed_keywords_and_stray_lines() {
 
 #[test]
 fn keyword_lines_inside_sections_and_wrong_counts_are_tolerated() {
-    let m = MapFile::parse("2D-Map\nNumLines: 9\nLINES\n0 0 1 1\nCairn: Dock 1 1 0 \"\" ICON \"\"\n2 2 3 3\n")
-        .unwrap();
+    let m = MapFile::parse(
+        "2D-Map\nNumLines: 9\nLINES\n0 0 1 1\nCairn: Dock 1 1 0 \"\" ICON \"\"\n2 2 3 3\n",
+    )
+    .unwrap();
     assert_eq!(m.lines.len(), 2);
     assert_eq!(m.cairns.len(), 1);
 }
@@ -265,7 +306,13 @@ fn writer_makes_unsafe_strings_safe() {
     let back = MapFile::parse(&m.to_map_string()).unwrap();
     let c = &back.cairns[0];
     assert_eq!(
-        (c.kind.as_str(), c.x_mm, c.internal_name.as_str(), c.icon.as_str(), c.label.as_str()),
+        (
+            c.kind.as_str(),
+            c.x_mm,
+            c.internal_name.as_str(),
+            c.icon.as_str(),
+            c.label.as_str()
+        ),
         ("My_Type", 0.0, "a'b", "ICON", "line break")
     );
     assert_eq!(c.data, ["oddquote", "\"two words\""]);
@@ -302,16 +349,18 @@ fn cairn() -> impl Strategy<Value = Cairn> {
         text,
         proptest::collection::vec("[A-Za-z0-9=.-]{1,6}", 0..4),
     )
-        .prop_map(|(kind, x_mm, y_mm, theta_deg, internal_name, icon, label, data)| Cairn {
-            kind,
-            x_mm,
-            y_mm,
-            theta_deg,
-            internal_name,
-            icon,
-            label,
-            data,
-        })
+        .prop_map(
+            |(kind, x_mm, y_mm, theta_deg, internal_name, icon, label, data)| Cairn {
+                kind,
+                x_mm,
+                y_mm,
+                theta_deg,
+                internal_name,
+                icon,
+                label,
+                data,
+            },
+        )
 }
 
 fn map_file() -> impl Strategy<Value = MapFile> {
@@ -333,7 +382,11 @@ fn map_file() -> impl Strategy<Value = MapFile> {
         proptest::collection::vec(line(), 0..3),
         proptest::collection::vec(point(), 0..3),
     )
-        .prop_map(|(name, lines, points)| SourceSection { name, lines, points });
+        .prop_map(|(name, lines, points)| SourceSection {
+            name,
+            lines,
+            points,
+        });
     (
         format,
         proptest::option::of(prop_oneof![Just(0.0), 1.0f64..100.0]),
@@ -344,19 +397,21 @@ fn map_file() -> impl Strategy<Value = MapFile> {
         proptest::collection::btree_map("[a-z]{1,6}", source, 0..2),
         proptest::collection::vec(extra, 0..4),
     )
-        .prop_map(|(format, resolution_mm, origin, lines, points, cairns, sources, extra)| MapFile {
-            format,
-            resolution_mm,
-            origin,
-            lines,
-            points,
-            cairns,
-            sources: sources
-                .into_iter()
-                .map(|(name, s)| SourceSection { name, ..s })
-                .collect(),
-            extra,
-        })
+        .prop_map(
+            |(format, resolution_mm, origin, lines, points, cairns, sources, extra)| MapFile {
+                format,
+                resolution_mm,
+                origin,
+                lines,
+                points,
+                cairns,
+                sources: sources
+                    .into_iter()
+                    .map(|(name, s)| SourceSection { name, ..s })
+                    .collect(),
+                extra,
+            },
+        )
 }
 
 proptest! {
