@@ -6,6 +6,8 @@
 
 mod build;
 pub mod bundled;
+mod cone;
+mod contact;
 pub mod generate;
 mod geom;
 mod index;
@@ -20,8 +22,8 @@ mod query_tests;
 use nalgebra::{Isometry2, Point2};
 
 pub use bundled::{bundled, bundled_names};
+pub use cone::Beam;
 pub use mapfile::{Cairn, LatLongAlt, MapError, MapFile, MapFormat, MapLine};
-pub use query::Beam;
 
 use geom::Prepared;
 use index::Grid;
