@@ -40,9 +40,12 @@ impl Grid {
         let (w, h) = ((hi.x - lo.x).max(1.0), (hi.y - lo.y).max(1.0));
         let n = segments.len().max(1);
         let max_cells = (n * MAX_CELLS_PER_SEGMENT).max(64);
-        let mut cell = (w * h / (n as f64 * CELLS_PER_SEGMENT))
-            .sqrt()
-            .max(MIN_CELL_MM);
+        // Square roots first so absurd (but finite) map extents cannot overflow to infinity.
+        let mut cell =
+            (w.sqrt() * h.sqrt() / (n as f64 * CELLS_PER_SEGMENT).sqrt()).max(MIN_CELL_MM);
+        if !cell.is_finite() {
+            cell = f64::MAX / 4.0;
+        }
         let dims = |cell: f64| {
             (
                 ((w / cell).ceil() as usize).max(1),

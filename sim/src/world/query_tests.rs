@@ -132,6 +132,30 @@ fn empty_and_degenerate_worlds() {
 }
 
 #[test]
+fn absurd_coordinates_do_not_panic() {
+    for big in [1e300, f64::MAX / 2.0, f64::MAX] {
+        let segs: Vec<_> = (0..40)
+            .map(|k| {
+                let k = f64::from(k);
+                seg(-big, k, big, -k)
+            })
+            .chain([seg(0.0, 0.0, 1.0, 1.0)])
+            .collect();
+        let w = world_of(segs);
+        for o in [
+            Point2::origin(),
+            Point2::new(-big, big),
+            Point2::new(big, 0.0),
+        ] {
+            let _ = w.ray_cast(o, 0.3, f64::INFINITY);
+            let _ = w.cone_cast(o, 0.3, 0.2, f64::INFINITY);
+            let _ = w.nearest_surface(o, f64::INFINITY);
+            let _ = w.contacts(&body_at(&Isometry2::new(o.coords, 0.0)));
+        }
+    }
+}
+
+#[test]
 fn body_collisions_and_contacts() {
     let w = box10m();
     let at = |x: f64, y: f64, th: f64| body_at(&Isometry2::new(Vector2::new(x, y), th));
