@@ -23,7 +23,9 @@ use nalgebra::{Isometry2, Point2};
 
 pub use bundled::{bundled, bundled_names};
 pub use cone::Beam;
-pub use mapfile::{Cairn, LatLongAlt, MapError, MapFile, MapFormat, MapLine};
+pub use mapfile::{
+    Cairn, LatLongAlt, MapError, MapFile, MapFormat, MapLine, MetaEntry, SourceSection,
+};
 
 use geom::Prepared;
 use index::Grid;
