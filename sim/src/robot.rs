@@ -243,9 +243,16 @@ impl SimRobot {
         let (applied_dist, applied_dth) = if world.intersects_polygon(&body_next) {
             self.collide(world, &candidate, dist, dth)
         } else {
-            self.stalled = false;
-            self.front_bumps = 0;
-            self.rear_bumps = 0;
+            // Free, but still pressing against a wall if a millimetre more would touch it:
+            // then the stall and the bumpers stay as they are (a robot pushing a wall stays
+            // stalled, it does not flicker).
+            let probe = advance(&candidate, dist.signum(), 0.0);
+            let pressing = dist != 0.0 && self.stalled && world.intersects_polygon(&self.body_at(&probe));
+            if !pressing {
+                self.stalled = false;
+                self.front_bumps = 0;
+                self.rear_bumps = 0;
+            }
             self.true_pose = candidate;
             (dist, dth)
         };
@@ -276,16 +283,34 @@ impl SimRobot {
                 self.true_pose = *candidate;
                 return (dist, dth);
             }
-        } else {
-            let turned = advance(&self.true_pose, 0.0, dth);
-            if dth != 0.0 && !world.intersects_polygon(&self.body_at(&turned)) {
+            self.mark_stall(dist, bumps);
+            return (0.0, 0.0);
+        }
+        // Move as far as the wall lets (bisection on the fraction of the step), so the body
+        // ends up touching it rather than stopping short by up to a step.
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..10 {
+            let mid = (lo + hi) / 2.0;
+            let p = advance(&self.true_pose, dist * mid, dth * mid);
+            if world.intersects_polygon(&self.body_at(&p)) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let mut moved = (dist * lo, dth * lo);
+        self.true_pose = advance(&self.true_pose, moved.0, moved.1);
+        // The rest of the turn, without translation, if it fits.
+        let rest = dth - moved.1;
+        if rest != 0.0 {
+            let turned = advance(&self.true_pose, 0.0, rest);
+            if !world.intersects_polygon(&self.body_at(&turned)) {
                 self.true_pose = turned;
-                self.mark_stall(dist, bumps);
-                return (0.0, dth);
+                moved.1 = dth;
             }
         }
         self.mark_stall(dist, bumps);
-        (0.0, 0.0)
+        moved
     }
 
     fn mark_stall(&mut self, dist: f64, bumps: (u8, u8)) {

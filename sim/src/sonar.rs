@@ -306,7 +306,9 @@ mod tests {
             noise_per_mm: 0.0,
             ..RealisticSonar::default()
         };
-        for (heading, smooth_echo) in [(0.0, true), (20.0, true), (35.0, false), (60.0, false)] {
+        // The nearest point of the wall inside the cone is seen at (heading − 15°) from the
+        // wall's normal, so a smooth wall goes silent beyond 15° + 27° = 42°.
+        for (heading, smooth_echo) in [(0.0, true), (20.0, true), (40.0, true), (45.0, false), (60.0, false)] {
             for surface in [Surface::Smooth, Surface::Rough] {
                 let w = wall_world(1500.0, surface);
                 let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(heading));

@@ -1,0 +1,435 @@
+//! The simulation core: the world, every robot, every client's session, and the clock.
+//! Sans-IO: bytes in, bytes out, one fixed physics step at a time; [`crate::server`] owns
+//! sockets, pseudo-terminals and timers around it.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use bytes::{Bytes, BytesMut};
+use nalgebra::{Isometry2, Vector2};
+use p3d_protocol::packet::{ServerPacket, SimMapChanged};
+use p3d_protocol::{DecoderStats, FrameDecoder};
+
+use crate::config::SimConfig;
+use crate::robot::{SimRobot, TrajectoryPoint};
+use crate::session::{Action, Session, SessionConfig, SessionKind};
+use crate::world::{MapFile, World};
+
+/// Index of a robot in the simulation.
+pub type RobotIndex = usize;
+
+/// Frames one client may send per simulated second before it counts as flooding.
+pub const FLOOD_FRAMES_PER_SECOND: u32 = 2000;
+/// Output a client may leave unread before it is dropped, bytes.
+pub const MAX_OUTBOX: usize = 256 * 1024;
+
+/// A client attached to a robot.
+#[derive(Debug)]
+struct Conn {
+    session: Session,
+    decoder: FrameDecoder,
+    outbox: BytesMut,
+    closing: Option<&'static str>,
+    frames_this_second: u32,
+    second: i64,
+    pending_baud: Option<u32>,
+}
+
+/// A robot and, while a client is attached, its session.
+#[derive(Debug)]
+struct Slot {
+    robot: SimRobot,
+    kind: SessionKind,
+    conn: Option<Conn>,
+    /// Created for one client (factory mode) and removed when it leaves.
+    transient: bool,
+}
+
+/// Why a client could not be attached.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AttachError {
+    /// The robot already has a client (MobileSim serves one client per robot).
+    #[error("robot {0} already has a client")]
+    Busy(RobotIndex),
+    /// No such robot.
+    #[error("no robot {0}")]
+    NoRobot(RobotIndex),
+}
+
+/// The simulation.
+#[derive(Debug)]
+pub struct SimCore {
+    cfg: SimConfig,
+    world: Arc<World>,
+    master_map: bool,
+    slots: Vec<Option<Slot>>,
+    time: f64,
+    steps: u64,
+    exit: Option<i32>,
+    placed: usize,
+}
+
+impl SimCore {
+    /// A simulation of `world` with no robots yet.
+    pub fn new(cfg: SimConfig, world: World) -> Self {
+        Self {
+            cfg,
+            world: Arc::new(world),
+            master_map: false,
+            slots: Vec::new(),
+            time: 0.0,
+            steps: 0,
+            exit: None,
+            placed: 0,
+        }
+    }
+
+    /// Simulated seconds since start.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Physics steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+
+    /// The world, for scoring and display.
+    pub fn world(&self) -> Arc<World> {
+        Arc::clone(&self.world)
+    }
+
+    /// The exit code a client asked for with SIM_EXIT.
+    pub fn exit_requested(&self) -> Option<i32> {
+        self.exit
+    }
+
+    /// Adds a robot at the world's start pose, each further robot 1 m further in −y (as
+    /// MobileSim places them), or at `--start` when configured.
+    pub fn add_robot(&mut self, kind: SessionKind, transient: bool) -> RobotIndex {
+        let base = self.cfg.start.unwrap_or_else(|| self.world.start_pose());
+        let pose = Isometry2::new(
+            base.translation.vector - Vector2::new(0.0, 1000.0 * self.placed as f64),
+            base.rotation.angle(),
+        );
+        let mut rc = self.cfg.robot_config();
+        rc.seed = self.cfg.seed.wrapping_add(self.placed as u64 * 7919);
+        rc.motors_at_start = kind == SessionKind::MobileSim;
+        let mut robot = SimRobot::new(rc, pose);
+        robot.time = self.time;
+        if self.cfg.keep_trajectory {
+            robot.keep_trajectory();
+        }
+        self.placed += 1;
+        let slot = Slot {
+            robot,
+            kind,
+            conn: None,
+            transient,
+        };
+        match self.slots.iter().position(Option::is_none) {
+            Some(i) => {
+                if let Some(s) = self.slots.get_mut(i) {
+                    *s = Some(slot);
+                }
+                i
+            }
+            None => {
+                self.slots.push(Some(slot));
+                self.slots.len() - 1
+            }
+        }
+    }
+
+    /// Indices of the robots.
+    pub fn robots(&self) -> Vec<RobotIndex> {
+        (0..self.slots.len()).filter(|i| self.slot(*i).is_some()).collect()
+    }
+
+    fn slot(&self, i: RobotIndex) -> Option<&Slot> {
+        self.slots.get(i).and_then(Option::as_ref)
+    }
+
+    fn slot_mut(&mut self, i: RobotIndex) -> Option<&mut Slot> {
+        self.slots.get_mut(i).and_then(Option::as_mut)
+    }
+
+    /// A robot, for inspection.
+    pub fn robot(&self, i: RobotIndex) -> Option<&SimRobot> {
+        self.slot(i).map(|s| &s.robot)
+    }
+
+    /// A robot, for tests and scripted scenarios.
+    pub fn robot_mut(&mut self, i: RobotIndex) -> Option<&mut SimRobot> {
+        self.slot_mut(i).map(|s| &mut s.robot)
+    }
+
+    /// The robot's recorded true trajectory.
+    pub fn trajectory(&self, i: RobotIndex) -> Vec<TrajectoryPoint> {
+        self.robot(i).map(|r| r.trajectory().to_vec()).unwrap_or_default()
+    }
+
+    /// Attaches a new client to robot `i`. A firmware robot keeps its session state across
+    /// clients (it may still be open); a MobileSim robot gets a fresh session.
+    pub fn attach(&mut self, i: RobotIndex) -> Result<(), AttachError> {
+        let now = self.time;
+        let scfg = self.session_config();
+        let slot = self.slot_mut(i).ok_or(AttachError::NoRobot(i))?;
+        if let Some(c) = &mut slot.conn {
+            if slot.kind == SessionKind::Firmware {
+                // The line is the same; the new client inherits whatever state it is in.
+                c.closing = None;
+                c.decoder = FrameDecoder::new();
+                return Ok(());
+            }
+            return Err(AttachError::Busy(i));
+        }
+        let mut scfg = scfg;
+        scfg.kind = slot.kind;
+        slot.conn = Some(Conn {
+            session: Session::new(scfg, now),
+            decoder: FrameDecoder::new(),
+            outbox: BytesMut::new(),
+            closing: None,
+            frames_this_second: 0,
+            second: now.floor() as i64,
+            pending_baud: None,
+        });
+        Ok(())
+    }
+
+    fn session_config(&self) -> SessionConfig {
+        let step_ms = (self.cfg.step * 1000.0).round().clamp(1.0, 65535.0) as u16;
+        let real_ms = if self.cfg.speed > 0.0 {
+            (self.cfg.step * 1000.0 / self.cfg.speed).round().clamp(0.0, 65535.0) as u16
+        } else {
+            0
+        };
+        SessionConfig {
+            kind: SessionKind::MobileSim,
+            name: self.cfg.name.clone(),
+            sip_cycle: self.cfg.sip_cycle,
+            watchdog: self.cfg.watchdog,
+            handshake_timeout: 10.0,
+            step_ms,
+            real_step_ms: real_ms,
+            bumpers: self.cfg.bumpers,
+        }
+    }
+
+    /// Feeds bytes received from robot `i`'s client.
+    pub fn feed(&mut self, i: RobotIndex, bytes: &[u8]) {
+        let now = self.time;
+        let world = Arc::clone(&self.world);
+        let mut actions = Vec::new();
+        let Some(slot) = self.slots.get_mut(i).and_then(Option::as_mut) else {
+            return;
+        };
+        let Some(conn) = slot.conn.as_mut() else {
+            return;
+        };
+        if conn.closing.is_some() {
+            return;
+        }
+        conn.decoder.push(bytes);
+        while let Some(frame) = conn.decoder.next_frame() {
+            let sec = now.floor() as i64;
+            if sec != conn.second {
+                conn.second = sec;
+                conn.frames_this_second = 0;
+            }
+            conn.frames_this_second += 1;
+            if conn.frames_this_second > FLOOD_FRAMES_PER_SECOND {
+                tracing::warn!(robot = i, "client floods commands; dropping it");
+                conn.closing = Some("client flooded commands");
+                break;
+            }
+            conn.session.on_frame(
+                now,
+                frame,
+                &mut slot.robot,
+                &world,
+                &mut conn.outbox,
+                &mut actions,
+            );
+        }
+        self.apply(i, actions);
+    }
+
+    /// The client of robot `i` went away.
+    pub fn detach(&mut self, i: RobotIndex) {
+        let Some(slot) = self.slot_mut(i) else { return };
+        if let Some(conn) = slot.conn.as_mut() {
+            conn.session.on_disconnect(&mut slot.robot);
+        }
+        match slot.kind {
+            // Firmware keeps its session (and may keep sending SIPs into the void).
+            SessionKind::Firmware => {}
+            SessionKind::MobileSim => slot.conn = None,
+        }
+        if slot.transient {
+            if let Some(s) = self.slots.get_mut(i) {
+                *s = None;
+            }
+        }
+    }
+
+    /// Bytes waiting for robot `i`'s client.
+    pub fn take_output(&mut self, i: RobotIndex) -> Bytes {
+        self.slot_mut(i)
+            .and_then(|s| s.conn.as_mut())
+            .map(|c| c.outbox.split().freeze())
+            .unwrap_or_default()
+    }
+
+    /// Whether robot `i` has output waiting.
+    pub fn has_output(&self, i: RobotIndex) -> bool {
+        self.slot(i)
+            .and_then(|s| s.conn.as_ref())
+            .is_some_and(|c| !c.outbox.is_empty())
+    }
+
+    /// Why robot `i`'s connection should be closed, once its output is flushed.
+    pub fn closing(&self, i: RobotIndex) -> Option<&'static str> {
+        self.slot(i).and_then(|s| s.conn.as_ref()).and_then(|c| c.closing)
+    }
+
+    /// A baud change the firmware session asked for (taken once).
+    pub fn take_baud_change(&mut self, i: RobotIndex) -> Option<u32> {
+        self.slot_mut(i)
+            .and_then(|s| s.conn.as_mut())
+            .and_then(|c| c.pending_baud.take())
+    }
+
+    /// The frame decoder counters of robot `i`'s current client.
+    pub fn decoder_stats(&self, i: RobotIndex) -> Option<DecoderStats> {
+        self.slot(i)
+            .and_then(|s| s.conn.as_ref())
+            .map(|c| c.decoder.stats())
+    }
+
+    /// Whether robot `i`'s session is sending SIPs.
+    pub fn sending(&self, i: RobotIndex) -> bool {
+        self.slot(i)
+            .and_then(|s| s.conn.as_ref())
+            .is_some_and(|c| c.session.sending())
+    }
+
+    /// Session counters of robot `i`'s client.
+    pub fn session_stats(&self, i: RobotIndex) -> Option<crate::session::SessionStats> {
+        self.slot(i)
+            .and_then(|s| s.conn.as_ref())
+            .map(|c| c.session.stats)
+    }
+
+    /// Advances every robot by one physics step and runs every session's cycle.
+    pub fn step(&mut self) {
+        let dt = self.cfg.step;
+        self.steps += 1;
+        // From the step count, so the clock does not drift by accumulated rounding.
+        self.time = self.steps as f64 * dt;
+        let now = self.time;
+        let world = Arc::clone(&self.world);
+        let mut all_actions = Vec::new();
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            let Some(slot) = slot.as_mut() else { continue };
+            slot.robot.step(dt, &world);
+            if let Some(conn) = slot.conn.as_mut() {
+                if conn.closing.is_some() {
+                    continue;
+                }
+                let mut actions = Vec::new();
+                conn.session
+                    .on_step(now, &mut slot.robot, &world, &mut conn.outbox, &mut actions);
+                if conn.outbox.len() > MAX_OUTBOX {
+                    conn.outbox.clear();
+                    match slot.kind {
+                        // A serial line sends into the void when nobody listens.
+                        SessionKind::Firmware => {}
+                        SessionKind::MobileSim => {
+                            tracing::warn!(robot = i, "client does not read its packets; dropping it");
+                            conn.closing = Some("client stopped reading");
+                        }
+                    }
+                }
+                if !actions.is_empty() {
+                    all_actions.push((i, actions));
+                }
+            }
+        }
+        for (i, actions) in all_actions {
+            self.apply(i, actions);
+        }
+    }
+
+    fn apply(&mut self, i: RobotIndex, actions: Vec<Action>) {
+        for a in actions {
+            match a {
+                Action::Close(why) => {
+                    tracing::info!(robot = i, why, "closing the connection");
+                    if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
+                        c.closing = Some(why);
+                    }
+                }
+                Action::Exit(code) => {
+                    tracing::info!(code, "SIM_EXIT: the simulator will exit");
+                    self.exit = Some(code);
+                }
+                Action::SetBaud(b) => {
+                    if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
+                        c.pending_baud = Some(b);
+                    }
+                }
+                Action::ClearMasterMap => self.master_map = false,
+                Action::LoadMap { path, master } => self.load_map(i, &path, master),
+            }
+        }
+    }
+
+    /// SIM_CTRL map loading: replaces the world for every robot, moves the robots to the new
+    /// map's start, and tells the requesting client with SIM_MAP_CHANGED.
+    fn load_map(&mut self, requester: RobotIndex, path: &str, master: bool) {
+        if self.master_map && !master {
+            tracing::info!(path, "map load ignored: master-map mode");
+            self.send_map_changed(requester, path, 0);
+            return;
+        }
+        let file = PathBuf::from(path);
+        let loaded = MapFile::load(&file).map(|m| World::from_map(&m));
+        match loaded {
+            Ok(world) => {
+                tracing::info!(path, "map loaded");
+                self.world = Arc::new(world);
+                self.master_map = master;
+                let start = self.world.start_pose();
+                for slot in self.slots.iter_mut().flatten() {
+                    slot.robot.home = start;
+                    slot.robot.teleport(start);
+                }
+                self.send_map_changed(requester, path, 1);
+            }
+            Err(e) => {
+                tracing::warn!(path, error = %e, "map load failed");
+                self.send_map_changed(requester, path, 0);
+            }
+        }
+    }
+
+    fn send_map_changed(&mut self, i: RobotIndex, path: &str, loaded: i8) {
+        if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
+            let p = ServerPacket::SimMapChanged(SimMapChanged {
+                user: 0,
+                loaded,
+                filename: path.to_string(),
+            });
+            if let Err(e) = p.encode(&mut c.outbox) {
+                tracing::error!(error = %e, "could not encode SIM_MAP_CHANGED");
+            }
+        }
+    }
+}
