@@ -39,6 +39,8 @@ pub struct SimConfig {
     pub keep_trajectory: bool,
     /// Battery voltage, decivolts.
     pub battery_dv: u16,
+    /// MobileSim's timing quirks, for parity runs (see [`SimConfig::mobilesim`]).
+    pub mobilesim_timing: bool,
 }
 
 impl Default for SimConfig {
@@ -61,12 +63,16 @@ impl Default for SimConfig {
             start: None,
             keep_trajectory: false,
             battery_dv: 130,
+            mobilesim_timing: false,
         }
     }
 }
 
 impl SimConfig {
-    /// What MobileSim does, for parity runs: its sonar, no compass, no bumpers.
+    /// What MobileSim 0.9.8 / AMRISim do, for parity runs (`p3d sim --compat mobilesim`):
+    /// its one-ray sonar, no compass, no bumpers, and its timing: 100 ms updates, commands
+    /// read at the end of an update and acted on in the next one, reversals without a ramp,
+    /// and odometry reported in whole millimetres and whole degrees (protocol.md §4.5).
     pub fn mobilesim() -> Self {
         Self {
             sonar: SonarModel::MobileSim,
@@ -75,6 +81,8 @@ impl SimConfig {
                 noise_deg: 0.0,
             },
             bumpers: false,
+            step: 0.100,
+            mobilesim_timing: true,
             ..Self::default()
         }
     }
@@ -90,6 +98,7 @@ impl SimConfig {
             motors_at_start: true,
             battery_dv: self.battery_dv,
             seed: self.seed,
+            mobilesim_timing: self.mobilesim_timing,
         }
     }
 }

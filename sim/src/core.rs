@@ -33,6 +33,8 @@ struct Conn {
     frames_this_second: u32,
     second: i64,
     pending_baud: Option<u32>,
+    /// MobileSim timing: bytes received since the last update, acted on at its end.
+    deferred: Vec<u8>,
 }
 
 /// A robot and, while a client is attached, its session.
@@ -148,7 +150,9 @@ impl SimCore {
 
     /// Indices of the robots.
     pub fn robots(&self) -> Vec<RobotIndex> {
-        (0..self.slots.len()).filter(|i| self.slot(*i).is_some()).collect()
+        (0..self.slots.len())
+            .filter(|i| self.slot(*i).is_some())
+            .collect()
     }
 
     fn slot(&self, i: RobotIndex) -> Option<&Slot> {
@@ -171,7 +175,9 @@ impl SimCore {
 
     /// The robot's recorded true trajectory.
     pub fn trajectory(&self, i: RobotIndex) -> Vec<TrajectoryPoint> {
-        self.robot(i).map(|r| r.trajectory().to_vec()).unwrap_or_default()
+        self.robot(i)
+            .map(|r| r.trajectory().to_vec())
+            .unwrap_or_default()
     }
 
     /// Attaches a new client to robot `i`. A firmware robot keeps its session state across
@@ -199,6 +205,7 @@ impl SimCore {
             frames_this_second: 0,
             second: now.floor() as i64,
             pending_baud: None,
+            deferred: Vec::new(),
         });
         Ok(())
     }
@@ -206,7 +213,9 @@ impl SimCore {
     fn session_config(&self) -> SessionConfig {
         let step_ms = (self.cfg.step * 1000.0).round().clamp(1.0, 65535.0) as u16;
         let real_ms = if self.cfg.speed > 0.0 {
-            (self.cfg.step * 1000.0 / self.cfg.speed).round().clamp(0.0, 65535.0) as u16
+            (self.cfg.step * 1000.0 / self.cfg.speed)
+                .round()
+                .clamp(0.0, 65535.0) as u16
         } else {
             0
         };
@@ -222,8 +231,19 @@ impl SimCore {
         }
     }
 
-    /// Feeds bytes received from robot `i`'s client.
+    /// Feeds bytes received from robot `i`'s client. With MobileSim timing they wait for the
+    /// end of the current update, as MobileSim reads its clients once per update.
     pub fn feed(&mut self, i: RobotIndex, bytes: &[u8]) {
+        if self.cfg.mobilesim_timing {
+            if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
+                c.deferred.extend_from_slice(bytes);
+            }
+            return;
+        }
+        self.process(i, bytes);
+    }
+
+    fn process(&mut self, i: RobotIndex, bytes: &[u8]) {
         let now = self.time;
         let world = Arc::clone(&self.world);
         let mut actions = Vec::new();
@@ -296,7 +316,9 @@ impl SimCore {
 
     /// Why robot `i`'s connection should be closed, once its output is flushed.
     pub fn closing(&self, i: RobotIndex) -> Option<&'static str> {
-        self.slot(i).and_then(|s| s.conn.as_ref()).and_then(|c| c.closing)
+        self.slot(i)
+            .and_then(|s| s.conn.as_ref())
+            .and_then(|c| c.closing)
     }
 
     /// A baud change the firmware session asked for (taken once).
@@ -336,9 +358,23 @@ impl SimCore {
         let now = self.time;
         let world = Arc::clone(&self.world);
         let mut all_actions = Vec::new();
+        let mut deferred = Vec::new();
         for (i, slot) in self.slots.iter_mut().enumerate() {
             let Some(slot) = slot.as_mut() else { continue };
             slot.robot.step(dt, &world);
+            if let Some(conn) = slot.conn.as_mut() {
+                if !conn.deferred.is_empty() {
+                    deferred.push((i, std::mem::take(&mut conn.deferred)));
+                }
+            }
+        }
+        // MobileSim's order within an update: move the robots, read the clients, then send
+        // the SIPs.
+        for (i, bytes) in deferred {
+            self.process(i, &bytes);
+        }
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            let Some(slot) = slot.as_mut() else { continue };
             if let Some(conn) = slot.conn.as_mut() {
                 if conn.closing.is_some() {
                     continue;
@@ -352,7 +388,10 @@ impl SimCore {
                         // A serial line sends into the void when nobody listens.
                         SessionKind::Firmware => {}
                         SessionKind::MobileSim => {
-                            tracing::warn!(robot = i, "client does not read its packets; dropping it");
+                            tracing::warn!(
+                                robot = i,
+                                "client does not read its packets; dropping it"
+                            );
                             conn.closing = Some("client stopped reading");
                         }
                     }

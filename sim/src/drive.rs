@@ -65,6 +65,9 @@ pub struct Drive {
     motors: bool,
     /// Watchdog: the robot is held still while true, goals are kept.
     pub held: bool,
+    /// MobileSim's ramp: a command of the opposite sign takes effect at once (observed in
+    /// the AMRISim captures: 200 → −200 mm/s and 30 → −15 °/s within one update).
+    pub instant_reversal: bool,
 }
 
 /// Whether a goal was reached this step (for logs and tests).
@@ -89,6 +92,7 @@ impl Drive {
             estop: false,
             motors,
             held: false,
+            instant_reversal: false,
         }
     }
 
@@ -237,12 +241,29 @@ impl Drive {
         let rot_decel = if self.estop { ESTOP_DECEL } else { l.rot_decel };
         let v0 = self.vel;
         let w0 = self.rot_vel;
-        self.vel = ramp(self.vel, want_v, l.accel * dt, decel * dt);
-        self.rot_vel = ramp(self.rot_vel, want_w, l.rot_accel * dt, rot_decel * dt);
-        // Integrate with the mean speed over the step (exact for constant acceleration).
-        let out = DriveOutput {
-            vel: (v0 + self.vel) / 2.0,
-            rot_vel: (w0 + self.rot_vel) / 2.0,
+        let reverse = |cur: f64, want: f64| self.instant_reversal && cur * want < 0.0;
+        self.vel = if reverse(self.vel, want_v) {
+            want_v
+        } else {
+            ramp(self.vel, want_v, l.accel * dt, decel * dt)
+        };
+        self.rot_vel = if reverse(self.rot_vel, want_w) {
+            want_w
+        } else {
+            ramp(self.rot_vel, want_w, l.rot_accel * dt, rot_decel * dt)
+        };
+        // Integrate with the mean speed over the step (exact for constant acceleration);
+        // MobileSim's Stage moves with the new speed for the whole update.
+        let out = if self.instant_reversal {
+            DriveOutput {
+                vel: self.vel,
+                rot_vel: self.rot_vel,
+            }
+        } else {
+            DriveOutput {
+                vel: (v0 + self.vel) / 2.0,
+                rot_vel: (w0 + self.rot_vel) / 2.0,
+            }
         };
         if let TransGoal::Move { remaining } = &mut self.trans {
             let travelled = out.vel * dt;
@@ -277,7 +298,8 @@ impl Drive {
 /// Moves `current` toward `target` by at most `up` when speeding up in the same direction,
 /// else by at most `down`.
 fn ramp(current: f64, target: f64, up: f64, down: f64) -> f64 {
-    let speeding_up = target.abs() > current.abs() && (current == 0.0 || current.signum() == target.signum());
+    let speeding_up =
+        target.abs() > current.abs() && (current == 0.0 || current.signum() == target.signum());
     let step = if speeding_up { up } else { down };
     if (target - current).abs() <= step {
         target

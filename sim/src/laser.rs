@@ -170,13 +170,17 @@ mod tests {
         );
         let mut l = Laser::new(0.0);
         let mut g = rand_pcg::Pcg64::seed_from_u64(3);
-        assert!(l.scan_packets(&Isometry2::identity(), (0.0, 0.0, 0.0), &w, &mut g).is_empty());
+        assert!(l
+            .scan_packets(&Isometry2::identity(), (0.0, 0.0, 0.0), &w, &mut g)
+            .is_empty());
         l.enable(2);
         let pk = l.scan_packets(&Isometry2::identity(), (0.0, 0.0, 0.0), &w, &mut g);
         assert_eq!(pk.len(), 6);
         let mut all = Vec::new();
         for p in &pk {
-            let ServerPacket::LaserExt(e) = p else { panic!() };
+            let ServerPacket::LaserExt(e) = p else {
+                panic!()
+            };
             assert_eq!(e.total, 181);
             assert_eq!(usize::from(e.first), all.len());
             all.extend(e.readings.iter().map(|r| r.range_mm));

@@ -18,9 +18,12 @@ pub mod laser;
 pub mod model;
 pub mod odometry_error;
 pub mod robot;
+pub mod serial;
+pub mod server;
 pub mod session;
 pub mod sonar;
 pub mod world;
 
 pub use config::SimConfig;
 pub use core::SimCore;
+pub use server::{run, Listeners, Simulator};

@@ -88,7 +88,11 @@ impl RobotModel {
             default_rot_accel_deg_s2: 100.0,
             default_rot_decel_deg_s2: 100.0,
             sonar_max_range_mm: 5000.0,
-            laser_x_mm: if params.subclass.ends_with("-sh") { 21.0 } else { 0.0 },
+            laser_x_mm: if params.subclass.ends_with("-sh") {
+                21.0
+            } else {
+                0.0
+            },
             ticks_per_mm: 128.0,
             track_mm: if at { 400.0 } else { 330.0 },
             params,

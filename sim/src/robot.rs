@@ -39,6 +39,8 @@ pub struct RobotConfig {
     pub battery_dv: u16,
     /// Random seed.
     pub seed: u64,
+    /// MobileSim's ramp and odometry rounding.
+    pub mobilesim_timing: bool,
 }
 
 /// One recorded moment of the true trajectory.
@@ -132,8 +134,10 @@ impl SimRobot {
         };
         let sonar = SonarRing::new(config.sonar, &m.params.sonar);
         let laser = Laser::new(m.laser_x_mm);
+        let mut drive = Drive::new(limits, hard, config.motors_at_start);
+        drive.instant_reversal = config.mobilesim_timing;
         SimRobot {
-            drive: Drive::new(limits, hard, config.motors_at_start),
+            drive,
             sonar,
             sonar_on: true,
             laser,
@@ -247,7 +251,8 @@ impl SimRobot {
             // then the stall and the bumpers stay as they are (a robot pushing a wall stays
             // stalled, it does not flicker).
             let probe = advance(&candidate, dist.signum(), 0.0);
-            let pressing = dist != 0.0 && self.stalled && world.intersects_polygon(&self.body_at(&probe));
+            let pressing =
+                dist != 0.0 && self.stalled && world.intersects_polygon(&self.body_at(&probe));
             if !pressing {
                 self.stalled = false;
                 self.front_bumps = 0;
@@ -392,7 +397,21 @@ impl SimRobot {
         } else {
             Vec::new()
         };
-        let th_units = (self.odo.th / THPOS_RAD).round() as i64;
+        let (x_raw, y_raw, th_raw) = if self.config.mobilesim_timing {
+            // MobileSim: pose in whole mm and whole degrees, divided and truncated.
+            let deg = self.odo.th.to_degrees().round();
+            (
+                conv.mm_to_pos_units(self.odo.x.round()),
+                conv.mm_to_pos_units(self.odo.y.round()),
+                (deg.to_radians() / 0.001534) as i16,
+            )
+        } else {
+            (
+                conv.mm_to_pos_units(self.odo.x),
+                conv.mm_to_pos_units(self.odo.y),
+                (self.odo.th / THPOS_RAD).round() as i64 as i16,
+            )
+        };
         let compass = self.config.compass;
         let compass_raw = compass.reading(self.true_pose.rotation.angle(), &mut self.rng);
         let battery = self.battery_dv.min(255) as u8;
@@ -402,9 +421,9 @@ impl SimRobot {
         tail.temperature_c = Some(self.temperature_c);
         Sip {
             moving: false,
-            x_raw: conv.mm_to_pos_units(self.odo.x),
-            y_raw: conv.mm_to_pos_units(self.odo.y),
-            th_raw: th_units as i16,
+            x_raw,
+            y_raw,
+            th_raw,
             left_vel_raw: i16r(vel - wheel),
             right_vel_raw: i16r(vel + wheel),
             battery_dv: battery,
@@ -412,7 +431,10 @@ impl SimRobot {
             control_raw: 0,
             flags,
             compass_raw,
-            sonar: sonar.into_iter().take(p3d_protocol::packet::sip::MAX_SONAR_PER_SIP).collect(),
+            sonar: sonar
+                .into_iter()
+                .take(p3d_protocol::packet::sip::MAX_SONAR_PER_SIP)
+                .collect(),
             tail,
         }
     }

@@ -218,7 +218,11 @@ impl Session {
         }
         if id != seq {
             // MobileSim warns and adopts the client's number, so a client may start at SYNC1.
-            tracing::debug!(expected = seq, got = id, "out-of-sequence SYNC; adopting it");
+            tracing::debug!(
+                expected = seq,
+                got = id,
+                "out-of-sequence SYNC; adopting it"
+            );
         }
         let reply = match id {
             0 | 1 => ServerPacket::SyncEcho(id),
@@ -325,7 +329,11 @@ impl Session {
                 }
             }
             Command::AnTempTest(v) => {
-                robot.temperature_c = if v <= -128 { -127 } else { v.clamp(-127, 127) as i8 }
+                robot.temperature_c = if v <= -128 {
+                    -127
+                } else {
+                    v.clamp(-127, 127) as i8
+                }
             }
             // The old SRISim laser commands MobileSim still honours, which ARIA's simulated
             // laser driver sends: 36 start, 37 end, 38 increment, 35 enable.
@@ -376,7 +384,11 @@ impl Session {
     }
 
     fn simstat_of(&self, robot: &SimRobot) -> p3d_protocol::packet::SimStat {
-        robot.simstat(self.cfg.step_ms, self.cfg.real_step_ms, self.cfg.real_step_ms)
+        robot.simstat(
+            self.cfg.step_ms,
+            self.cfg.real_step_ms,
+            self.cfg.real_step_ms,
+        )
     }
 
     fn siminfo(&self, robot: &SimRobot) -> SimInfo {

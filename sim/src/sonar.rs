@@ -142,7 +142,9 @@ impl SonarRing {
         };
         while self.next_fire <= t1 + 1e-9 {
             for bank in 0..2 {
-                let Some(list) = self.banks.get(bank) else { continue };
+                let Some(list) = self.banks.get(bank) else {
+                    continue;
+                };
                 if list.is_empty() {
                     continue;
                 }
@@ -181,7 +183,9 @@ impl SonarRing {
             return to_raw(p.max_range);
         }
         let sigma = p.noise_base + p.noise_per_mm * hit.distance;
-        let noise = Normal::new(0.0, sigma).map(|n| n.sample(rng)).unwrap_or(0.0);
+        let noise = Normal::new(0.0, sigma)
+            .map(|n| n.sample(rng))
+            .unwrap_or(0.0);
         let r = (hit.distance + noise).clamp(p.min_range, p.max_range);
         to_raw(r)
     }
@@ -268,7 +272,10 @@ mod tests {
         let expected = (2000.0 - 166.0) / 10f64.to_radians().cos();
         assert!((f64::from(s3.range_raw) - expected).abs() <= 1.0, "{s3:?}");
         // Rear sonar see nothing: exactly max range.
-        assert!(r.iter().filter(|s| s.number >= 8).all(|s| s.range_raw == 5000));
+        assert!(r
+            .iter()
+            .filter(|s| s.number >= 8)
+            .all(|s| s.range_raw == 5000));
     }
 
     #[test]
@@ -308,7 +315,13 @@ mod tests {
         };
         // The nearest point of the wall inside the cone is seen at (heading − 15°) from the
         // wall's normal, so a smooth wall goes silent beyond 15° + 27° = 42°.
-        for (heading, smooth_echo) in [(0.0, true), (20.0, true), (40.0, true), (45.0, false), (60.0, false)] {
+        for (heading, smooth_echo) in [
+            (0.0, true),
+            (20.0, true),
+            (40.0, true),
+            (45.0, false),
+            (60.0, false),
+        ] {
             for surface in [Surface::Smooth, Surface::Rough] {
                 let w = wall_world(1500.0, surface);
                 let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(heading));
@@ -324,7 +337,10 @@ mod tests {
     #[test]
     fn firing_order_and_timing() {
         let params = RobotParams::p3dx();
-        let mut ring = SonarRing::new(SonarModel::Realistic(RealisticSonar::default()), &params.sonar);
+        let mut ring = SonarRing::new(
+            SonarModel::Realistic(RealisticSonar::default()),
+            &params.sonar,
+        );
         let w = World::empty();
         let mut g = rng();
         ring.reset(0.0);
@@ -371,6 +387,9 @@ mod tests {
         let w = wall_world(40.0, Surface::Rough);
         let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
         ring.step(0.0, &Isometry2::new(Vector2::zeros(), 0.0), &w, &mut rng());
-        assert_eq!(ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw, 100);
+        assert_eq!(
+            ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw,
+            100
+        );
     }
 }

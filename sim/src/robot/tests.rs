@@ -17,6 +17,7 @@ fn config(sonar: SonarModel, odo: OdometryErrorMode) -> RobotConfig {
         motors_at_start: true,
         battery_dv: 130,
         seed: 1,
+        mobilesim_timing: false,
     }
 }
 
@@ -133,7 +134,11 @@ fn odometry_decodes_to_the_true_motion_without_error() {
     assert!((p.y_mm - t.translation.y).abs() < 3.0, "{p:?} {t:?}");
     // The client decodes with AngleConvFactor 0.00153, not 2π/4096: 0.26% off.
     let th = t.rotation.angle().to_degrees();
-    assert!((p.th_deg - th).abs() < 0.003 * th.abs() + 0.1, "{} vs {th}", p.th_deg);
+    assert!(
+        (p.th_deg - th).abs() < 0.003 * th.abs() + 0.1,
+        "{} vs {th}",
+        p.th_deg
+    );
 }
 
 #[test]
@@ -207,7 +212,10 @@ fn simstat_reports_truth() {
         config(SonarModel::MobileSim, OdometryErrorMode::None),
         w.start_pose(),
     );
-    r.teleport(Isometry2::new(Vector2::new(1000.0, -500.0), 45f64.to_radians()));
+    r.teleport(Isometry2::new(
+        Vector2::new(1000.0, -500.0),
+        45f64.to_radians(),
+    ));
     let s = r.simstat(100, 100, 100);
     assert_eq!((s.true_x_mm, s.true_y_mm, s.true_th_deg), (1000, -500, 45));
     assert!(r.laser.moved);

@@ -47,7 +47,9 @@ fn handshake(c: &mut SimCore, r: usize) {
 }
 
 fn sips(p: &[ServerPacket]) -> usize {
-    p.iter().filter(|p| matches!(p, ServerPacket::Sip(_))).count()
+    p.iter()
+        .filter(|p| matches!(p, ServerPacket::Sip(_)))
+        .count()
 }
 
 #[test]
@@ -67,7 +69,11 @@ fn handshake_as_mobilesim() {
     );
     // Byte for byte MobileSim's reply (protocol.md §1.9).
     let mut c2 = core(SessionKind::MobileSim);
-    send(&mut c2.0, c2.1, &[Command::Pulse, Command::Sync1, Command::Sync2]);
+    send(
+        &mut c2.0,
+        c2.1,
+        &[Command::Pulse, Command::Sync1, Command::Sync2],
+    );
     let out = c2.0.take_output(c2.1);
     assert!(out.ends_with(&[0x70, 0x33, 0x64, 0x78, 0x00, 0x93, 0x45]));
 }
@@ -102,7 +108,10 @@ fn no_sip_before_open_then_one_every_cycle() {
         });
     }
     let s = last.unwrap();
-    assert!(s.motors_enabled(), "MobileSim's first session starts enabled");
+    assert!(
+        s.motors_enabled(),
+        "MobileSim's first session starts enabled"
+    );
     assert!(s.sonar_enabled());
     // The full MobileSim tail through STATE_OF_CHARGE.
     assert!(s.tail.state_of_charge.is_some() && s.tail.uc_time_us.is_none());
@@ -213,7 +222,11 @@ fn encoder_io_simstat_follow_their_requests() {
     send(
         &mut c,
         r,
-        &[Command::Encoder(2), Command::IoRequest(1), Command::SimStat(2)],
+        &[
+            Command::Encoder(2),
+            Command::IoRequest(1),
+            Command::SimStat(2),
+        ],
     );
     run(&mut c, 0.3);
     let p = packets(&mut c, r);
@@ -228,7 +241,10 @@ fn encoder_io_simstat_follow_their_requests() {
     send(&mut c, r, &[Command::SimStat(0)]);
     run(&mut c, 0.2);
     assert_eq!(
-        packets(&mut c, r).iter().map(ServerPacket::id).collect::<Vec<_>>(),
+        packets(&mut c, r)
+            .iter()
+            .map(ServerPacket::id)
+            .collect::<Vec<_>>(),
         vec![0x32, 0x32]
     );
 }
@@ -281,7 +297,12 @@ fn flooding_client_is_dropped() {
     let (mut c, r) = core(SessionKind::MobileSim);
     handshake(&mut c, r);
     let pulse = Command::Pulse.to_bytes().unwrap();
-    let flood: Vec<u8> = pulse.iter().copied().cycle().take(pulse.len() * 2500).collect();
+    let flood: Vec<u8> = pulse
+        .iter()
+        .copied()
+        .cycle()
+        .take(pulse.len() * 2500)
+        .collect();
     c.feed(r, &flood);
     assert_eq!(c.closing(r), Some("client flooded commands"));
 }

@@ -1,0 +1,302 @@
+//! The async shell around [`SimCore`]: the clock, TCP listeners, in-process connections.
+//!
+//! One task ticks the physics at `step / speed` intervals of tokio time; one task per client
+//! moves bytes between its transport and the core. The core sits behind a mutex that is only
+//! held for the few microseconds of a step or of feeding one read, never across an `.await`.
+//! Under `tokio::time::pause()` the whole simulation is deterministic and runs as fast as the
+//! CPU allows; in-process clients ([`Simulator::connect_in_process`]) use an in-memory pipe
+//! so that paused time never races ahead of data in flight.
+
+use std::collections::HashMap;
+use std::future::Future;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+
+use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt, DuplexStream};
+use tokio::net::TcpListener;
+use tokio::sync::Notify;
+use tokio::task::JoinHandle;
+use tokio_util::sync::CancellationToken;
+
+use crate::config::SimConfig;
+use crate::core::{AttachError, RobotIndex, SimCore};
+use crate::session::SessionKind;
+use crate::world::World;
+
+struct Shared {
+    core: SimCore,
+    wakers: HashMap<RobotIndex, Arc<Notify>>,
+}
+
+/// A running simulation.
+#[derive(Clone)]
+pub struct Simulator {
+    shared: Arc<Mutex<Shared>>,
+    cancel: CancellationToken,
+    ticker: Arc<Mutex<Option<JoinHandle<()>>>>,
+}
+
+/// Why a client could not be served.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    /// The robot is taken.
+    #[error(transparent)]
+    Attach(#[from] AttachError),
+    /// Socket trouble.
+    #[error("client I/O: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+impl Simulator {
+    /// Starts the clock of a new simulation on the current tokio runtime.
+    pub fn start(cfg: SimConfig, world: World) -> Simulator {
+        let step = cfg.step;
+        let speed = cfg.speed;
+        let sim = Simulator {
+            shared: Arc::new(Mutex::new(Shared {
+                core: SimCore::new(cfg, world),
+                wakers: HashMap::new(),
+            })),
+            cancel: CancellationToken::new(),
+            ticker: Arc::new(Mutex::new(None)),
+        };
+        let handle = tokio::spawn(tick(sim.clone(), step, speed));
+        if let Ok(mut t) = sim.ticker.lock() {
+            *t = Some(handle);
+        }
+        sim
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Shared> {
+        // A panic while holding the lock would be a bug; the state is still usable.
+        self.shared.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Runs `f` on the core (inspection, scripted scenarios). Keep it short: the clock waits.
+    pub fn with_core<R>(&self, f: impl FnOnce(&mut SimCore) -> R) -> R {
+        f(&mut self.lock().core)
+    }
+
+    /// Adds a robot (MobileSim or firmware flavour) and returns its index.
+    pub fn add_robot(&self, kind: SessionKind) -> RobotIndex {
+        self.lock().core.add_robot(kind, false)
+    }
+
+    /// A token that is cancelled when the simulation stops.
+    pub fn cancelled(&self) -> CancellationToken {
+        self.cancel.clone()
+    }
+
+    /// Stops the clock and every client task.
+    pub async fn shutdown(&self) {
+        self.cancel.cancel();
+        let handle = self.ticker.lock().ok().and_then(|mut t| t.take());
+        if let Some(h) = handle {
+            let _ = h.await;
+        }
+    }
+
+    /// Registers a task to be woken when robot `i` has output (serial mode).
+    pub fn register_waker(&self, i: RobotIndex, waker: Arc<Notify>) {
+        self.lock().wakers.insert(i, waker);
+    }
+
+    /// Undoes [`Simulator::register_waker`].
+    pub fn unregister_waker(&self, i: RobotIndex) {
+        self.lock().wakers.remove(&i);
+    }
+
+    /// The exit code a client requested with SIM_EXIT, if any.
+    pub fn exit_requested(&self) -> Option<i32> {
+        self.lock().core.exit_requested()
+    }
+
+    /// Serves one client over any byte stream, attached to robot `robot` (or to a new robot
+    /// created for it and removed when it leaves, when `None`). Returns when the client
+    /// leaves, the session closes it, or the simulation stops.
+    pub async fn serve<S>(&self, stream: S, robot: Option<RobotIndex>) -> Result<(), ServeError>
+    where
+        S: AsyncRead + AsyncWrite + Unpin,
+    {
+        let (index, waker) = {
+            let mut g = self.lock();
+            let index = match robot {
+                Some(i) => i,
+                None => g.core.add_robot(SessionKind::MobileSim, true),
+            };
+            if let Err(e) = g.core.attach(index) {
+                if robot.is_none() {
+                    g.core.detach(index);
+                }
+                return Err(e.into());
+            }
+            let waker = Arc::new(Notify::new());
+            g.wakers.insert(index, Arc::clone(&waker));
+            (index, waker)
+        };
+        let result = self.pump(stream, index, &waker).await;
+        let mut g = self.lock();
+        g.wakers.remove(&index);
+        g.core.detach(index);
+        result.map_err(ServeError::from)
+    }
+
+    async fn pump<S>(&self, stream: S, index: RobotIndex, waker: &Notify) -> std::io::Result<()>
+    where
+        S: AsyncRead + AsyncWrite + Unpin,
+    {
+        let (mut rd, mut wr) = tokio::io::split(stream);
+        let mut buf = vec![0u8; 4096];
+        loop {
+            let (out, closing) = {
+                let mut g = self.lock();
+                (g.core.take_output(index), g.core.closing(index))
+            };
+            if !out.is_empty() {
+                wr.write_all(&out).await?;
+                wr.flush().await?;
+            }
+            if let Some(why) = closing {
+                tracing::debug!(robot = index, why, "connection closed by the session");
+                let _ = wr.shutdown().await;
+                return Ok(());
+            }
+            tokio::select! {
+                n = rd.read(&mut buf) => match n {
+                    Ok(0) => return Ok(()),
+                    Ok(n) => {
+                        let mut g = self.lock();
+                        if let Some(bytes) = buf.get(..n) {
+                            g.core.feed(index, bytes);
+                        }
+                    }
+                    Err(e) => return Err(e),
+                },
+                _ = waker.notified() => {}
+                _ = self.cancel.cancelled() => return Ok(()),
+            }
+        }
+    }
+
+    /// Connects an in-process client: the returned stream is the client's end of an
+    /// in-memory pipe to a robot (`None`: a new robot for this client).
+    pub fn connect_in_process(&self, robot: Option<RobotIndex>) -> DuplexStream {
+        let (client, server) = tokio::io::duplex(64 * 1024);
+        let sim = self.clone();
+        tokio::spawn(async move {
+            if let Err(e) = sim.serve(server, robot).await {
+                tracing::warn!(error = %e, "in-process client");
+            }
+        });
+        client
+    }
+}
+
+/// The clock: one physics step per tick, then wake the clients that have output.
+async fn tick(sim: Simulator, step: f64, speed: f64) {
+    let flat_out = speed <= 0.0;
+    let period = Duration::from_secs_f64(if flat_out { step } else { step / speed }.max(1e-6));
+    let mut iv = tokio::time::interval(period);
+    iv.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+    loop {
+        if flat_out {
+            tokio::select! {
+                _ = tokio::task::yield_now() => {}
+                _ = sim.cancel.cancelled() => return,
+            }
+        } else {
+            tokio::select! {
+                _ = iv.tick() => {}
+                _ = sim.cancel.cancelled() => return,
+            }
+        }
+        let (wake, exit) = {
+            let mut g = sim.lock();
+            g.core.step();
+            let wake: Vec<Arc<Notify>> = g
+                .wakers
+                .iter()
+                .filter(|(i, _)| g.core.has_output(**i) || g.core.closing(**i).is_some())
+                .map(|(_, w)| Arc::clone(w))
+                .collect();
+            (wake, g.core.exit_requested())
+        };
+        for w in wake {
+            w.notify_one();
+        }
+        if exit.is_some() {
+            // SIM_EXIT: MobileSim waits 1.5 s so the reply gets out, then exits.
+            tokio::time::sleep(Duration::from_millis(1500)).await;
+            sim.cancel.cancel();
+            return;
+        }
+    }
+}
+
+/// How `run` serves its listeners.
+pub enum Listeners {
+    /// One robot per listener (MobileSim's `-r`): base port, base + 1, …
+    Robots(Vec<TcpListener>),
+    /// Any number of clients on one port, a robot each (MobileSim's `-R`).
+    Factory(TcpListener),
+}
+
+/// Serves TCP clients until `shutdown` completes or a client sends SIM_EXIT. Returns the
+/// SIM_EXIT code, if any. Listeners are already bound, so tests can bind port 0.
+pub async fn run(
+    listeners: Listeners,
+    cfg: SimConfig,
+    world: World,
+    shutdown: impl Future<Output = ()>,
+) -> Option<i32> {
+    let sim = Simulator::start(cfg, world);
+    let mut accept_tasks = Vec::new();
+    match listeners {
+        Listeners::Robots(ls) => {
+            for l in ls {
+                let index = sim.add_robot(SessionKind::MobileSim);
+                accept_tasks.push(tokio::spawn(accept_loop(sim.clone(), l, Some(index))));
+            }
+        }
+        Listeners::Factory(l) => accept_tasks.push(tokio::spawn(accept_loop(sim.clone(), l, None))),
+    }
+    let cancel = sim.cancelled();
+    tokio::select! {
+        _ = shutdown => {}
+        _ = cancel.cancelled() => {}
+    }
+    let code = sim.exit_requested();
+    sim.shutdown().await;
+    for t in accept_tasks {
+        t.abort();
+    }
+    code
+}
+
+async fn accept_loop(sim: Simulator, listener: TcpListener, robot: Option<RobotIndex>) {
+    let cancel = sim.cancelled();
+    loop {
+        let accepted = tokio::select! {
+            a = listener.accept() => a,
+            _ = cancel.cancelled() => return,
+        };
+        match accepted {
+            Ok((stream, peer)) => {
+                let _ = stream.set_nodelay(true);
+                tracing::info!(%peer, ?robot, "client connected");
+                let sim = sim.clone();
+                tokio::spawn(async move {
+                    match sim.serve(stream, robot).await {
+                        Ok(()) => tracing::info!(%peer, "client left"),
+                        Err(e) => tracing::info!(%peer, error = %e, "client refused or lost"),
+                    }
+                });
+            }
+            Err(e) => {
+                // Out of file descriptors and the like: wait a little instead of spinning.
+                tracing::warn!(error = %e, "accept failed");
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+        }
+    }
+}
