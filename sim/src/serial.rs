@@ -42,7 +42,6 @@ pub enum SerialError {
 /// A robot on a pseudo-terminal.
 pub struct SerialRobot {
     master: SerialStream,
-    slave: SerialStream,
     link: PathBuf,
     device: String,
     robot: RobotIndex,
@@ -55,13 +54,15 @@ impl SerialRobot {
     pub fn open(sim: &Simulator, link: &Path, baud: u32) -> Result<SerialRobot, SerialError> {
         let (master, slave) = SerialStream::pair()?;
         let device = slave.name().unwrap_or_default();
+        // Not kept open: a client's exclusive open (flock + TIOCEXCL, what serial libraries
+        // do by default) must succeed, and on Linux the master reads the line's settings.
+        drop(slave);
         replace_link(link, &device)?;
         let robot = sim.add_robot(SessionKind::Firmware);
         sim.with_core(|c| c.attach(robot))
             .map_err(|e| SerialError::Io(std::io::Error::other(e.to_string())))?;
         Ok(SerialRobot {
             master,
-            slave,
             link: link.to_path_buf(),
             device,
             robot,
@@ -92,9 +93,6 @@ impl SerialRobot {
         let mut buf = vec![0u8; 4096];
         let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
         let result = loop {
-            // Serial ports are opened exclusively by most clients (TIOCEXCL); the flag sticks
-            // to the tty while we hold it open, which would lock out the next client.
-            let _ = self.slave.set_exclusive(false);
             let matched = self.client_baud() == Some(self.line_baud);
             let mut out = sim.with_core(|c| c.take_output(self.robot)).to_vec();
             if !out.is_empty() {
@@ -125,7 +123,7 @@ impl SerialRobot {
                         }
                         sim.with_core(|c| c.feed(self.robot, &bytes));
                     }
-                    // EIO: the last client closed its end; the line stays.
+                    // EIO: no client has the line open (yet, or any more); the line stays.
                     Err(e) if e.raw_os_error() == Some(5) => {
                         tokio::time::sleep(Duration::from_millis(10)).await;
                     }
@@ -140,9 +138,10 @@ impl SerialRobot {
         result
     }
 
-    /// The rate the client has set on its end of the line.
+    /// The rate the client has set on its end of the line (Linux reports the slave's
+    /// settings through the master).
     fn client_baud(&self) -> Option<u32> {
-        self.slave.baud_rate().ok()
+        self.master.baud_rate().ok()
     }
 }
 
