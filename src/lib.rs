@@ -5,4 +5,5 @@
 //! behaviour controller, mapping, and the command line.
 
 pub mod cli;
+pub mod fsutil;
 pub mod replay;

@@ -250,16 +250,7 @@ pub async fn run(
     shutdown: impl Future<Output = ()>,
 ) -> Option<i32> {
     let sim = Simulator::start(cfg, world);
-    let mut accept_tasks = Vec::new();
-    match listeners {
-        Listeners::Robots(ls) => {
-            for l in ls {
-                let index = sim.add_robot(SessionKind::MobileSim);
-                accept_tasks.push(tokio::spawn(accept_loop(sim.clone(), l, Some(index))));
-            }
-        }
-        Listeners::Factory(l) => accept_tasks.push(tokio::spawn(accept_loop(sim.clone(), l, None))),
-    }
+    let accept_tasks = spawn_listeners(&sim, listeners);
     let cancel = sim.cancelled();
     tokio::select! {
         _ = shutdown => {}
@@ -271,6 +262,21 @@ pub async fn run(
         t.abort();
     }
     code
+}
+
+/// Starts accepting clients on the listeners (adding one robot per robot listener).
+pub fn spawn_listeners(sim: &Simulator, listeners: Listeners) -> Vec<JoinHandle<()>> {
+    let mut tasks = Vec::new();
+    match listeners {
+        Listeners::Robots(ls) => {
+            for l in ls {
+                let index = sim.add_robot(SessionKind::MobileSim);
+                tasks.push(tokio::spawn(accept_loop(sim.clone(), l, Some(index))));
+            }
+        }
+        Listeners::Factory(l) => tasks.push(tokio::spawn(accept_loop(sim.clone(), l, None))),
+    }
+    tasks
 }
 
 async fn accept_loop(sim: Simulator, listener: TcpListener, robot: Option<RobotIndex>) {

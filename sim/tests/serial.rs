@@ -36,14 +36,21 @@ async fn firmware_on_a_pty_stays_open_for_the_next_client() {
     );
     let path = link("open");
     let robot = SerialRobot::open(&sim, &path, 9600).unwrap();
-    assert!(robot.device().starts_with("/dev/pts/"), "{}", robot.device());
+    assert!(
+        robot.device().starts_with("/dev/pts/"),
+        "{}",
+        robot.device()
+    );
     tokio::spawn(robot.run(sim.clone()));
 
     let mut c = Client::new(open(&path, 9600));
     c.handshake().await;
     assert!(c.wait_for(Duration::from_secs(2), |p| p.id() == 0x32).await);
     let s = c.last_sip().unwrap();
-    assert!(!s.motors_enabled(), "real firmware starts with the motors off");
+    assert!(
+        !s.motors_enabled(),
+        "real firmware starts with the motors off"
+    );
     // The client vanishes without CLOSE.
     drop(c);
     tokio::time::sleep(Duration::from_millis(300)).await;
@@ -76,7 +83,10 @@ async fn wrong_baud_is_noise_until_the_rates_match() {
     let mut c = Client::new(open(&path, 9600));
     c.send(Command::Pulse).await;
     c.pump(Duration::from_millis(400)).await;
-    assert!(c.packets.is_empty(), "at 9600 against 38400 nothing decodes");
+    assert!(
+        c.packets.is_empty(),
+        "at 9600 against 38400 nothing decodes"
+    );
     drop(c);
     let mut c = Client::new(open(&path, 38400));
     c.handshake().await;

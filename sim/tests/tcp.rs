@@ -73,12 +73,19 @@ async fn factory_serves_concurrent_clients_and_garbage_does_not_hurt_the_others(
     other.handshake().await;
     // A third client sends noise, truncated packets and bad checksums, then floods.
     let mut bad = Client::new(TcpStream::connect(addr).await.unwrap());
-    let noise: Vec<u8> = (0..20_000u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect();
+    let noise: Vec<u8> = (0..20_000u32)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+        .collect();
     bad.send_raw(&noise).await;
     bad.send_raw(&[0xFA, 0xFB, 0x06, 0x0B, 0x3B]).await; // truncated VEL
     bad.send_raw(&[0xFA, 0xFB, 0x03, 0x00, 0x12, 0x34]).await; // bad checksum
     let pulse = Command::Pulse.to_bytes().unwrap();
-    let flood: Vec<u8> = pulse.iter().copied().cycle().take(pulse.len() * 5000).collect();
+    let flood: Vec<u8> = pulse
+        .iter()
+        .copied()
+        .cycle()
+        .take(pulse.len() * 5000)
+        .collect();
     bad.send_raw(&flood).await;
     good.packets.clear();
     other.packets.clear();

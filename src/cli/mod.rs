@@ -2,6 +2,7 @@
 //! module; `main.rs` only installs logging and turns errors into a message and exit code.
 
 mod replay;
+mod sim;
 
 use std::path::PathBuf;
 
@@ -56,6 +57,8 @@ pub struct Cli {
 pub enum Commands {
     /// Decode a recorded session (JSON-lines capture or raw .bin) and summarise it.
     Replay(replay::ReplayArgs),
+    /// Run the bundled MobileSim-compatible simulator (TCP 8101, or a pty with --serial).
+    Sim(sim::SimArgs),
 }
 
 impl Cli {
@@ -63,6 +66,7 @@ impl Cli {
     pub fn run(self) -> Result<(), CliError> {
         match self.command {
             Commands::Replay(a) => replay::run(a),
+            Commands::Sim(a) => sim::run(a),
         }
     }
 }

@@ -36,3 +36,12 @@ pub fn bundled(name: &str) -> Option<&'static str> {
 pub fn bundled_names() -> impl Iterator<Item = &'static str> {
     WORLDS.iter().map(|(n, _)| *n)
 }
+
+/// A bundled world by name, or else a map file by path; returns the map and a label for
+/// messages (the name, or the path as given).
+pub fn resolve(spec: &str) -> Result<(super::MapFile, String), super::MapError> {
+    match bundled(spec) {
+        Some(text) => Ok((super::MapFile::parse(text)?, spec.to_string())),
+        None => Ok((super::MapFile::load(spec)?, spec.to_string())),
+    }
+}

@@ -1,0 +1,353 @@
+//! `p3d sim`: the bundled MobileSim-compatible simulator.
+
+use std::net::{IpAddr, SocketAddr};
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use nalgebra::{Isometry2, Vector2};
+use p3d_sim::compass::{Compass, CompassModel};
+use p3d_sim::odometry_error::OdometryErrorMode;
+use p3d_sim::sonar::{RealisticSonar, SonarModel};
+use p3d_sim::world::{resolve, World};
+use p3d_sim::{Listeners, SimConfig};
+use tokio::net::TcpListener;
+
+use super::CliError;
+
+/// Arguments of `p3d sim`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// World: a bundled world (world1, world2, world3, mapping-room, box10m) or an ARIA .map file.
+    #[arg(long, short = 'm', default_value = "box10m")]
+    pub map: String,
+    /// TCP port of the first robot (MobileSim's default 8101).
+    #[arg(long, short = 'p', default_value_t = 8101)]
+    pub port: u16,
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub bind: IpAddr,
+    /// Number of robots, one per port: port, port+1, …
+    #[arg(long, default_value_t = 1, conflicts_with = "factory")]
+    pub robots: u16,
+    /// One port, any number of clients, a robot each (MobileSim's -R).
+    #[arg(long)]
+    pub factory: bool,
+    /// Robot model: p3dx, p3dx-sh, p3at, p3at-sh.
+    #[arg(long, default_value = "p3dx")]
+    pub model: String,
+    /// Robot name in the SYNC2 reply ("MobileSim" makes ARIA treat it as a simulator).
+    #[arg(long, default_value = "MobileSim")]
+    pub name: String,
+    /// Sonar model.
+    #[arg(long, value_enum, default_value_t = SonarArg::Realistic)]
+    pub sonar: SonarArg,
+    /// Compass model.
+    #[arg(long, value_enum, default_value_t = CompassArg::Ideal)]
+    pub compass: CompassArg,
+    /// Compass noise, degrees (σ).
+    #[arg(long, default_value_t = 0.0)]
+    pub compass_noise: f64,
+    /// Odometry error model.
+    #[arg(long, value_enum, default_value_t = OdoArg::RandomEachUpdate)]
+    pub odometry_error: OdoArg,
+    /// Same as --odometry-error none.
+    #[arg(long)]
+    pub no_odometry_error: bool,
+    /// Do not simulate bumpers (as MobileSim: CONFIG reports 0 segments, bits never set).
+    #[arg(long)]
+    pub no_bumpers: bool,
+    /// Behave like MobileSim 0.9.8 where it differs (for parity checks): one-ray sonar, no
+    /// compass or bumpers, 100 ms updates with its command latency and rounding.
+    #[arg(long, value_enum)]
+    pub compat: Option<CompatArg>,
+    /// Random seed (noise, odometry error).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Time factor: 1 real time, K times faster, 0 as fast as possible.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Physics step, ms.
+    #[arg(long, default_value_t = 10)]
+    pub step_ms: u32,
+    /// Watchdog: the robot stops after this long without a packet, ms.
+    #[arg(long, default_value_t = 2000)]
+    pub watchdog_ms: u32,
+    /// Start pose x,y,th (mm, mm, degrees) instead of the map's RobotHome.
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
+    pub start: Option<(f64, f64, f64)>,
+    /// Serial mode: create a pseudo-terminal and link it at PATH (a robot on a serial port).
+    #[arg(long)]
+    pub serial: Option<PathBuf>,
+    /// Line speed of the serial robot.
+    #[arg(long, default_value_t = 9600)]
+    pub baud: u32,
+    /// Stop after this many simulated seconds.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write each robot's true trajectory (JSON lines) here at exit.
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+}
+
+/// Sonar model names.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SonarArg {
+    /// Firing timing, 30° cone, specular dropout, range noise.
+    Realistic,
+    /// One ray per transducer, all 16 every SIP (MobileSim parity).
+    Mobilesim,
+}
+
+/// Compass model names.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum CompassArg {
+    /// True heading.
+    Ideal,
+    /// No compass (0), as MobileSim.
+    Off,
+    /// The thesis lab's distorted compass.
+    ThesisLab,
+}
+
+/// Odometry error model names.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum OdoArg {
+    /// Perfect odometry.
+    None,
+    /// New random factors every update (MobileSim's default).
+    RandomEachUpdate,
+    /// Fixed factors: systematic drift.
+    Constant,
+}
+
+/// Compatibility profiles.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum CompatArg {
+    /// MobileSim 0.9.8 / AMRISim.
+    Mobilesim,
+}
+
+fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("expected X,Y,TH in mm, mm, degrees, got {s:?}"))?;
+    match v.as_slice() {
+        [x, y, th] if v.iter().all(|x| x.is_finite()) => Ok((*x, *y, *th)),
+        _ => Err(format!("expected X,Y,TH in mm, mm, degrees, got {s:?}")),
+    }
+}
+
+impl SimArgs {
+    /// The simulator configuration these arguments describe.
+    pub fn config(&self) -> Result<SimConfig, CliError> {
+        if !(self.speed >= 0.0 && self.speed.is_finite()) {
+            return Err(CliError::Other(format!(
+                "--speed must be 0 (flat out) or a positive factor, got {}",
+                self.speed
+            )));
+        }
+        if self.step_ms == 0 || self.step_ms > 1000 {
+            return Err(CliError::Other(format!(
+                "--step-ms must be between 1 and 1000, got {}",
+                self.step_ms
+            )));
+        }
+        if p3d_protocol::params::RobotParams::embedded(&self.model).is_none() {
+            let known: Vec<_> = p3d_protocol::params::RobotParams::embedded_names().collect();
+            return Err(CliError::Other(format!(
+                "unknown robot model {:?}; known models: {}",
+                self.model,
+                known.join(", ")
+            )));
+        }
+        let mut cfg = match self.compat {
+            Some(CompatArg::Mobilesim) => SimConfig::mobilesim(),
+            None => SimConfig {
+                step: f64::from(self.step_ms) / 1000.0,
+                sonar: match self.sonar {
+                    SonarArg::Realistic => SonarModel::Realistic(RealisticSonar::default()),
+                    SonarArg::Mobilesim => SonarModel::MobileSim,
+                },
+                compass: Compass {
+                    model: match self.compass {
+                        CompassArg::Ideal => CompassModel::Ideal,
+                        CompassArg::Off => CompassModel::Off,
+                        CompassArg::ThesisLab => CompassModel::ThesisLab,
+                    },
+                    noise_deg: self.compass_noise.abs(),
+                },
+                bumpers: !self.no_bumpers,
+                ..SimConfig::default()
+            },
+        };
+        cfg.model = self.model.to_ascii_lowercase();
+        cfg.name = self.name.clone();
+        cfg.seed = self.seed;
+        cfg.speed = self.speed;
+        cfg.watchdog = f64::from(self.watchdog_ms) / 1000.0;
+        cfg.odometry_error = if self.no_odometry_error {
+            OdometryErrorMode::None
+        } else {
+            match self.odometry_error {
+                OdoArg::None => OdometryErrorMode::None,
+                OdoArg::RandomEachUpdate => OdometryErrorMode::RandomEachUpdate,
+                OdoArg::Constant => OdometryErrorMode::Constant,
+            }
+        };
+        cfg.start = self
+            .start
+            .map(|(x, y, th)| Isometry2::new(Vector2::new(x, y), th.to_radians()));
+        cfg.keep_trajectory = self.trajectory.is_some();
+        Ok(cfg)
+    }
+}
+
+fn load_world(spec: &str) -> Result<World, CliError> {
+    let (map, _) = resolve(spec).map_err(|e| CliError::BadFile {
+        path: PathBuf::from(spec),
+        reason: e.to_string(),
+    })?;
+    Ok(World::from_map(&map))
+}
+
+/// Runs `p3d sim`.
+pub fn run(a: SimArgs) -> Result<(), CliError> {
+    let cfg = a.config()?;
+    let world = load_world(&a.map)?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Other(format!("cannot start the runtime: {e}")))?;
+    let code = rt.block_on(serve(a, cfg, world))?;
+    match code {
+        Some(c) if c != 0 => std::process::exit(c),
+        _ => Ok(()),
+    }
+}
+
+async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, CliError> {
+    let duration = a.duration;
+    let sim_duration = async move {
+        match duration {
+            Some(s) if s.is_finite() && s > 0.0 => {
+                let real = if a.speed > 0.0 {
+                    s / a.speed
+                } else {
+                    s / 1000.0
+                };
+                tokio::time::sleep(std::time::Duration::from_secs_f64(real)).await
+            }
+            _ => std::future::pending().await,
+        }
+    };
+    let stop = async {
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => eprintln!("p3d sim: interrupted, shutting down"),
+            _ = sim_duration => {}
+        }
+    };
+    if let Some(path) = &a.serial {
+        let sim = p3d_sim::Simulator::start(cfg, world);
+        let robot = p3d_sim::serial::SerialRobot::open(&sim, path, a.baud)
+            .map_err(|e| CliError::Other(e.to_string()))?;
+        println!(
+            "p3d sim: robot ({}) on serial link {} -> {} at {} baud, map {}",
+            a.model,
+            path.display(),
+            robot.device(),
+            a.baud,
+            a.map
+        );
+        let task = tokio::spawn(robot.run(sim.clone()));
+        let cancel = sim.cancelled();
+        tokio::select! {
+            _ = stop => {}
+            _ = cancel.cancelled() => {}
+        }
+        let code = sim.exit_requested();
+        write_trajectory(&a.trajectory, &sim)?;
+        sim.shutdown().await;
+        let _ = task.await;
+        return Ok(code);
+    }
+    let listeners = bind(&a).await?;
+    let cfg2 = cfg.clone();
+    let traj = a.trajectory.clone();
+    // Keep a handle on the simulation for the trajectory: run it here rather than in
+    // p3d_sim::run so the core is reachable at exit.
+    let sim = p3d_sim::Simulator::start(cfg2, world);
+    let accepts = p3d_sim::server::spawn_listeners(&sim, listeners);
+    let cancel = sim.cancelled();
+    tokio::select! {
+        _ = stop => {}
+        _ = cancel.cancelled() => {}
+    }
+    let code = sim.exit_requested();
+    write_trajectory(&traj, &sim)?;
+    sim.shutdown().await;
+    for t in accepts {
+        t.abort();
+    }
+    Ok(code)
+}
+
+async fn bind(a: &SimArgs) -> Result<Listeners, CliError> {
+    let bind_one = |port: u16| async move {
+        let addr = SocketAddr::new(a.bind, port);
+        TcpListener::bind(addr).await.map_err(|e| {
+            CliError::Other(format!(
+                "cannot listen on {addr}: {e} (is another simulator running? try --port)"
+            ))
+        })
+    };
+    if a.factory {
+        let l = bind_one(a.port).await?;
+        println!(
+            "p3d sim: robot factory ({}) listening on {}, map {}",
+            a.model,
+            l.local_addr().map(|x| x.to_string()).unwrap_or_default(),
+            a.map
+        );
+        return Ok(Listeners::Factory(l));
+    }
+    let mut ls = Vec::new();
+    for k in 0..a.robots.max(1) {
+        let port = a.port.checked_add(k).ok_or_else(|| {
+            CliError::Other(format!("--port {} + {} robots overflows", a.port, a.robots))
+        })?;
+        let l = bind_one(port).await?;
+        println!(
+            "p3d sim: robot {} ({}) listening on {}, map {}",
+            k + 1,
+            a.model,
+            l.local_addr().map(|x| x.to_string()).unwrap_or_default(),
+            a.map
+        );
+        ls.push(l);
+    }
+    Ok(Listeners::Robots(ls))
+}
+
+fn write_trajectory(path: &Option<PathBuf>, sim: &p3d_sim::Simulator) -> Result<(), CliError> {
+    let Some(path) = path else { return Ok(()) };
+    let lines = sim.with_core(|c| {
+        let mut out = String::new();
+        for r in c.robots() {
+            for p in c.trajectory(r) {
+                let v = serde_json::json!({
+                    "robot": r, "t": p.t, "x_mm": p.x_mm, "y_mm": p.y_mm,
+                    "th_deg": p.th_rad.to_degrees(), "stalled": p.stalled, "bumped": p.bumped,
+                });
+                out.push_str(&v.to_string());
+                out.push('\n');
+            }
+        }
+        out
+    });
+    crate::fsutil::write_atomic(path, lines.as_bytes()).map_err(|source| CliError::Write {
+        what: path.display().to_string(),
+        source,
+    })
+}
