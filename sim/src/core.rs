@@ -119,6 +119,16 @@ impl SimCore {
             base.translation.vector - Vector2::new(0.0, 1000.0 * self.placed as f64),
             base.rotation.angle(),
         );
+        self.add_robot_at(kind, transient, pose)
+    }
+
+    /// Adds a robot at a given true pose.
+    pub fn add_robot_at(
+        &mut self,
+        kind: SessionKind,
+        transient: bool,
+        pose: Isometry2<f64>,
+    ) -> RobotIndex {
         let mut rc = self.cfg.robot_config();
         rc.seed = self.cfg.seed.wrapping_add(self.placed as u64 * 7919);
         rc.motors_at_start = kind == SessionKind::MobileSim;

@@ -5,7 +5,8 @@
 //! random draw comes from the robot's own seeded generator, so a run is reproducible from
 //! `--seed`.
 
-use nalgebra::{Isometry2, Point2, Vector2};
+use arrayvec::ArrayVec;
+use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
 use p3d_protocol::packet::sip::{flag_bits, stall_bits};
 use p3d_protocol::packet::{EncoderPacket, IoPacket, SimStat, Sip, SipTail};
 use p3d_protocol::units::{fix_angle_deg, fix_angle_rad, THPOS_RAD};
@@ -109,6 +110,13 @@ pub struct SimRobot {
     pub time: f64,
     /// Number of times translation was blocked by a collision (rising edges).
     pub collisions: u64,
+    /// Broad phase: a point and how far the nearest wall is from it. While the body stays
+    /// within that distance of it, no collision test is needed.
+    clearance: Option<(Point2<f64>, f64)>,
+    /// Largest distance of a body vertex from the centre of rotation.
+    body_radius: f64,
+    /// Steps since the bumper contacts were last computed.
+    bump_check: u32,
     trajectory: Option<Vec<TrajectoryPoint>>,
 }
 
@@ -158,6 +166,14 @@ impl SimRobot {
             time: 0.0,
             collisions: 0,
             trajectory: None,
+            clearance: None,
+            bump_check: 0,
+            body_radius: config
+                .model
+                .body
+                .iter()
+                .map(|p| p.coords.norm())
+                .fold(0.0, f64::max),
             config,
         }
     }
@@ -187,9 +203,15 @@ impl SimRobot {
         self.trajectory.as_deref().unwrap_or_default()
     }
 
-    /// The body polygon at a pose, world frame.
-    pub fn body_at(&self, pose: &Isometry2<f64>) -> Vec<Point2<f64>> {
-        self.config.model.body.iter().map(|p| pose * p).collect()
+    /// The body polygon at a pose, world frame (on the stack: this runs every step).
+    pub fn body_at(&self, pose: &Isometry2<f64>) -> ArrayVec<Point2<f64>, 16> {
+        self.config
+            .model
+            .body
+            .iter()
+            .take(16)
+            .map(|p| pose * p)
+            .collect()
     }
 
     /// Whether the robot is stalled now.
@@ -227,12 +249,14 @@ impl SimRobot {
     /// SIM_SET_POSE: the true pose only.
     pub fn teleport(&mut self, pose: Isometry2<f64>) {
         self.true_pose = pose;
+        self.clearance = None;
         self.laser.moved = true;
     }
 
     /// SIM_RESET: true pose home, odometry zero.
     pub fn reset_to_home(&mut self) {
         self.true_pose = self.home;
+        self.clearance = None;
         self.reset_odometry();
         self.laser.moved = true;
     }
@@ -243,8 +267,13 @@ impl SimRobot {
         let dth = out.rot_vel.to_radians() * dt;
         let dist = out.vel * dt;
         let candidate = advance(&self.true_pose, dist, dth);
-        let body_next = self.body_at(&candidate);
-        let (applied_dist, applied_dth) = if world.intersects_polygon(&body_next) {
+        let (applied_dist, applied_dth) = if self.surely_free(world, &candidate) {
+            self.stalled = false;
+            self.front_bumps = 0;
+            self.rear_bumps = 0;
+            self.true_pose = candidate;
+            (dist, dth)
+        } else if world.intersects_polygon(&self.body_at(&candidate)) {
             self.collide(world, &candidate, dist, dth)
         } else {
             // Free, but still pressing against a wall if a millimetre more would touch it:
@@ -270,6 +299,31 @@ impl SimRobot {
         }
     }
 
+    /// Whether the body at `pose` certainly touches nothing, from the cached clearance (the
+    /// distance from a remembered point to the nearest wall, refreshed when used up). In
+    /// open space this replaces the polygon test of nearly every step.
+    fn surely_free(&mut self, world: &World, pose: &Isometry2<f64>) -> bool {
+        let centre = Point2::from(pose.translation.vector);
+        // Within 1 mm of contact the exact test decides (and keeps the stall state honest).
+        let margin = self.body_radius + 1.0;
+        let fresh = |c: Point2<f64>| {
+            // Looking further than a body length ahead would only cost time.
+            let reach = self.body_radius + 1000.0;
+            let d = world
+                .nearest_surface(c, reach)
+                .map_or(reach, |h| h.distance);
+            (c, d)
+        };
+        let (at, clear) = match self.clearance {
+            Some((at, clear)) if (centre - at).norm() + margin < clear => return true,
+            // Close to a wall: the exact test decides; look again after 50 mm of travel.
+            Some((at, clear)) if (centre - at).norm() < 50.0 => (at, clear),
+            _ => fresh(centre),
+        };
+        self.clearance = Some((at, clear));
+        (centre - at).norm() + margin < clear
+    }
+
     /// Handles a step whose end pose would overlap the world. Translation is blocked (stall,
     /// as MobileSim); rotation goes ahead only if it does not push the body into a wall. A
     /// robot already overlapping a wall (teleported there) may make any move that does not
@@ -281,8 +335,20 @@ impl SimRobot {
         dist: f64,
         dth: f64,
     ) -> (f64, f64) {
-        let current_overlap = overlap(world, &self.body_at(&self.true_pose));
-        let bumps = self.bump_bits(world, candidate);
+        let body_now = self.body_at(&self.true_pose);
+        let current_overlap = if world.intersects_polygon(&body_now) {
+            overlap(world, &body_now)
+        } else {
+            0.0
+        };
+        // Which bumper segments are pressed: on first contact, then once per 100 ms while
+        // pushing (the contact barely changes step to step).
+        self.bump_check = self.bump_check.wrapping_add(1);
+        let bumps = if !self.stalled || self.bump_check % 10 == 0 {
+            self.bump_bits(world, candidate)
+        } else {
+            (self.front_bumps, self.rear_bumps)
+        };
         if current_overlap > 0.0 {
             if overlap(world, &self.body_at(candidate)) <= current_overlap {
                 self.true_pose = *candidate;
@@ -292,9 +358,11 @@ impl SimRobot {
             return (0.0, 0.0);
         }
         // Move as far as the wall lets (bisection on the fraction of the step), so the body
-        // ends up touching it rather than stopping short by up to a step.
+        // ends up touching it rather than stopping short by up to a step. A robot already
+        // stalled against the wall is touching it: no search.
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        for _ in 0..10 {
+        let rounds = if self.stalled { 0 } else { 8 };
+        for _ in 0..rounds {
             let mid = (lo + hi) / 2.0;
             let p = advance(&self.true_pose, dist * mid, dth * mid);
             if world.intersects_polygon(&self.body_at(&p)) {
@@ -489,22 +557,24 @@ impl SimRobot {
     }
 }
 
-/// The pose after moving `dist` along the heading while turning `dth` (exact arc).
+/// The pose after moving `dist` along the heading while turning `dth` (exact arc), with
+/// rotation algebra only: one `sin_cos` of the small turn, no `atan2`.
 fn advance(pose: &Isometry2<f64>, dist: f64, dth: f64) -> Isometry2<f64> {
-    let th = pose.rotation.angle();
-    let (dx, dy) = if dth.abs() < 1e-9 {
-        (dist * th.cos(), dist * th.sin())
+    let (c, s) = (pose.rotation.cos_angle(), pose.rotation.sin_angle());
+    let turn = UnitComplex::new(dth);
+    let (dc, ds) = (turn.cos_angle(), turn.sin_angle());
+    // Displacement in the robot frame along the arc, then rotated into the world.
+    let (fx, fy) = if dth.abs() < 1e-9 {
+        (dist, 0.0)
     } else {
         let r = dist / dth;
-        (
-            r * ((th + dth).sin() - th.sin()),
-            -r * ((th + dth).cos() - th.cos()),
-        )
+        (r * ds, r * (1.0 - dc))
     };
-    Isometry2::new(
-        pose.translation.vector + Vector2::new(dx, dy),
-        fix_angle_rad(th + dth),
-    )
+    let mut out = *pose;
+    out.translation.vector += Vector2::new(c * fx - s * fy, s * fx + c * fy);
+    out.rotation = pose.rotation * turn;
+    out.rotation.renormalize_fast();
+    out
 }
 
 /// How much wall lies inside a body polygon (total length of overlapping segment parts).
