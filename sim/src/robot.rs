@@ -344,7 +344,7 @@ impl SimRobot {
         // Which bumper segments are pressed: on first contact, then once per 100 ms while
         // pushing (the contact barely changes step to step).
         self.bump_check = self.bump_check.wrapping_add(1);
-        let bumps = if !self.stalled || self.bump_check % 10 == 0 {
+        let bumps = if !self.stalled || self.bump_check.is_multiple_of(10) {
             self.bump_bits(world, candidate)
         } else {
             (self.front_bumps, self.rear_bumps)
