@@ -1,1 +1,3 @@
 //! p3d
+
+pub mod mapping;

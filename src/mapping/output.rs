@@ -1,0 +1,231 @@
+//! Map files: PNG pictures, ROS map_server PGM + YAML (write and read), ARIA `.map` points.
+//!
+//! Every writer goes through [`write_atomic`], so a reader (or a crash) never sees half a
+//! file. Images are laid out with row 0 at the top, i.e. the largest world y, as every image
+//! viewer and ROS expect.
+
+mod aria;
+mod png_image;
+mod ros;
+
+use std::fs::{self, File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+pub use aria::{encode_aria_map, write_aria_map};
+pub use png_image::{encode_png, write_png, PngOptions};
+pub use ros::{
+    encode_pgm, read_ros_map, write_ros_map, RosMap, RosMapFiles, RosMapMode, RosMapYaml,
+};
+
+use super::grid::{CellIndex, CellRect};
+use super::update::{CellState, OccupancyMap, Thresholds};
+
+/// Largest image side in pixels (and cells) any writer produces or the reader accepts.
+pub const MAX_IMAGE_SIDE: u64 = 65_535;
+/// Largest image area in pixels (2^28, e.g. 16384 x 16384 = 820 m square at 50 mm): room for
+/// any building, and a corrupt header cannot ask for gigabytes.
+pub const MAX_IMAGE_PIXELS: u64 = 1 << 28;
+
+/// Everything that can go wrong reading or writing map files.
+#[derive(Debug, thiserror::Error)]
+pub enum MapIoError {
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot write {path}: {source}")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: line {line}: {message}")]
+    Yaml {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    #[error("{path}: missing required key `{key}`")]
+    MissingKey { path: PathBuf, key: &'static str },
+    #[error("{path}: `{key}` has an invalid value {value:?}")]
+    InvalidValue {
+        path: PathBuf,
+        key: &'static str,
+        value: String,
+    },
+    #[error("{path}: not a usable PGM image: {message}")]
+    Pgm { path: PathBuf, message: String },
+    #[error("PNG encoding failed: {0}")]
+    Png(String),
+    #[error("a {width} x {height} image is too large (limits: {MAX_IMAGE_SIDE} per side, {MAX_IMAGE_PIXELS} pixels)")]
+    ImageTooLarge { width: u64, height: u64 },
+    #[error("{path}: file name has no usable stem to name the image after")]
+    BadFileName { path: PathBuf },
+}
+
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Write `bytes` to `path` atomically: into a temporary file in the same directory (same file
+/// system, so the rename is atomic), fsync it, rename it over `path`, then fsync the directory
+/// so the rename itself survives a crash. Readers see the old file or the new one, never a
+/// mix; on error the temporary file is removed and `path` is untouched.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MapIoError> {
+    let werr = |source| MapIoError::Write {
+        path: path.to_owned(),
+        source,
+    };
+    let name = path.file_name().ok_or_else(|| MapIoError::BadFileName {
+        path: path.to_owned(),
+    })?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    let unique = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    let tmp = dir.join(format!(
+        ".{}.{}.{unique}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = OpenOptions::new().write(true).create_new(true).open(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        // Best effort: the temporary may not even exist.
+        let _ = fs::remove_file(&tmp);
+        return Err(werr(e));
+    }
+    // Directory fsync makes the rename durable; not every platform can open a directory, and
+    // the data is already safely in place, so failing here is not an error worth reporting.
+    if let Ok(d) = File::open(&dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+/// A classified rectangle of cells, row 0 = top (largest y).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct StateRaster {
+    pub rect: CellRect,
+    pub width: usize,
+    pub height: usize,
+    pub states: Vec<CellState>,
+}
+
+impl StateRaster {
+    /// Classify every known cell of `map` inside `rect` (unknown elsewhere).
+    pub fn new<M: OccupancyMap + ?Sized>(
+        map: &M,
+        thresholds: &Thresholds,
+        rect: CellRect,
+    ) -> Result<Self, MapIoError> {
+        let (w, h) = (rect.width(), rect.height());
+        if w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE || w * h > MAX_IMAGE_PIXELS {
+            return Err(MapIoError::ImageTooLarge {
+                width: w,
+                height: h,
+            });
+        }
+        let (width, height) = (w as usize, h as usize);
+        let mut states = vec![CellState::Unknown; width * height];
+        for (c, p) in map.known_occupancy() {
+            if let Some(i) = index_in(&rect, width, c) {
+                if let Some(s) = states.get_mut(i) {
+                    *s = thresholds.classify(Some(p));
+                }
+            }
+        }
+        Ok(Self {
+            rect,
+            width,
+            height,
+            states,
+        })
+    }
+
+    /// The rectangle to draw for `map`: its known cells (a single cell if none).
+    pub fn default_rect<M: OccupancyMap + ?Sized>(map: &M) -> CellRect {
+        map.known_bounds()
+            .unwrap_or(CellRect::point(CellIndex::new(0, 0)))
+    }
+}
+
+/// Row-major index (row 0 = top) of `c` in `rect`.
+fn index_in(rect: &CellRect, width: usize, c: CellIndex) -> Option<usize> {
+    if !rect.contains(c) {
+        return None;
+    }
+    let col = (c.x - rect.min.x) as usize;
+    let row = (rect.max.y - c.y) as usize;
+    Some(row * width + col)
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    use std::path::PathBuf;
+
+    /// A fresh directory under the system temp dir, removed on drop.
+    pub struct TempDir(pub PathBuf);
+
+    impl TempDir {
+        pub fn new(tag: &str) -> Self {
+            static N: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+            let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let p =
+                std::env::temp_dir().join(format!("p3d-mapping-{tag}-{}-{n}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&p);
+            std::fs::create_dir_all(&p).expect("create temp dir");
+            Self(p)
+        }
+    }
+
+    impl Drop for TempDir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::test_support::TempDir;
+    use super::*;
+
+    #[test]
+    fn atomic_write_replaces_whole_file_and_leaves_no_temporaries() {
+        let dir = TempDir::new("atomic");
+        let p = dir.0.join("map.txt");
+        write_atomic(&p, b"first version, rather long").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"second");
+        let names: Vec<_> = fs::read_dir(&dir.0)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("map.txt")]);
+    }
+
+    #[test]
+    fn atomic_write_failure_is_typed_and_leaves_target_untouched() {
+        let dir = TempDir::new("atomic-fail");
+        let p = dir.0.join("missing-subdir").join("map.txt");
+        let err = write_atomic(&p, b"x").unwrap_err();
+        assert!(matches!(err, MapIoError::Write { .. }), "{err}");
+        assert!(err.to_string().contains("missing-subdir"));
+        // Renaming onto a directory fails after the temporary was written: it must be cleaned.
+        let target = dir.0.join("a-directory");
+        fs::create_dir(&target).unwrap();
+        assert!(write_atomic(&target, b"x").is_err());
+        let names: Vec<_> = fs::read_dir(&dir.0)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("a-directory")]);
+    }
+}

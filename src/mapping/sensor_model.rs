@@ -1,0 +1,536 @@
+//! What one sonar reading says about the cells in its cone.
+//!
+//! Two inverse sensor models:
+//!
+//! * [`MurphyModel`], the thesis's model (chapter 3.1, after Murphy's textbook): region I at the
+//!   measured range is "probably occupied", region II between the transducer and region I is
+//!   "probably empty", region III beyond is unknown, with a strength that falls with distance
+//!   and with the angle off the acoustic axis. Feeds the Bayes and Dempster-Shafer updates.
+//! * [`LogOddsModel`], Thrun et al.'s inverse range sensor model (Probabilistic Robotics,
+//!   table 9.2) widened to a cone: constant `l_occ` in an obstacle band at the range, `l_free`
+//!   before it, nothing beyond.
+//!
+//! Distances `d` are from the transducer to the cell centre; `alpha` is the cell's angle off the
+//! acoustic axis. Following Murphy, the `(R - r)/R` term uses the *cell's* distance (the thesis
+//! text calls `r` "the range the sonar read"; the two agree in region I, and the cell distance
+//! is what makes region II more certain close to the transducer).
+
+use nalgebra::{Isometry2, Point2, Vector2};
+use serde::Serialize;
+
+use super::raster::Sector;
+
+/// One sonar reading placed in the world.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SonarObservation {
+    /// Transducer position and acoustic-axis heading (the pose's x axis), world frame, mm.
+    pub sensor_pose_world: Isometry2<f64>,
+    /// Measured range from the transducer, mm.
+    pub range_mm: f64,
+    /// The range the sensor reports when it hears no echo; readings at or above it are
+    /// "no echo" readings.
+    pub max_range_mm: f64,
+}
+
+impl SonarObservation {
+    pub fn new(sensor_pose_world: Isometry2<f64>, range_mm: f64, max_range_mm: f64) -> Self {
+        Self {
+            sensor_pose_world,
+            range_mm,
+            max_range_mm,
+        }
+    }
+
+    /// A reading of the transducer mounted at `sensor_in_robot` (robot frame) on a robot at
+    /// `robot_pose` (world frame).
+    pub fn from_robot(
+        robot_pose: &Isometry2<f64>,
+        sensor_in_robot: &Isometry2<f64>,
+        range_mm: f64,
+        max_range_mm: f64,
+    ) -> Self {
+        Self::new(robot_pose * sensor_in_robot, range_mm, max_range_mm)
+    }
+
+    /// Finite pose and range, range >= 0, max range > 0. Updaters ignore anything else.
+    pub fn is_valid(&self) -> bool {
+        let t = self.sensor_pose_world.translation.vector;
+        let a = self.sensor_pose_world.rotation.angle();
+        t.x.is_finite()
+            && t.y.is_finite()
+            && a.is_finite()
+            && self.range_mm.is_finite()
+            && self.range_mm >= 0.0
+            && self.max_range_mm.is_finite()
+            && self.max_range_mm > 0.0
+    }
+
+    /// Whether the sonar heard an echo (the range is below the sensor's max range).
+    pub fn has_echo(&self) -> bool {
+        self.range_mm < self.max_range_mm
+    }
+
+    /// World position of the transducer.
+    pub fn origin(&self) -> Point2<f64> {
+        Point2::from(self.sensor_pose_world.translation.vector)
+    }
+
+    /// World point on the acoustic axis at the measured range.
+    pub fn axis_point(&self) -> Point2<f64> {
+        self.sensor_pose_world * Point2::new(self.range_mm, 0.0)
+    }
+
+    /// Distance of `p` from the transducer and its angle off the acoustic axis (>= 0).
+    pub fn polar_of(&self, p: Point2<f64>) -> (f64, f64) {
+        let local: Vector2<f64> = self.sensor_pose_world.inverse_transform_point(&p).coords;
+        (local.norm(), local.y.abs().atan2(local.x))
+    }
+
+    /// The cone of half angle `half_angle` and radius `radius` along this reading's axis.
+    pub(crate) fn sector(&self, half_angle: f64, radius: f64) -> Sector {
+        let t = self.sensor_pose_world.translation.vector;
+        let r = self.sensor_pose_world.rotation;
+        Sector {
+            apex_x: t.x,
+            apex_y: t.y,
+            cos: r.cos_angle(),
+            sin: r.sin_angle(),
+            half_angle,
+            radius,
+        }
+    }
+}
+
+/// What to do with a reading that heard no echo (at/above max range). Sonar misses echoes both
+/// when nothing is there and when a wall is hit at a grazing angle (specular reflection), so
+/// carving free space all the way to the max range erases real walls; the usual compromise is
+/// free space up to a shorter distance and no occupied arc at all.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum NoEcho {
+    /// Leave the map alone.
+    Ignore,
+    /// Mark the cone as free (region II) up to `range_mm` from the transducer.
+    FreeUpTo { range_mm: f64 },
+}
+
+/// How [`MurphyModel`] splits the beam into regions.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Regions {
+    /// Region I = cells with |d - r| <= `half_thickness_mm`; region II = closer; region III =
+    /// farther.
+    Band { half_thickness_mm: f64 },
+    /// The thesis implementation (section 4.8.1 and appendix 1 `ActionDraw`): "0-200 mm region
+    /// II, 200-1500 mm region I, 1500-5000 mm region III". Its code applies these bounds to the
+    /// *reading*, not to cells: it only uses ranges with 200 < s < 1500 (as obstacle readings),
+    /// treats longer ones as region III (no information) and never uses shorter ones. So here a
+    /// reading with `region2_end_mm < r < region1_end_mm` updates region I (|d - r| <=
+    /// `half_thickness_mm`, the thesis's point widened to a band) and region II before it;
+    /// every other reading, no-echo ones included, updates nothing. (The thesis program never
+    /// wrote free space at all; region II is the model of its chapter 3.)
+    ThesisFixed {
+        region2_end_mm: f64,
+        region1_end_mm: f64,
+        half_thickness_mm: f64,
+    },
+}
+
+/// A region of the thesis/Murphy sonar model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Region {
+    /// At the measured range: probably occupied.
+    I,
+    /// Between the transducer and region I: probably empty.
+    II,
+    /// Beyond the reading or outside the beam: unknown, not updated.
+    III,
+}
+
+/// The model's statement about one cell.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Evidence {
+    /// Region I: P(occupied) (eq. 3.1), also the Dempster-Shafer m(occupied).
+    Occupied(f64),
+    /// Region II: P(empty) (eq. 3.4), also m(empty).
+    Empty(f64),
+    /// Region III: no statement.
+    Nothing,
+}
+
+/// The thesis (Murphy) sonar model; see the module doc and [`Regions`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MurphyModel {
+    /// R, the range beyond which nothing is trusted (5000 mm, measured in the simulator).
+    pub max_range_mm: f64,
+    /// beta, half the beam width (15 degrees).
+    pub half_beam_rad: f64,
+    /// Scales region-I probabilities so one reading never claims certainty (0.98; the thesis
+    /// code itself used 1.0).
+    pub max_occupied: f64,
+    pub regions: Regions,
+    pub no_echo: NoEcho,
+}
+
+/// The cells a Murphy reading touches.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct MurphyPlan {
+    pub sector: Sector,
+    /// Cells with d >= this are region I (infinite for a free-only reading).
+    pub region1_start_mm: f64,
+}
+
+impl MurphyModel {
+    /// Region I as a band of +-50 mm around the reading; no-echo readings free up to 2000 mm.
+    pub fn standard() -> Self {
+        Self::with_band(50.0)
+    }
+
+    /// [`standard`](Self::standard) with a region-I band of +-`half_thickness_mm`.
+    pub fn with_band(half_thickness_mm: f64) -> Self {
+        Self {
+            max_range_mm: 5000.0,
+            half_beam_rad: 15f64.to_radians(),
+            max_occupied: 0.98,
+            regions: Regions::Band { half_thickness_mm },
+            no_echo: NoEcho::FreeUpTo { range_mm: 2000.0 },
+        }
+    }
+
+    /// The thesis implementation's fixed bounds (see [`Regions::ThesisFixed`]), R = 5000 mm,
+    /// beta = 15 degrees, MaxOccupied = 0.98, no-echo readings ignored (region III).
+    pub fn thesis_regions() -> Self {
+        Self {
+            regions: Regions::ThesisFixed {
+                region2_end_mm: 200.0,
+                region1_end_mm: 1500.0,
+                half_thickness_mm: 50.0,
+            },
+            no_echo: NoEcho::Ignore,
+            ..Self::standard()
+        }
+    }
+
+    /// ((R - d)/R + (beta - alpha)/beta) / 2, each term clamped to [0, 1]: the common factor
+    /// of eqs. 3.1 and 3.4.
+    pub fn strength(&self, d_mm: f64, alpha_rad: f64) -> f64 {
+        let range_term = ((self.max_range_mm - d_mm) / self.max_range_mm).clamp(0.0, 1.0);
+        let angle_term = ((self.half_beam_rad - alpha_rad) / self.half_beam_rad).clamp(0.0, 1.0);
+        0.5 * (range_term + angle_term)
+    }
+
+    /// Which cells `obs` updates, or `None` if it updates nothing.
+    pub(crate) fn plan(&self, obs: &SonarObservation) -> Option<MurphyPlan> {
+        if !obs.is_valid() {
+            return None;
+        }
+        let echo = obs.has_echo() && obs.range_mm < self.max_range_mm;
+        let r = obs.range_mm;
+        let (region1_start_mm, radius) = match self.regions {
+            Regions::Band {
+                half_thickness_mm: t,
+            } if echo => ((r - t).max(0.0), r + t),
+            Regions::Band { .. } => match self.no_echo {
+                NoEcho::Ignore => return None,
+                NoEcho::FreeUpTo { range_mm } => (f64::INFINITY, range_mm.min(self.max_range_mm)),
+            },
+            Regions::ThesisFixed {
+                region2_end_mm,
+                region1_end_mm,
+                half_thickness_mm: t,
+            } => {
+                if !(echo && r > region2_end_mm && r < region1_end_mm) {
+                    return None;
+                }
+                ((r - t).max(0.0), r + t)
+            }
+        };
+        Some(MurphyPlan {
+            sector: obs.sector(self.half_beam_rad, radius),
+            region1_start_mm,
+        })
+    }
+
+    /// The region of a cell at distance `d_mm` and off-axis angle `alpha_rad` for `obs`.
+    pub fn region(&self, obs: &SonarObservation, d_mm: f64, alpha_rad: f64) -> Region {
+        match self.plan(obs) {
+            Some(p) if alpha_rad <= self.half_beam_rad && d_mm <= p.sector.radius => {
+                if d_mm >= p.region1_start_mm {
+                    Region::I
+                } else {
+                    Region::II
+                }
+            }
+            _ => Region::III,
+        }
+    }
+
+    /// What `obs` says about the cell centred at `cell` (exact reference; the update kernels
+    /// compute the same with a fast arctangent).
+    pub fn evidence(&self, obs: &SonarObservation, cell: Point2<f64>) -> Evidence {
+        let (d, alpha) = obs.polar_of(cell);
+        match self.region(obs, d, alpha) {
+            Region::I => Evidence::Occupied(self.strength(d, alpha) * self.max_occupied),
+            Region::II => Evidence::Empty(self.strength(d, alpha)),
+            Region::III => Evidence::Nothing,
+        }
+    }
+}
+
+/// Log-odds of probability `p`.
+pub fn log_odds(p: f32) -> f32 {
+    (p / (1.0 - p)).ln()
+}
+
+/// Probability of log-odds `l`.
+pub fn probability(l: f32) -> f32 {
+    1.0 - 1.0 / (1.0 + l.exp())
+}
+
+/// Thrun's inverse range sensor model over a sonar cone; see the module doc.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LogOddsModel {
+    /// Half opening angle of the cone (15 degrees).
+    pub half_beam_rad: f64,
+    /// Thickness of the occupied band centred on the measured range (100 mm).
+    pub obstacle_thickness_mm: f64,
+    /// Readings at or beyond this are treated as no-echo readings (5000 mm).
+    pub max_range_mm: f64,
+    /// Log-odds for the occupied band (logit 0.6). Weak on purpose: the echo came from
+    /// somewhere on a 30-degree arc, so any one arc cell is only a little more likely to be
+    /// the obstacle, and arc cells that are really free get this much wrong evidence.
+    pub l_occ: f32,
+    /// Log-odds for free cells (logit 0.3): nothing echoed from anywhere before the first
+    /// echo, which is stronger evidence per cell. With these two values a cell wrongly on an
+    /// arc is cleared by a single later beam passing through it, while wall cells, which
+    /// beams never pass through, keep accumulating; in the synthetic room test (see
+    /// `end_to_end_tests.rs`) logit 0.7 / 0.4 gave precision 0.76, 0.6 / 0.3 gives 0.96.
+    pub l_free: f32,
+    /// Prior log-odds (0 = probability 0.5).
+    pub l0: f32,
+    /// No-echo readings: free up to 2000 mm by default, never an occupied band.
+    pub no_echo: NoEcho,
+}
+
+impl Default for LogOddsModel {
+    fn default() -> Self {
+        Self {
+            half_beam_rad: 15f64.to_radians(),
+            obstacle_thickness_mm: 100.0,
+            max_range_mm: 5000.0,
+            l_occ: log_odds(0.6),
+            l_free: log_odds(0.3),
+            l0: 0.0,
+            no_echo: NoEcho::FreeUpTo { range_mm: 2000.0 },
+        }
+    }
+}
+
+/// The cells a log-odds reading touches.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LogOddsPlan {
+    pub sector: Sector,
+    /// Cells with d < this are free, the rest of the sector occupied.
+    pub free_end_mm: f64,
+}
+
+impl LogOddsModel {
+    pub(crate) fn plan(&self, obs: &SonarObservation) -> Option<LogOddsPlan> {
+        if !obs.is_valid() {
+            return None;
+        }
+        let half = 0.5 * self.obstacle_thickness_mm;
+        let (free_end_mm, radius) = if obs.has_echo() && obs.range_mm < self.max_range_mm {
+            ((obs.range_mm - half).max(0.0), obs.range_mm + half)
+        } else {
+            match self.no_echo {
+                NoEcho::Ignore => return None,
+                NoEcho::FreeUpTo { range_mm } => (f64::INFINITY, range_mm.min(self.max_range_mm)),
+            }
+        };
+        Some(LogOddsPlan {
+            sector: obs.sector(self.half_beam_rad, radius),
+            free_end_mm,
+        })
+    }
+
+    /// The model's log-odds for the cell centred at `cell`: `l_occ`, `l_free`, or `l0` when the
+    /// reading says nothing about it (outside the cone or beyond the band).
+    pub fn inverse(&self, obs: &SonarObservation, cell: Point2<f64>) -> f32 {
+        let Some(plan) = self.plan(obs) else {
+            return self.l0;
+        };
+        let (d, alpha) = obs.polar_of(cell);
+        if alpha > self.half_beam_rad || d > plan.sector.radius {
+            self.l0
+        } else if d < plan.free_end_mm {
+            self.l_free
+        } else {
+            self.l_occ
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    fn obs(range: f64) -> SonarObservation {
+        SonarObservation::new(
+            Isometry2::new(Vector2::new(100.0, -50.0), 0.3),
+            range,
+            5000.0,
+        )
+    }
+
+    /// World point at distance `d` and signed off-axis angle `a` (degrees) from `o`'s axis.
+    fn at(o: &SonarObservation, d: f64, a_deg: f64) -> Point2<f64> {
+        let a = a_deg.to_radians();
+        o.sensor_pose_world * Point2::new(d * a.cos(), d * a.sin())
+    }
+
+    #[test]
+    fn murphy_standard_region_boundaries() {
+        let m = MurphyModel::standard();
+        let o = obs(1000.0);
+        assert_eq!(m.region(&o, 949.0, 0.0), Region::II);
+        assert_eq!(m.region(&o, 950.0, 0.0), Region::I);
+        assert_eq!(m.region(&o, 1050.0, 0.0), Region::I);
+        assert_eq!(m.region(&o, 1050.1, 0.0), Region::III);
+        assert_eq!(m.region(&o, 500.0, 15f64.to_radians()), Region::II);
+        assert_eq!(m.region(&o, 500.0, 15.01f64.to_radians()), Region::III);
+        assert!(matches!(
+            m.evidence(&o, at(&o, 1000.0, 0.0)),
+            Evidence::Occupied(_)
+        ));
+        assert!(matches!(
+            m.evidence(&o, at(&o, 300.0, 10.0)),
+            Evidence::Empty(_)
+        ));
+        assert_eq!(m.evidence(&o, at(&o, 1300.0, 0.0)), Evidence::Nothing);
+        assert_eq!(m.evidence(&o, at(&o, 500.0, 16.0)), Evidence::Nothing);
+    }
+
+    #[test]
+    fn murphy_formulas_match_the_thesis() {
+        let m = MurphyModel::standard();
+        let o = obs(1000.0);
+        // Eq. 3.1: ((5000-1000)/5000 + (15-5)/15)/2 * 0.98.
+        let Evidence::Occupied(p) = m.evidence(&o, at(&o, 1000.0, 5.0)) else {
+            panic!()
+        };
+        assert!((p - (0.8 + 10.0 / 15.0) / 2.0 * 0.98).abs() < 1e-9);
+        // Eq. 3.4: ((5000-400)/5000 + (15-0)/15)/2.
+        let Evidence::Empty(q) = m.evidence(&o, at(&o, 400.0, 0.0)) else {
+            panic!()
+        };
+        assert!((q - (0.92 + 1.0) / 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn murphy_is_symmetric_and_monotone() {
+        let m = MurphyModel::standard();
+        let o = obs(2000.0);
+        let value = |e| match e {
+            Evidence::Occupied(p) => (1, p),
+            Evidence::Empty(p) => (2, p),
+            Evidence::Nothing => (3, 0.0),
+        };
+        for a in [0.0, 3.0, 7.5, 14.0] {
+            for d in [1990.0, 700.0] {
+                let (k1, p1) = value(m.evidence(&o, at(&o, d, a)));
+                let (k2, p2) = value(m.evidence(&o, at(&o, d, -a)));
+                assert!(k1 == k2 && (p1 - p2).abs() < 1e-9, "d {d} a {a}");
+            }
+        }
+        let mut last = f64::INFINITY;
+        for a in 0..=15 {
+            let s = m.strength(1000.0, f64::from(a).to_radians());
+            assert!(s < last);
+            last = s;
+        }
+        let mut last = f64::INFINITY;
+        for d in (0..=5000).step_by(250) {
+            let s = m.strength(f64::from(d), 0.0);
+            assert!(s < last);
+            last = s;
+        }
+        assert_eq!(m.strength(6000.0, 1.0), 0.0);
+    }
+
+    #[test]
+    fn thesis_regions_gate_the_reading() {
+        let m = MurphyModel::thesis_regions();
+        for r in [150.0, 200.0, 1500.0, 3000.0, 5000.0] {
+            let o = obs(r);
+            assert_eq!(m.evidence(&o, at(&o, r, 0.0)), Evidence::Nothing, "r = {r}");
+            assert_eq!(
+                m.evidence(&o, at(&o, 100.0, 0.0)),
+                Evidence::Nothing,
+                "r = {r}"
+            );
+        }
+        let o = obs(800.0);
+        assert!(matches!(
+            m.evidence(&o, at(&o, 800.0, 0.0)),
+            Evidence::Occupied(_)
+        ));
+        assert!(matches!(
+            m.evidence(&o, at(&o, 100.0, 0.0)),
+            Evidence::Empty(_)
+        ));
+    }
+
+    #[test]
+    fn no_echo_readings_only_free() {
+        let m = MurphyModel::standard();
+        let o = obs(5000.0);
+        assert!(matches!(
+            m.evidence(&o, at(&o, 1999.0, 0.0)),
+            Evidence::Empty(_)
+        ));
+        assert_eq!(m.evidence(&o, at(&o, 2001.0, 0.0)), Evidence::Nothing);
+        let l = LogOddsModel::default();
+        assert_eq!(l.inverse(&o, at(&o, 1500.0, 5.0)), l.l_free);
+        assert_eq!(l.inverse(&o, at(&o, 2500.0, 0.0)), l.l0);
+        let ignore = LogOddsModel {
+            no_echo: NoEcho::Ignore,
+            ..l
+        };
+        assert_eq!(ignore.inverse(&o, at(&o, 500.0, 0.0)), l.l0);
+    }
+
+    #[test]
+    fn log_odds_model_regions() {
+        let l = LogOddsModel::default();
+        let o = obs(1000.0);
+        assert_eq!(l.inverse(&o, at(&o, 949.0, 0.0)), l.l_free);
+        assert_eq!(l.inverse(&o, at(&o, 951.0, 14.0)), l.l_occ);
+        assert_eq!(l.inverse(&o, at(&o, 1049.0, -14.0)), l.l_occ);
+        assert_eq!(l.inverse(&o, at(&o, 1051.0, 0.0)), l.l0);
+        assert_eq!(l.inverse(&o, at(&o, 500.0, 15.5)), l.l0);
+        assert_eq!(l.inverse(&o, at(&o, 500.0, -15.5)), l.l0);
+    }
+
+    #[test]
+    fn log_odds_probability_round_trip() {
+        for p in [0.02f32, 0.2, 0.5, 0.7, 0.98] {
+            assert!((probability(log_odds(p)) - p).abs() < 1e-6);
+        }
+        assert_eq!(log_odds(0.5), 0.0);
+        assert!(LogOddsModel::default().l_occ > 0.0 && LogOddsModel::default().l_free < 0.0);
+    }
+
+    #[test]
+    fn invalid_observations_say_nothing() {
+        let mut o = obs(1000.0);
+        o.range_mm = f64::NAN;
+        assert!(!o.is_valid());
+        let m = MurphyModel::standard();
+        assert_eq!(
+            m.evidence(&o, at(&obs(1000.0), 500.0, 0.0)),
+            Evidence::Nothing
+        );
+        o.range_mm = -1.0;
+        assert!(!o.is_valid());
+    }
+}

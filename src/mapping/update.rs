@@ -1,0 +1,304 @@
+//! Map update rules behind one interface.
+//!
+//! [`OccupancyMap`] is the read side every method shares (outputs and scoring need nothing
+//! else); [`MapUpdater`] adds "integrate one sonar sweep", which every method implements;
+//! [`BeamUpdater`] adds "integrate one reading" for the methods that treat beams independently
+//! (all but the thesis's two-sonar fusion, which needs sonars 7 and 8 of the same sweep).
+//! [`new_updater`] builds any method by [`Method`], so the rest of the program can run whichever
+//! the user picks. Every rule is deterministic: same readings in, same map out.
+
+mod bayes;
+mod dempster_shafer;
+mod himm;
+mod log_odds;
+mod murphy_kernel;
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::Isometry2;
+use serde::{Deserialize, Serialize};
+
+pub use bayes::{BayesConfig, BayesUpdater};
+pub use dempster_shafer::{Combination, DempsterShaferConfig, DempsterShaferUpdater, Masses};
+pub use himm::{HimmConfig, HimmUpdater};
+pub use log_odds::{LogOddsConfig, LogOddsUpdater};
+
+use super::grid::{CellIndex, CellRect, GridGeometry, OccupancyGrid};
+use super::raster::Sector;
+use super::sensor_model::SonarObservation;
+use super::thesis::{ThesisConfig, ThesisUpdater};
+
+/// A cell after thresholding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub enum CellState {
+    Free,
+    Occupied,
+    Unknown,
+}
+
+/// Probability thresholds for [`CellState`]. The defaults are ROS map_server's
+/// (`occupied_thresh` 0.65, `free_thresh` 0.196), so a classified map and a written PGM agree.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Thresholds {
+    /// Occupancy strictly above this is [`CellState::Occupied`].
+    pub occupied_above: f32,
+    /// Occupancy strictly below this is [`CellState::Free`].
+    pub free_below: f32,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Self {
+            occupied_above: 0.65,
+            free_below: 0.196,
+        }
+    }
+}
+
+impl Thresholds {
+    /// The state of a cell with occupancy `p` (`None` = no information).
+    pub fn classify(&self, p: Option<f32>) -> CellState {
+        match p {
+            Some(p) if p > self.occupied_above => CellState::Occupied,
+            Some(p) if p < self.free_below => CellState::Free,
+            _ => CellState::Unknown,
+        }
+    }
+}
+
+/// The read side of a map.
+pub trait OccupancyMap {
+    fn geometry(&self) -> GridGeometry;
+
+    /// Probability in [0, 1] that `cell` is occupied, or `None` if nothing is known about it.
+    fn occupancy(&self, cell: CellIndex) -> Option<f32>;
+
+    /// The smallest rectangle holding every known cell.
+    fn known_bounds(&self) -> Option<CellRect>;
+
+    /// Every known cell with its occupancy, in a deterministic order.
+    fn known_occupancy(&self) -> Box<dyn Iterator<Item = (CellIndex, f32)> + '_>;
+
+    fn classify(&self, cell: CellIndex, thresholds: &Thresholds) -> CellState {
+        thresholds.classify(self.occupancy(cell))
+    }
+}
+
+/// Counters kept by every updater.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct UpdateStats {
+    /// Readings that updated the map.
+    pub integrated: u64,
+    /// Readings that said nothing: invalid (non-finite, negative), or outside what the model
+    /// uses (e.g. no-echo readings with [`NoEcho::Ignore`](super::NoEcho::Ignore)).
+    pub ignored: u64,
+}
+
+impl UpdateStats {
+    pub(crate) fn count(&mut self, used: bool) {
+        if used {
+            self.integrated += 1;
+        } else {
+            self.ignored += 1;
+        }
+    }
+}
+
+/// One reading of a sweep, with the index of the sonar that took it (0..16 on a P3-DX).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScanReading {
+    pub sonar: usize,
+    pub obs: SonarObservation,
+}
+
+/// The readings of one robot cycle.
+#[derive(Clone, Copy, Debug)]
+pub struct SonarScan<'a> {
+    /// Robot centre and heading, world frame.
+    pub robot_pose: Isometry2<f64>,
+    /// Calibrated compass heading in degrees, if valid (only the thesis log uses it).
+    pub compass_deg: Option<f64>,
+    pub readings: &'a [ScanReading],
+}
+
+/// A mapping method.
+pub trait MapUpdater: OccupancyMap {
+    fn method(&self) -> Method;
+
+    /// Fold one sweep into the map.
+    fn integrate_scan(&mut self, scan: &SonarScan<'_>);
+
+    fn stats(&self) -> UpdateStats;
+}
+
+/// A method that folds each reading in independently of the others.
+pub trait BeamUpdater: MapUpdater {
+    fn integrate(&mut self, obs: &SonarObservation);
+}
+
+/// The mapping methods, by the names the CLI uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    Bayes,
+    DempsterShafer,
+    Himm,
+    LogOdds,
+    Thesis,
+}
+
+impl Method {
+    pub const ALL: [Method; 5] = [
+        Method::Bayes,
+        Method::DempsterShafer,
+        Method::Himm,
+        Method::LogOdds,
+        Method::Thesis,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Bayes => "bayes",
+            Method::DempsterShafer => "dempster-shafer",
+            Method::Himm => "himm",
+            Method::LogOdds => "log-odds",
+            Method::Thesis => "thesis",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is not a [`Method`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown mapping method {0:?} (expected bayes, dempster-shafer, himm, log-odds or thesis)")]
+pub struct UnknownMethod(pub String);
+
+impl FromStr for Method {
+    type Err = UnknownMethod;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "bayes" => Ok(Method::Bayes),
+            "dempster-shafer" | "ds" => Ok(Method::DempsterShafer),
+            "himm" => Ok(Method::Himm),
+            "log-odds" | "logodds" => Ok(Method::LogOdds),
+            "thesis" => Ok(Method::Thesis),
+            _ => Err(UnknownMethod(s.to_owned())),
+        }
+    }
+}
+
+/// An updater for `method` with its default configuration.
+pub fn new_updater(method: Method, geometry: GridGeometry) -> Box<dyn MapUpdater + Send> {
+    match method {
+        Method::Bayes => Box::new(BayesUpdater::new(geometry, BayesConfig::default())),
+        Method::DempsterShafer => Box::new(DempsterShaferUpdater::new(
+            geometry,
+            DempsterShaferConfig::default(),
+        )),
+        Method::Himm => Box::new(HimmUpdater::new(geometry, HimmConfig::default())),
+        Method::LogOdds => Box::new(LogOddsUpdater::new(geometry, LogOddsConfig::default())),
+        Method::Thesis => Box::new(ThesisUpdater::new(geometry, ThesisConfig::default())),
+    }
+}
+
+/// Run `kernel` over every row slice of `sector`; the kernel gets the slice, the x offset of
+/// its first cell centre from the apex and the row's y offset (mm, as f32 so the per-cell work
+/// vectorises four or eight wide).
+pub(crate) fn sweep<C: Copy + PartialEq>(
+    grid: &mut OccupancyGrid<C>,
+    sector: &Sector,
+    mut kernel: impl FnMut(&mut [C], f32, f32),
+) {
+    let geom = *grid.geometry();
+    for row in sector.rows(&geom) {
+        let dy = row.dy as f32;
+        grid.update_row(row.y, row.x0, row.x1, |x, chunk| {
+            kernel(chunk, (geom.center_x(x) - sector.apex_x) as f32, dy);
+        });
+    }
+}
+
+/// Implements [`OccupancyMap`] for an updater with a `grid` field and an `occupancy_of(cell
+/// value) -> f32` method.
+macro_rules! grid_backed_map {
+    ($t:ty) => {
+        impl $crate::mapping::update::OccupancyMap for $t {
+            fn geometry(&self) -> $crate::mapping::grid::GridGeometry {
+                *self.grid.geometry()
+            }
+
+            fn occupancy(&self, cell: $crate::mapping::grid::CellIndex) -> Option<f32> {
+                self.grid.known(cell).map(|v| self.occupancy_of(v))
+            }
+
+            fn known_bounds(&self) -> Option<$crate::mapping::grid::CellRect> {
+                self.grid.known_bounds()
+            }
+
+            fn known_occupancy(
+                &self,
+            ) -> Box<dyn Iterator<Item = ($crate::mapping::grid::CellIndex, f32)> + '_> {
+                Box::new(
+                    self.grid
+                        .known_cells()
+                        .map(|(c, v)| (c, self.occupancy_of(v))),
+                )
+            }
+        }
+    };
+}
+pub(crate) use grid_backed_map;
+
+/// Implements [`MapUpdater`] for a [`BeamUpdater`] by integrating each reading in turn.
+macro_rules! beam_map_updater {
+    ($t:ty, $method:expr) => {
+        impl $crate::mapping::update::MapUpdater for $t {
+            fn method(&self) -> $crate::mapping::update::Method {
+                $method
+            }
+
+            fn integrate_scan(&mut self, scan: &$crate::mapping::update::SonarScan<'_>) {
+                for r in scan.readings {
+                    $crate::mapping::update::BeamUpdater::integrate(self, &r.obs);
+                }
+            }
+
+            fn stats(&self) -> $crate::mapping::update::UpdateStats {
+                self.stats
+            }
+        }
+    };
+}
+pub(crate) use beam_map_updater;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thresholds_classify() {
+        let t = Thresholds::default();
+        assert_eq!(t.classify(None), CellState::Unknown);
+        assert_eq!(t.classify(Some(0.9)), CellState::Occupied);
+        assert_eq!(t.classify(Some(0.65)), CellState::Unknown);
+        assert_eq!(t.classify(Some(0.5)), CellState::Unknown);
+        assert_eq!(t.classify(Some(0.1)), CellState::Free);
+    }
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(m.name().parse::<Method>(), Ok(m));
+            assert_eq!(serde_json::to_string(&m).ok(), Some(format!("\"{m}\"")));
+            assert_eq!(new_updater(m, GridGeometry::default()).method(), m);
+        }
+        assert!("voodoo".parse::<Method>().is_err());
+    }
+}

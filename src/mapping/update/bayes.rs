@@ -1,0 +1,239 @@
+//! Recursive Bayes update (thesis eq. 3.13) with the thesis's sonar model.
+
+use serde::Serialize;
+
+use super::murphy_kernel::MurphyKernel;
+use super::{beam_map_updater, grid_backed_map, sweep, BeamUpdater, Method, UpdateStats};
+use crate::mapping::grid::{GridGeometry, OccupancyGrid};
+use crate::mapping::sensor_model::{MurphyModel, SonarObservation};
+
+/// Configuration of [`BayesUpdater`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BayesConfig {
+    pub model: MurphyModel,
+    /// Cell probabilities are kept in `[min_probability, max_probability]`. The thesis notes
+    /// that plain Bayes cells reaching 0 or 1 can never change again; clamping keeps every cell
+    /// revisable (a cell at 0.98 needs a few contrary readings, not infinitely many).
+    pub min_probability: f32,
+    pub max_probability: f32,
+    /// Murphy's region-I P(occupied) falls below 0.5 far out and at the beam edge, and region
+    /// II's P(empty) likewise, so taken literally a long reading votes "empty" at its own echo
+    /// and "occupied" in the free space before it. With this set, region I never argues below
+    /// 0.5 and region II never above, i.e. weak evidence is neutral rather than contrary.
+    pub neutral_floor: bool,
+}
+
+impl Default for BayesConfig {
+    /// [`MurphyModel::standard`] with MaxOccupied 0.7, cells clamped to [0.02, 0.98],
+    /// neutral floor on.
+    ///
+    /// Why MaxOccupied 0.7 rather than the thesis's 0.98: a sonar echo comes from somewhere on
+    /// a 30-degree arc, yet eq. 3.1 gives every arc cell near the axis P(occ) of about 0.9, a
+    /// log-odds of +2.3 per reading, far more than the free-space evidence that has to clear
+    /// the arc cells that are not the obstacle. MaxOccupied is the model's own knob for "how
+    /// much to trust one reading". In the synthetic room test (`end_to_end_tests.rs`)
+    /// precision goes from 0.67 at 0.98 to 0.96 at 0.7 with unchanged recall (0.97).
+    /// [`BayesConfig::thesis`] keeps 0.98.
+    fn default() -> Self {
+        Self {
+            model: MurphyModel {
+                max_occupied: 0.7,
+                ..MurphyModel::standard()
+            },
+            min_probability: 0.02,
+            max_probability: 0.98,
+            neutral_floor: true,
+        }
+    }
+}
+
+impl BayesConfig {
+    /// The thesis's own parameter set: its fixed regions, the model taken literally.
+    pub fn thesis() -> Self {
+        Self {
+            model: MurphyModel::thesis_regions(),
+            neutral_floor: false,
+            ..Self::default()
+        }
+    }
+}
+
+/// Bayes occupancy grid of `f32` probabilities, prior 0.5.
+#[derive(Clone, Debug)]
+pub struct BayesUpdater {
+    grid: OccupancyGrid<f32>,
+    config: BayesConfig,
+    lo: f32,
+    hi: f32,
+    stats: UpdateStats,
+}
+
+/// Eq. 3.13 for one cell: prior `p` = P(H | s_n-1), sensor `s` = P(s_n | H), with
+/// P(s_n | not H) = 1 - s.
+pub fn bayes_update(p: f32, s: f32) -> f32 {
+    let num = s * p;
+    num / (num + (1.0 - s) * (1.0 - p))
+}
+
+impl BayesUpdater {
+    pub fn new(geometry: GridGeometry, config: BayesConfig) -> Self {
+        // Keep the clamp inside (0, 1) so the update's denominator never vanishes.
+        let a = config.min_probability.clamp(1e-6, 1.0 - 1e-6);
+        let b = config.max_probability.clamp(1e-6, 1.0 - 1e-6);
+        Self {
+            grid: OccupancyGrid::new(geometry, 0.5),
+            config,
+            lo: a.min(b),
+            hi: a.max(b),
+            stats: UpdateStats::default(),
+        }
+    }
+
+    pub fn grid(&self) -> &OccupancyGrid<f32> {
+        &self.grid
+    }
+
+    pub fn config(&self) -> &BayesConfig {
+        &self.config
+    }
+
+    fn occupancy_of(&self, p: f32) -> f32 {
+        p
+    }
+}
+
+impl BeamUpdater for BayesUpdater {
+    fn integrate(&mut self, obs: &SonarObservation) {
+        let model = self.config.model;
+        let Some(plan) = model.plan(obs) else {
+            self.stats.count(false);
+            return;
+        };
+        self.stats.count(true);
+        let k = MurphyKernel::new(&model, &plan, self.grid.geometry().resolution_mm());
+        let max_occ = model.max_occupied as f32;
+        let (occ_floor, free_ceiling) = if self.config.neutral_floor {
+            (0.5, 0.5)
+        } else {
+            (0.0, 1.0)
+        };
+        let (lo, hi) = (self.lo, self.hi);
+        sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
+            for (i, c) in cells.iter_mut().enumerate() {
+                let (region1, strength) = k.cell(dx0 + k.res * i as f32, dy);
+                let s = if region1 {
+                    (strength * max_occ).max(occ_floor)
+                } else {
+                    (1.0 - strength).min(free_ceiling)
+                };
+                *c = bayes_update(*c, s).max(lo).min(hi);
+            }
+        });
+    }
+}
+
+grid_backed_map!(BayesUpdater);
+beam_map_updater!(BayesUpdater, Method::Bayes);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapping::sensor_model::Evidence;
+    use crate::mapping::update::{MapUpdater, OccupancyMap};
+    use crate::mapping::CellIndex;
+    use nalgebra::{Isometry2, Point2, Vector2};
+
+    fn obs(range: f64) -> SonarObservation {
+        SonarObservation::new(Isometry2::new(Vector2::new(30.0, 20.0), 0.4), range, 5000.0)
+    }
+
+    #[test]
+    fn one_reading_sets_cells_to_the_model_probability() {
+        // From the 0.5 prior, eq. 3.13 returns the sensor probability itself, so one reading
+        // checks the kernel (fast atan, f32) against the exact model.
+        let config = BayesConfig {
+            neutral_floor: false,
+            min_probability: 1e-6,
+            max_probability: 1.0,
+            ..Default::default()
+        };
+        let mut u = BayesUpdater::new(GridGeometry::default(), config);
+        let o = obs(1500.0);
+        u.integrate(&o);
+        let mut n = 0;
+        for (c, p) in u.known_occupancy() {
+            let centre = u.geometry().cell_center(c);
+            let expected = match config.model.evidence(&o, centre) {
+                Evidence::Occupied(p) => p,
+                Evidence::Empty(e) => 1.0 - e,
+                Evidence::Nothing => panic!("cell {c:?} outside the model was updated"),
+            };
+            assert!(
+                (f64::from(p) - expected).abs() < 1e-4,
+                "{c:?}: {p} vs {expected}"
+            );
+            n += 1;
+        }
+        assert!(n > 200, "only {n} cells");
+        assert_eq!(
+            u.stats(),
+            UpdateStats {
+                integrated: 1,
+                ignored: 0
+            }
+        );
+    }
+
+    #[test]
+    fn update_rule_is_eq_3_13() {
+        assert!((bayes_update(0.5, 0.1) - 0.1).abs() < 1e-7); // the thesis's "one wrong reading"
+        assert!((bayes_update(0.6, 0.7) - 0.42 / (0.42 + 0.12)).abs() < 1e-6);
+        assert_eq!(bayes_update(0.3, 0.5), 0.3);
+    }
+
+    #[test]
+    fn cells_are_clamped_and_stay_revisable() {
+        let mut u = BayesUpdater::new(GridGeometry::default(), BayesConfig::default());
+        let o = obs(800.0);
+        let hit = u.geometry().world_to_cell(o.axis_point()).unwrap();
+        let near = u
+            .geometry()
+            .world_to_cell(o.sensor_pose_world * Point2::new(300.0, 0.0))
+            .unwrap();
+        for _ in 0..200 {
+            u.integrate(&o);
+        }
+        assert_eq!(u.occupancy(hit), Some(0.98));
+        assert_eq!(u.occupancy(near), Some(0.02));
+        // A few contrary readings (the obstacle moved away) bring the cell back below 0.5.
+        let far = obs(3000.0);
+        for _ in 0..3 {
+            u.integrate(&far);
+        }
+        assert!(u.occupancy(hit).unwrap() < 0.5);
+    }
+
+    #[test]
+    fn repeated_evidence_is_monotone() {
+        let mut u = BayesUpdater::new(GridGeometry::default(), BayesConfig::default());
+        let o = obs(1200.0);
+        let hit = u.geometry().world_to_cell(o.axis_point()).unwrap();
+        let mut last = 0.5;
+        for _ in 0..5 {
+            u.integrate(&o);
+            let p = u.occupancy(hit).unwrap();
+            assert!(p > last || p == 0.98);
+            last = p;
+        }
+        assert_eq!(u.occupancy(CellIndex::new(10_000, 0)), None);
+    }
+
+    #[test]
+    fn invalid_readings_are_counted_not_integrated() {
+        let mut u = BayesUpdater::new(GridGeometry::default(), BayesConfig::default());
+        u.integrate(&obs(f64::NAN));
+        u.integrate(&obs(-3.0));
+        assert_eq!(u.stats().ignored, 2);
+        assert_eq!(u.known_bounds(), None);
+    }
+}

@@ -1,0 +1,238 @@
+//! Dempster-Shafer evidence grid (thesis 3.2.2) with the thesis's sonar model.
+//!
+//! Each cell holds masses on {occupied}, {empty} and the whole frame {occupied, empty}
+//! ("unknown", the remainder). Region I of a reading gives m(occ) = eq. 3.1 and the rest to
+//! unknown; region II gives m(empty) = eq. 3.4 and the rest to unknown. Readings combine by
+//! Dempster's rule, normalising by 1 - conflict.
+
+use serde::Serialize;
+
+use super::murphy_kernel::MurphyKernel;
+use super::{beam_map_updater, grid_backed_map, sweep, BeamUpdater, Method, UpdateStats};
+use crate::mapping::grid::{GridGeometry, OccupancyGrid};
+use crate::mapping::sensor_model::{MurphyModel, SonarObservation};
+
+/// Belief masses of one cell; m(unknown) = 1 - occupied - empty.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Masses {
+    pub occupied: f32,
+    pub empty: f32,
+}
+
+/// The result of Dempster's rule.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Combination {
+    /// Normalised masses.
+    pub masses: Masses,
+    /// Mass the two sources put on contradictory hypotheses (occupied vs empty), removed by
+    /// the normalisation.
+    pub conflict: f32,
+}
+
+/// Normalisations by less than this are refused (total conflict: Dempster's rule undefined).
+const MIN_AGREEMENT: f32 = 1e-6;
+
+impl Masses {
+    /// All mass on "unknown": the prior of every cell.
+    pub const UNKNOWN: Masses = Masses {
+        occupied: 0.0,
+        empty: 0.0,
+    };
+
+    pub fn new(occupied: f32, empty: f32) -> Self {
+        Self { occupied, empty }
+    }
+
+    pub fn unknown(&self) -> f32 {
+        1.0 - self.occupied - self.empty
+    }
+
+    /// Dempster's rule: m(A) = sum over B n C = A of m1(B) m2(C), divided by 1 - K where K =
+    /// m1(occ) m2(empty) + m1(empty) m2(occ). `None` when the sources contradict each other
+    /// completely (K = 1).
+    pub fn combine(self, other: Masses) -> Option<Combination> {
+        combine_raw(self, other).map(|(masses, conflict)| Combination { masses, conflict })
+    }
+
+    /// Pignistic probability of "occupied": m(occ) + m(unknown)/2, so an untouched cell reads
+    /// 0.5 like the other methods' priors.
+    pub fn occupancy(&self) -> f32 {
+        (self.occupied + 0.5 * self.unknown()).clamp(0.0, 1.0)
+    }
+}
+
+#[inline(always)]
+fn combine_raw(a: Masses, b: Masses) -> Option<(Masses, f32)> {
+    let (au, bu) = (a.unknown(), b.unknown());
+    let conflict = a.occupied * b.empty + a.empty * b.occupied;
+    let agreement = 1.0 - conflict;
+    if agreement < MIN_AGREEMENT {
+        return None;
+    }
+    let occupied = a.occupied * (b.occupied + bu) + au * b.occupied;
+    let empty = a.empty * (b.empty + bu) + au * b.empty;
+    let inv = 1.0 / agreement;
+    Some((
+        Masses {
+            occupied: occupied * inv,
+            empty: empty * inv,
+        },
+        conflict,
+    ))
+}
+
+/// Configuration of [`DempsterShaferUpdater`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct DempsterShaferConfig {
+    pub model: MurphyModel,
+}
+
+impl Default for DempsterShaferConfig {
+    /// [`MurphyModel::standard`].
+    fn default() -> Self {
+        Self {
+            model: MurphyModel::standard(),
+        }
+    }
+}
+
+/// Dempster-Shafer occupancy grid; see the module doc. A cell in total conflict with a
+/// reading (possible only once rounding has put all its mass on one hypothesis) keeps its
+/// masses.
+#[derive(Clone, Debug)]
+pub struct DempsterShaferUpdater {
+    grid: OccupancyGrid<Masses>,
+    config: DempsterShaferConfig,
+    stats: UpdateStats,
+}
+
+impl DempsterShaferUpdater {
+    pub fn new(geometry: GridGeometry, config: DempsterShaferConfig) -> Self {
+        Self {
+            grid: OccupancyGrid::new(geometry, Masses::UNKNOWN),
+            config,
+            stats: UpdateStats::default(),
+        }
+    }
+
+    pub fn grid(&self) -> &OccupancyGrid<Masses> {
+        &self.grid
+    }
+
+    pub fn config(&self) -> &DempsterShaferConfig {
+        &self.config
+    }
+
+    fn occupancy_of(&self, m: Masses) -> f32 {
+        m.occupancy()
+    }
+}
+
+impl BeamUpdater for DempsterShaferUpdater {
+    fn integrate(&mut self, obs: &SonarObservation) {
+        let model = self.config.model;
+        let Some(plan) = model.plan(obs) else {
+            self.stats.count(false);
+            return;
+        };
+        self.stats.count(true);
+        let k = MurphyKernel::new(&model, &plan, self.grid.geometry().resolution_mm());
+        let max_occ = model.max_occupied as f32;
+        sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
+            for (i, c) in cells.iter_mut().enumerate() {
+                let (region1, strength) = k.cell(dx0 + k.res * i as f32, dy);
+                let reading = if region1 {
+                    Masses {
+                        occupied: strength * max_occ,
+                        empty: 0.0,
+                    }
+                } else {
+                    Masses {
+                        occupied: 0.0,
+                        empty: strength,
+                    }
+                };
+                if let Some((m, _)) = combine_raw(*c, reading) {
+                    *c = m;
+                }
+            }
+        });
+    }
+}
+
+grid_backed_map!(DempsterShaferUpdater);
+beam_map_updater!(DempsterShaferUpdater, Method::DempsterShafer);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapping::update::OccupancyMap;
+    use nalgebra::{Isometry2, Vector2};
+
+    fn close(a: f32, b: f32, tol: f32) -> bool {
+        (a - b).abs() <= tol
+    }
+
+    #[test]
+    fn thesis_worked_example_agreeing_readings() {
+        // Thesis 3.2.2.2: Bel1 = {occ .4, unk .6}, Bel2 = {occ .6, unk .4} -> occ .76, unk .24.
+        let c = Masses::new(0.4, 0.0)
+            .combine(Masses::new(0.6, 0.0))
+            .unwrap();
+        assert!(close(c.conflict, 0.0, 1e-7));
+        assert!(close(c.masses.occupied, 0.76, 1e-6));
+        assert!(close(c.masses.empty, 0.0, 1e-7));
+        assert!(close(c.masses.unknown(), 0.24, 1e-6));
+    }
+
+    #[test]
+    fn thesis_worked_example_conflicting_readings() {
+        // Bel1 = {occ .4, unk .6}, Bel2 = {empty .6, unk .4}: conflict .24, then occ .16/.76,
+        // empty .36/.76, unknown .24/.76 (the thesis rounds to .21, .47, .32).
+        let c = Masses::new(0.4, 0.0)
+            .combine(Masses::new(0.0, 0.6))
+            .unwrap();
+        assert!(close(c.conflict, 0.24, 1e-6));
+        assert!(close(c.masses.occupied, 0.2105, 1e-4));
+        assert!(close(c.masses.empty, 0.4737, 1e-4));
+        assert!(close(c.masses.unknown(), 0.3158, 1e-4));
+        assert!(close(c.masses.occupied, 0.21, 0.005));
+        assert!(close(c.masses.empty, 0.47, 0.005));
+        assert!(close(c.masses.unknown(), 0.32, 0.005));
+    }
+
+    #[test]
+    fn combination_is_commutative_and_unknown_is_neutral() {
+        let a = Masses::new(0.3, 0.2);
+        let b = Masses::new(0.1, 0.5);
+        let ab = a.combine(b).unwrap();
+        let ba = b.combine(a).unwrap();
+        assert!(close(ab.masses.occupied, ba.masses.occupied, 1e-7));
+        assert!(close(ab.masses.empty, ba.masses.empty, 1e-7));
+        assert_eq!(a.combine(Masses::UNKNOWN).unwrap().masses, a);
+        assert!(Masses::new(1.0, 0.0)
+            .combine(Masses::new(0.0, 1.0))
+            .is_none());
+        assert_eq!(Masses::UNKNOWN.occupancy(), 0.5);
+    }
+
+    #[test]
+    fn readings_accumulate_occupied_and_empty_mass() {
+        let mut u =
+            DempsterShaferUpdater::new(GridGeometry::default(), DempsterShaferConfig::default());
+        let o = SonarObservation::new(Isometry2::new(Vector2::new(0.0, 0.0), 1.0), 1000.0, 5000.0);
+        let g = *u.grid().geometry();
+        let hit = g.world_to_cell(o.axis_point()).unwrap();
+        let near = g
+            .world_to_cell(o.sensor_pose_world * nalgebra::Point2::new(400.0, 0.0))
+            .unwrap();
+        u.integrate(&o);
+        let m1 = *u.grid().get(hit).unwrap();
+        u.integrate(&o);
+        let m2 = *u.grid().get(hit).unwrap();
+        assert!(m1.occupied > 0.5 && m2.occupied > m1.occupied && m2.empty == 0.0);
+        let e = *u.grid().get(near).unwrap();
+        assert!(e.empty > 0.8 && e.occupied == 0.0);
+        assert!(u.occupancy(hit).unwrap() > 0.65 && u.occupancy(near).unwrap() < 0.196);
+    }
+}
