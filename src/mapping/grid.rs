@@ -1,12 +1,14 @@
 //! A tiled occupancy grid that grows as the robot explores.
 //!
-//! Cells live in 32 x 32 tiles allocated on first write and found through a hash map, so the
+//! Cells live in 64 x 16 tiles allocated on first write and found through a hash map, so the
 //! grid has no fixed extent, negative cell indices are ordinary, and memory is proportional to
 //! the explored area: a fully touched 200 m x 200 m area at 50 mm (16 M cells) costs 4 bytes per
-//! `f32` cell plus well under 1 % of bookkeeping (see the test `memory_of_200m_square`). Small
-//! tiles keep the waste at the ragged edge of the explored area low; the write path keeps a
-//! tiny cache of recently used tiles so that sweeping a sonar cone costs a hash look-up per tile
-//! rather than per cell.
+//! `f32` cell plus a few % for the ragged edge and bookkeeping (see the test
+//! `memory_of_200m_square`). Tiles are small (1024 cells) to keep that edge waste low, and wide
+//! rather than square because cones are swept row by row: a row segment of a cone crosses a
+//! tile boundary less often, and each crossing costs a tile look-up and a kernel restart. The
+//! write path keeps a tiny cache of recently used tiles, so sweeping a cone costs a hash
+//! look-up per tile rather than per cell.
 //!
 //! A cell is *known* when its value differs from the grid's `unknown` value (the prior); an
 //! update that lands exactly back on the prior therefore reads as "no information", which is
@@ -18,12 +20,15 @@ use std::hash::{BuildHasherDefault, Hasher};
 use nalgebra::Point2;
 use serde::Serialize;
 
-/// log2 of the tile side in cells.
-const TILE_SHIFT: u32 = 5;
-/// Tile side in cells.
-pub const TILE_SIDE: i32 = 1 << TILE_SHIFT;
-const TILE_MASK: i32 = TILE_SIDE - 1;
-const TILE_CELLS: usize = (TILE_SIDE * TILE_SIDE) as usize;
+/// log2 of the tile width and height in cells.
+const SHIFT_X: u32 = 6;
+const SHIFT_Y: u32 = 4;
+/// Tile width and height in cells.
+pub const TILE_WIDTH: i32 = 1 << SHIFT_X;
+pub const TILE_HEIGHT: i32 = 1 << SHIFT_Y;
+const MASK_X: i32 = TILE_WIDTH - 1;
+const MASK_Y: i32 = TILE_HEIGHT - 1;
+const TILE_CELLS: usize = (TILE_WIDTH * TILE_HEIGHT) as usize;
 
 /// Largest |cell index| accepted. Leaves headroom so that `index ± a few` never overflows
 /// `i32`; at 50 mm it is still ±53 000 km.
@@ -160,7 +165,7 @@ impl GridGeometry {
 
     /// Index along one axis of the cell holding world coordinate `v`.
     pub(crate) fn axis_to_index(&self, v: f64, origin: f64) -> Option<i32> {
-        index_from_f64(((v - origin) / self.resolution_mm).floor())
+        floor_index((v - origin) / self.resolution_mm)
     }
 
     /// World x of the centre of cells in column `x`.
@@ -195,8 +200,23 @@ impl GridGeometry {
     }
 }
 
-/// An already floored/ceiled cell coordinate as an index, if it is in the supported range.
-pub(crate) fn index_from_f64(v: f64) -> Option<i32> {
+/// floor(v) as a cell index, if it is in the supported range. Hand-rolled because `f64::floor`
+/// is a libm call on baseline x86-64 (no SSE4.1 `roundsd`), and the rasteriser does two per row.
+#[inline]
+pub(crate) fn floor_index(v: f64) -> Option<i32> {
+    let t = trunc_index(v)?;
+    Some(if f64::from(t) > v { t - 1 } else { t })
+}
+
+/// ceil(v) as a cell index, if it is in the supported range.
+#[inline]
+pub(crate) fn ceil_index(v: f64) -> Option<i32> {
+    let t = trunc_index(v)?;
+    Some(if f64::from(t) < v { t + 1 } else { t })
+}
+
+#[inline]
+fn trunc_index(v: f64) -> Option<i32> {
     let limit = f64::from(MAX_CELL_INDEX);
     // The negated comparison also rejects NaN.
     if !(v >= -limit && v <= limit) {
@@ -208,14 +228,14 @@ pub(crate) fn index_from_f64(v: f64) -> Option<i32> {
 type TileKey = (i32, i32);
 
 fn tile_key(c: CellIndex) -> TileKey {
-    (c.x >> TILE_SHIFT, c.y >> TILE_SHIFT)
+    (c.x >> SHIFT_X, c.y >> SHIFT_Y)
 }
 
 fn local_offset(c: CellIndex) -> usize {
-    (((c.y & TILE_MASK) << TILE_SHIFT) | (c.x & TILE_MASK)) as usize
+    (((c.y & MASK_Y) << SHIFT_X) | (c.x & MASK_X)) as usize
 }
 
-/// A key no valid cell maps to (|tile index| <= 2^25), marking empty cache slots.
+/// A key no valid cell maps to (|tile index| <= 2^26), marking empty cache slots.
 const NO_TILE: TileKey = (i32::MIN, i32::MIN);
 const CACHE_WAYS: usize = 4;
 
@@ -256,6 +276,7 @@ pub struct OccupancyGrid<C> {
     tiles: Vec<Box<[C; TILE_CELLS]>>,
     cache: [(TileKey, u32); CACHE_WAYS],
     cache_next: usize,
+    cache_mru: usize,
 }
 
 impl<C: Copy + PartialEq> OccupancyGrid<C> {
@@ -269,6 +290,7 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
             tiles: Vec::new(),
             cache: [(NO_TILE, 0); CACHE_WAYS],
             cache_next: 0,
+            cache_mru: 0,
         }
     }
 
@@ -338,14 +360,14 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
         }
         let mut x = x0.max(-MAX_CELL_INDEX);
         let x1 = x1.min(MAX_CELL_INDEX);
-        let ty = y >> TILE_SHIFT;
-        let row_base = ((y & TILE_MASK) << TILE_SHIFT) as usize;
+        let ty = y >> SHIFT_Y;
+        let row_base = ((y & MASK_Y) << SHIFT_X) as usize;
         while x <= x1 {
-            let tx = x >> TILE_SHIFT;
-            let end = x1.min((tx << TILE_SHIFT) + TILE_MASK);
+            let tx = x >> SHIFT_X;
+            let end = x1.min((tx << SHIFT_X) + MASK_X);
             let t = self.tile_slot((tx, ty));
-            let lo = row_base + (x & TILE_MASK) as usize;
-            let hi = row_base + (end & TILE_MASK) as usize;
+            let lo = row_base + (x & MASK_X) as usize;
+            let hi = row_base + (end & MASK_X) as usize;
             if let Some(chunk) = self.tiles.get_mut(t).and_then(|tile| tile.get_mut(lo..=hi)) {
                 f(x, chunk);
             }
@@ -353,11 +375,72 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
         }
     }
 
-    /// Slot of tile `key` in `tiles`, creating the tile if it does not exist yet.
-    fn tile_slot(&mut self, key: TileKey) -> usize {
-        if let Some(&(_, i)) = self.cache.iter().find(|(k, _)| *k == key) {
-            return i as usize;
+    /// Visit the cells of the 8-connected digital line from `a` to `b` (Bresenham) in order,
+    /// allocating tiles as needed; `f` gets each cell and whether it is `b`, the last. Nothing
+    /// happens if an end is beyond the supported index range. The tile is looked up only when
+    /// the line leaves it, so a step costs a few integer operations.
+    pub fn update_line(&mut self, a: CellIndex, b: CellIndex, mut f: impl FnMut(&mut C, bool)) {
+        if [a.x, a.y, b.x, b.y]
+            .iter()
+            .any(|v| v.abs() > MAX_CELL_INDEX)
+        {
+            return;
         }
+        // i64: the two ends may be 2^31 apart.
+        let (ax, ay, bx, by) = (
+            i64::from(a.x),
+            i64::from(a.y),
+            i64::from(b.x),
+            i64::from(b.y),
+        );
+        let (dx, dy) = ((bx - ax).abs(), -(by - ay).abs());
+        let (sx, sy) = (if ax < bx { 1 } else { -1 }, if ay < by { 1 } else { -1 });
+        let mut err = dx + dy;
+        let (mut x, mut y) = (a.x, a.y);
+        let mut key = tile_key(a);
+        let mut slot = self.tile_slot(key);
+        for left in (0..=dx.max(-dy)).rev() {
+            let c = CellIndex::new(x, y);
+            let k = tile_key(c);
+            if k != key {
+                key = k;
+                slot = self.tile_slot(k);
+            }
+            if let Some(v) = self
+                .tiles
+                .get_mut(slot)
+                .and_then(|t| t.get_mut(local_offset(c)))
+            {
+                f(v, left == 0);
+            }
+            // Branch-free steps: for a diagonal line the branch pattern is irregular.
+            let e2 = 2 * err;
+            let (step_x, step_y) = (e2 >= dy, e2 <= dx);
+            err += if step_x { dy } else { 0 } + if step_y { dx } else { 0 };
+            x += if step_x { sx } else { 0 };
+            y += if step_y { sy } else { 0 };
+        }
+    }
+
+    /// Slot of tile `key` in `tiles`, creating the tile if it does not exist yet.
+    #[inline]
+    fn tile_slot(&mut self, key: TileKey) -> usize {
+        // Walks stay in one tile for many steps: try the last hit before anything else.
+        if let Some(&(k, i)) = self.cache.get(self.cache_mru) {
+            if k == key {
+                return i as usize;
+            }
+        }
+        if let Some(way) = self.cache.iter().position(|(k, _)| *k == key) {
+            self.cache_mru = way;
+            return self.cache.get(way).map_or(0, |&(_, i)| i as usize);
+        }
+        self.tile_slot_slow(key)
+    }
+
+    /// Cache miss: hash look-up, allocating the tile if it does not exist.
+    #[cold]
+    fn tile_slot_slow(&mut self, key: TileKey) -> usize {
         let next = self.tiles.len() as u32;
         let unknown = self.unknown;
         let tiles = &mut self.tiles;
@@ -367,7 +450,10 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
             keys.push(key);
             next
         });
-        self.cache[self.cache_next] = (key, i);
+        if let Some(slot) = self.cache.get_mut(self.cache_next) {
+            *slot = (key, i);
+        }
+        self.cache_mru = self.cache_next;
         self.cache_next = (self.cache_next + 1) % CACHE_WAYS;
         i as usize
     }
@@ -387,8 +473,8 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
                 .map(move |(off, v)| {
                     let off = off as i32;
                     let c = CellIndex::new(
-                        (tx << TILE_SHIFT) | (off & TILE_MASK),
-                        (ty << TILE_SHIFT) | (off >> TILE_SHIFT),
+                        (tx << SHIFT_X) | (off & MASK_X),
+                        (ty << SHIFT_Y) | (off >> SHIFT_X),
                     );
                     (c, *v)
                 })
@@ -405,11 +491,8 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
             // Skip tiles whose bounding box cannot enlarge what we have.
             if let Some(b) = bounds {
                 let tile_rect = CellRect {
-                    min: CellIndex::new(tx << TILE_SHIFT, ty << TILE_SHIFT),
-                    max: CellIndex::new(
-                        (tx << TILE_SHIFT) + TILE_MASK,
-                        (ty << TILE_SHIFT) + TILE_MASK,
-                    ),
+                    min: CellIndex::new(tx << SHIFT_X, ty << SHIFT_Y),
+                    max: CellIndex::new((tx << SHIFT_X) + MASK_X, (ty << SHIFT_Y) + MASK_Y),
                 };
                 if b.contains(tile_rect.min) && b.contains(tile_rect.max) {
                     continue;
@@ -421,8 +504,8 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
                 }
                 let off = off as i32;
                 let c = CellIndex::new(
-                    (tx << TILE_SHIFT) | (off & TILE_MASK),
-                    (ty << TILE_SHIFT) | (off >> TILE_SHIFT),
+                    (tx << SHIFT_X) | (off & MASK_X),
+                    (ty << SHIFT_Y) | (off >> SHIFT_X),
                 );
                 bounds = Some(bounds.map_or(CellRect::point(c), |b| b.union(&CellRect::point(c))));
             }
@@ -467,6 +550,16 @@ mod tests {
         assert!(GridGeometry::with_resolution(f64::NAN).is_err());
         assert!(GridGeometry::with_resolution(-5.0).is_err());
         assert!(GridGeometry::new(50.0, Point2::new(f64::INFINITY, 0.0)).is_err());
+    }
+
+    #[test]
+    fn floor_and_ceil_indices() {
+        for v in [-3.5, -3.0, -0.2, 0.0, 0.2, 2.0, 2.7, 1e6 + 0.5] {
+            assert_eq!(floor_index(v), Some(v.floor() as i32), "{v}");
+            assert_eq!(ceil_index(v), Some(v.ceil() as i32), "{v}");
+        }
+        assert_eq!(floor_index(f64::NAN), None);
+        assert_eq!(ceil_index(2e9), None);
     }
 
     #[test]
@@ -530,7 +623,7 @@ mod tests {
                 *v += 1.0;
             }
         });
-        assert_eq!(seen, vec![(-40, 8), (-32, 32), (0, 32), (32, 9)]);
+        assert_eq!(seen, vec![(-40, 40), (0, 41)]);
         let cells: Vec<_> = g.known_cells().collect();
         assert_eq!(cells.len(), 81);
         assert!(cells.iter().all(|(c, v)| c.y == -1 && *v == 1.0));
@@ -539,6 +632,38 @@ mod tests {
         assert_eq!(xs, (-40..=40).collect::<Vec<_>>());
         let again: Vec<_> = g.known_cells().collect();
         assert_eq!(cells, again);
+    }
+
+    #[test]
+    fn update_line_visits_a_digital_line_from_end_to_end() {
+        let mut g = grid();
+        let (a, b) = (CellIndex::new(-70, 5), CellIndex::new(45, -33));
+        let mut n = 0;
+        g.update_line(a, b, |v, last| {
+            n += 1;
+            *v = if last { 2.0 } else { 1.0 };
+        });
+        // 8-connected: one cell per step of the longer axis.
+        assert_eq!(n, 116);
+        assert_eq!(g.known(b), Some(2.0));
+        assert_eq!(g.known(a), Some(1.0));
+        let cells: Vec<_> = g.known_cells().collect();
+        assert_eq!(cells.len(), 116);
+        // Every cell is within half a cell of the ideal line (Bresenham's guarantee).
+        for (c, _) in cells {
+            let t = f64::from(c.x - a.x) / 115.0;
+            let y = f64::from(a.y) + t * f64::from(b.y - a.y);
+            assert!((f64::from(c.y) - y).abs() <= 0.5 + 1e-9, "{c:?}");
+        }
+        let mut one = 0;
+        g.update_line(a, a, |_, last| {
+            assert!(last);
+            one += 1;
+        });
+        assert_eq!(one, 1);
+        g.update_line(a, CellIndex::new(i32::MAX, 0), |_, _| {
+            panic!("out of range")
+        });
     }
 
     #[test]
@@ -556,6 +681,6 @@ mod tests {
         let bytes = grid.memory_bytes();
         assert!(bytes <= 64 * 1024 * 1024, "{bytes} bytes for 16 M cells");
         // And the overhead over the raw 4 bytes/cell is small.
-        assert!(bytes < 16_000_000 * 4 * 103 / 100, "{bytes}");
+        assert!(bytes < 16_000_000 * 4 * 105 / 100, "{bytes}");
     }
 }

@@ -6,7 +6,7 @@
 //! per-cell work left to the update kernels is only the model itself, on contiguous slices
 //! that the compiler can vectorise. A cell belongs to the cone iff its centre does.
 
-use super::grid::{index_from_f64, CellIndex, GridGeometry};
+use super::grid::{ceil_index, floor_index, GridGeometry};
 
 /// A circular sector: apex, unit axis, half opening angle (< 90 degrees) and radius, all in
 /// world millimetres / radians.
@@ -29,12 +29,98 @@ pub(crate) struct RowSpan {
     pub dy: f64,
 }
 
+/// One beam edge as a constraint on dx at height dy.
+#[derive(Clone, Copy, Debug)]
+enum Edge {
+    /// dx <= dy * slope
+    Below(f64),
+    /// dx >= dy * slope
+    Above(f64),
+    /// Horizontal edge: rows with dy of this sign (or 0) are inside.
+    Rows(f64),
+}
+
+impl Edge {
+    /// The edge through the apex along unit `(ex, ey)`; `inside_left` = the sector is to the
+    /// left of the edge direction.
+    fn new(ex: f64, ey: f64, inside_left: bool) -> Self {
+        // Left of e: ex*dy - ey*dx >= 0; right of e: the opposite.
+        let (ex, ey) = if inside_left { (ex, ey) } else { (-ex, -ey) };
+        if ey > 0.0 {
+            Edge::Below(ex / ey)
+        } else if ey < 0.0 {
+            Edge::Above(ex / ey)
+        } else {
+            Edge::Rows(ex)
+        }
+    }
+
+    #[inline]
+    fn clip(self, dy: f64, lo: &mut f64, hi: &mut f64) -> bool {
+        match self {
+            Edge::Below(m) => *hi = hi.min(dy * m),
+            Edge::Above(m) => *lo = lo.max(dy * m),
+            Edge::Rows(sign) => return sign * dy >= 0.0,
+        }
+        true
+    }
+}
+
+/// Iterator over the row spans of a sector; all per-reading constants precomputed so a row
+/// costs a square root, a few multiplies and two float-to-int conversions.
+#[derive(Clone, Debug)]
+pub(crate) struct Rows {
+    y: i32,
+    last: i32,
+    /// Row centre y of row `y` is `row0 + y * res`; minus the apex y.
+    row0: f64,
+    res: f64,
+    radius2: f64,
+    /// Apex x in cell units, shifted by half a cell so that floor/ceil select cell centres.
+    apex_cells: f64,
+    inv_res: f64,
+    e1: Edge,
+    e2: Edge,
+}
+
+impl Iterator for Rows {
+    type Item = RowSpan;
+
+    fn next(&mut self) -> Option<RowSpan> {
+        while self.y <= self.last {
+            let y = self.y;
+            let dy = self.row0 + f64::from(y) * self.res;
+            self.y += 1;
+            let h2 = self.radius2 - dy * dy;
+            if h2 < 0.0 {
+                continue;
+            }
+            let h = h2.sqrt();
+            let (mut lo, mut hi) = (-h, h);
+            if !(self.e1.clip(dy, &mut lo, &mut hi) && self.e2.clip(dy, &mut lo, &mut hi))
+                || lo > hi
+            {
+                continue;
+            }
+            let (Some(x0), Some(x1)) = (
+                ceil_index(self.apex_cells + lo * self.inv_res),
+                floor_index(self.apex_cells + hi * self.inv_res),
+            ) else {
+                continue;
+            };
+            if x0 <= x1 {
+                return Some(RowSpan { y, x0, x1, dy });
+            }
+        }
+        None
+    }
+}
+
 impl Sector {
     /// Every non-empty row span of the sector on `geom`, bottom row first. Empty for a
     /// degenerate sector (non-finite values, non-positive radius).
-    pub fn rows(&self, geom: &GridGeometry) -> impl Iterator<Item = RowSpan> {
+    pub fn rows(&self, geom: &GridGeometry) -> Rows {
         let s = *self;
-        let g = *geom;
         let valid = [s.apex_x, s.apex_y, s.cos, s.sin, s.half_angle, s.radius]
             .iter()
             .all(|v| v.is_finite())
@@ -42,23 +128,28 @@ impl Sector {
             && s.half_angle > 0.0
             && s.half_angle < std::f64::consts::FRAC_PI_2;
         let (ylo, yhi) = if valid { s.y_extent() } else { (0.0, -1.0) };
-        let res = g.resolution_mm();
+        let res = geom.resolution_mm();
         // Rows whose centre y lies in [ylo, yhi].
-        let first = index_from_f64(((ylo - g.origin_y()) / res - 0.5).ceil());
-        let last = index_from_f64(((yhi - g.origin_y()) / res - 0.5).floor());
+        let first = ceil_index((ylo - geom.origin_y()) / res - 0.5);
+        let last = floor_index((yhi - geom.origin_y()) / res - 0.5);
         let (first, last) = match (first, last) {
             (Some(a), Some(b)) if valid => (a, b),
             _ => (1, 0),
         };
         let (e1x, e1y) = rotate(s.cos, s.sin, -s.half_angle);
         let (e2x, e2y) = rotate(s.cos, s.sin, s.half_angle);
-        (first..=last).filter_map(move |y| {
-            let dy = g.center_y(y) - s.apex_y;
-            let (lo, hi) = s.row_interval(dy, (e1x, e1y), (e2x, e2y))?;
-            let x0 = index_from_f64(((s.apex_x + lo - g.origin_x()) / res - 0.5).ceil())?;
-            let x1 = index_from_f64(((s.apex_x + hi - g.origin_x()) / res - 0.5).floor())?;
-            (x0 <= x1).then_some(RowSpan { y, x0, x1, dy })
-        })
+        Rows {
+            y: first,
+            last,
+            row0: geom.origin_y() + 0.5 * res - s.apex_y,
+            res,
+            radius2: s.radius * s.radius,
+            apex_cells: (s.apex_x - geom.origin_x()) / res - 0.5,
+            inv_res: 1.0 / res,
+            // Inside = left of the clockwise edge and right of the counter-clockwise one.
+            e1: Edge::new(e1x, e1y, true),
+            e2: Edge::new(e2x, e2y, false),
+        }
     }
 
     /// World y range covered by the sector.
@@ -77,33 +168,6 @@ impl Sector {
         }
         (self.apex_y + lo, self.apex_y + hi)
     }
-
-    /// Interval of dx (relative to the apex) inside the sector on the line at height `dy`.
-    fn row_interval(&self, dy: f64, e1: (f64, f64), e2: (f64, f64)) -> Option<(f64, f64)> {
-        let h2 = self.radius * self.radius - dy * dy;
-        if h2 < 0.0 {
-            return None;
-        }
-        let h = h2.sqrt();
-        let (mut lo, mut hi) = (-h, h);
-        // Left of the clockwise edge e1: e1.x*dy - e1.y*dx >= 0.
-        if e1.1 > 0.0 {
-            hi = hi.min(e1.0 * dy / e1.1);
-        } else if e1.1 < 0.0 {
-            lo = lo.max(e1.0 * dy / e1.1);
-        } else if e1.0 * dy < 0.0 {
-            return None;
-        }
-        // Right of the counter-clockwise edge e2: dx*e2.y - dy*e2.x >= 0.
-        if e2.1 > 0.0 {
-            lo = lo.max(e2.0 * dy / e2.1);
-        } else if e2.1 < 0.0 {
-            hi = hi.min(e2.0 * dy / e2.1);
-        } else if e2.0 * dy > 0.0 {
-            return None;
-        }
-        (lo <= hi).then_some((lo, hi))
-    }
 }
 
 fn rotate(c: f64, s: f64, a: f64) -> (f64, f64) {
@@ -111,14 +175,35 @@ fn rotate(c: f64, s: f64, a: f64) -> (f64, f64) {
     (c * ca - s * sa, s * ca + c * sa)
 }
 
+/// `max` without NaN handling (the kernels never see NaN): a single `maxps`, so loops using
+/// it vectorise; `f32::max` costs a NaN check per lane.
+#[inline(always)]
+pub(crate) fn fast_max(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `min` counterpart of [`fast_max`].
+#[inline(always)]
+pub(crate) fn fast_min(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 /// atan2(y, x) for y >= 0, x >= 0 (angles in [0, pi/2]) without calling `atan2`: one
 /// division and an odd minimax polynomial on [0, 1]; max error about 1e-5 rad, far below what
 /// a 15-degree sonar model can tell apart. Branch-free so it vectorises.
 #[inline(always)]
 pub(crate) fn atan2_first_quadrant(y: f32, x: f32) -> f32 {
-    let big = x.max(y);
-    let small = x.min(y);
-    let t = small / big.max(f32::MIN_POSITIVE);
+    let big = fast_max(x, y);
+    let small = fast_min(x, y);
+    let t = small / fast_max(big, f32::MIN_POSITIVE);
     let t2 = t * t;
     let p = t
         * (0.999_977_26
@@ -129,76 +214,6 @@ pub(crate) fn atan2_first_quadrant(y: f32, x: f32) -> f32 {
         std::f32::consts::FRAC_PI_2 - p
     } else {
         p
-    }
-}
-
-/// Visit the cells crossed by the segment `start`-`end` (world mm) in order (Amanatides & Woo
-/// traversal), from the cell holding `start` to the cell holding `end`; `f` gets each cell and
-/// whether it is the last. Steps go through edges, never diagonally through corners, and the
-/// walk always ends exactly on the end cell. Returns false (visiting nothing) if an end point
-/// is not finite or outside the supported index range.
-pub(crate) fn trace_segment(
-    geom: &GridGeometry,
-    start: (f64, f64),
-    end: (f64, f64),
-    mut f: impl FnMut(CellIndex, bool),
-) -> bool {
-    let res = geom.resolution_mm();
-    let (gx0, gy0) = (
-        (start.0 - geom.origin_x()) / res,
-        (start.1 - geom.origin_y()) / res,
-    );
-    let (gx1, gy1) = (
-        (end.0 - geom.origin_x()) / res,
-        (end.1 - geom.origin_y()) / res,
-    );
-    let cells = (
-        index_from_f64(gx0.floor()),
-        index_from_f64(gy0.floor()),
-        index_from_f64(gx1.floor()),
-        index_from_f64(gy1.floor()),
-    );
-    let (Some(cx0), Some(cy0), Some(cx1), Some(cy1)) = cells else {
-        return false;
-    };
-    let (dx, dy) = (gx1 - gx0, gy1 - gy0);
-    let step_x = if cx1 >= cx0 { 1 } else { -1 };
-    let step_y = if cy1 >= cy0 { 1 } else { -1 };
-    // Segment parameter (0..1) at the next x / y cell boundary, and per cell.
-    let (mut t_x, dt_x) = first_crossing(gx0, f64::from(cx0), dx);
-    let (mut t_y, dt_y) = first_crossing(gy0, f64::from(cy0), dy);
-    let (mut x, mut y) = (cx0, cy0);
-    let steps = (i64::from(cx1) - i64::from(cx0)).abs() + (i64::from(cy1) - i64::from(cy0)).abs();
-    for _ in 0..steps {
-        f(CellIndex::new(x, y), false);
-        let along_x = if x == cx1 {
-            false
-        } else if y == cy1 {
-            true
-        } else {
-            t_x < t_y
-        };
-        if along_x {
-            x += step_x;
-            t_x += dt_x;
-        } else {
-            y += step_y;
-            t_y += dt_y;
-        }
-    }
-    f(CellIndex::new(x, y), true);
-    true
-}
-
-/// For a coordinate starting at `g` in cell `c` and moving by `d` over the segment: the
-/// segment parameter of the first cell boundary crossing and the parameter per cell.
-fn first_crossing(g: f64, c: f64, d: f64) -> (f64, f64) {
-    if d > 0.0 {
-        ((c + 1.0 - g) / d, 1.0 / d)
-    } else if d < 0.0 {
-        ((g - c) / -d, -1.0 / d)
-    } else {
-        (f64::INFINITY, f64::INFINITY)
     }
 }
 
@@ -323,46 +338,5 @@ mod tests {
         }
         assert!(worst < 2e-5, "worst error {worst}");
         assert_eq!(atan2_first_quadrant(0.0, 0.0), 0.0);
-    }
-    #[test]
-    fn trace_visits_a_connected_path_ending_on_the_end_cell() {
-        let g = GridGeometry::default();
-        for k in 0..36 {
-            let th = f64::from(k) * 10.0f64.to_radians() + 0.05;
-            let start = (-12.3, 41.7);
-            let end = (start.0 + 2345.0 * th.cos(), start.1 + 2345.0 * th.sin());
-            let mut cells = Vec::new();
-            let mut lasts = 0;
-            assert!(trace_segment(&g, start, end, |c, last| {
-                cells.push(c);
-                lasts += usize::from(last);
-            }));
-            assert_eq!(lasts, 1);
-            assert_eq!(
-                cells.first().copied(),
-                g.world_to_cell(nalgebra::Point2::new(start.0, start.1))
-            );
-            assert_eq!(
-                cells.last().copied(),
-                g.world_to_cell(nalgebra::Point2::new(end.0, end.1))
-            );
-            for w in cells.windows(2) {
-                assert_eq!((w[0].x - w[1].x).abs() + (w[0].y - w[1].y).abs(), 1);
-            }
-            // Every visited cell is one the segment really passes near.
-            for c in &cells {
-                let p = g.cell_center(*c);
-                let (ux, uy) = (th.cos(), th.sin());
-                let off = ((p.x - start.0) * uy - (p.y - start.1) * ux).abs();
-                assert!(off <= 50.0 * std::f64::consts::SQRT_2 / 2.0 + 1e-9);
-            }
-        }
-        assert!(!trace_segment(&g, (0.0, 0.0), (f64::NAN, 0.0), |_, _| {}));
-        let mut n = 0;
-        assert!(trace_segment(&g, (10.0, 10.0), (20.0, 20.0), |_, last| {
-            assert!(last);
-            n += 1;
-        }));
-        assert_eq!(n, 1);
     }
 }

@@ -55,10 +55,12 @@ impl SonarObservation {
     /// Finite pose and range, range >= 0, max range > 0. Updaters ignore anything else.
     pub fn is_valid(&self) -> bool {
         let t = self.sensor_pose_world.translation.vector;
-        let a = self.sensor_pose_world.rotation.angle();
+        // The rotation's cos/sin pair, not `angle()`: that would be an atan2 per reading.
+        let r = self.sensor_pose_world.rotation;
         t.x.is_finite()
             && t.y.is_finite()
-            && a.is_finite()
+            && r.re.is_finite()
+            && r.im.is_finite()
             && self.range_mm.is_finite()
             && self.range_mm >= 0.0
             && self.max_range_mm.is_finite()

@@ -210,7 +210,13 @@ pub fn new_updater(method: Method, geometry: GridGeometry) -> Box<dyn MapUpdater
 
 /// Run `kernel` over every row slice of `sector`; the kernel gets the slice, the x offset of
 /// its first cell centre from the apex and the row's y offset (mm, as f32 so the per-cell work
-/// vectorises four or eight wide).
+/// vectorises four wide).
+///
+/// Kernels should be `#[inline(never)]` functions taking their constants by shared reference
+/// and looping over the slice with an `i32` lane counter: in that shape LLVM knows the
+/// constants cannot alias the cells and vectorises the loop; inlined into this walk (or with
+/// a `usize` counter, whose conversion to f32 has no SSE2 instruction) it stays scalar and runs
+/// about three times slower.
 pub(crate) fn sweep<C: Copy + PartialEq>(
     grid: &mut OccupancyGrid<C>,
     sector: &Sector,

@@ -5,6 +5,7 @@ use serde::Serialize;
 use super::murphy_kernel::MurphyKernel;
 use super::{beam_map_updater, grid_backed_map, sweep, BeamUpdater, Method, UpdateStats};
 use crate::mapping::grid::{GridGeometry, OccupancyGrid};
+use crate::mapping::raster::{fast_max, fast_min};
 use crate::mapping::sensor_model::{MurphyModel, SonarObservation};
 
 /// Configuration of [`BayesUpdater`].
@@ -70,6 +71,7 @@ pub struct BayesUpdater {
 
 /// Eq. 3.13 for one cell: prior `p` = P(H | s_n-1), sensor `s` = P(s_n | H), with
 /// P(s_n | not H) = 1 - s.
+#[inline(always)]
 pub fn bayes_update(p: f32, s: f32) -> f32 {
     let num = s * p;
     num / (num + (1.0 - s) * (1.0 - p))
@@ -110,25 +112,54 @@ impl BeamUpdater for BayesUpdater {
             return;
         };
         self.stats.count(true);
-        let k = MurphyKernel::new(&model, &plan, self.grid.geometry().resolution_mm());
-        let max_occ = model.max_occupied as f32;
         let (occ_floor, free_ceiling) = if self.config.neutral_floor {
             (0.5, 0.5)
         } else {
             (0.0, 1.0)
         };
-        let (lo, hi) = (self.lo, self.hi);
-        sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
-            for (i, c) in cells.iter_mut().enumerate() {
-                let (region1, strength) = k.cell(dx0 + k.res * i as f32, dy);
-                let s = if region1 {
-                    (strength * max_occ).max(occ_floor)
-                } else {
-                    (1.0 - strength).min(free_ceiling)
-                };
-                *c = bayes_update(*c, s).max(lo).min(hi);
-            }
-        });
+        let k = BayesKernel {
+            murphy: MurphyKernel::new(&model, &plan, self.grid.geometry().resolution_mm()),
+            max_occ: model.max_occupied as f32,
+            occ_floor,
+            free_ceiling,
+            lo: self.lo,
+            hi: self.hi,
+        };
+        if k.murphy.narrow {
+            sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
+                bayes_row::<true>(cells, dx0, dy, k)
+            });
+        } else {
+            sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
+                bayes_row::<false>(cells, dx0, dy, k)
+            });
+        }
+    }
+}
+
+/// Constants of one reading for [`bayes_row`].
+#[derive(Clone, Copy, Debug)]
+struct BayesKernel {
+    murphy: MurphyKernel,
+    max_occ: f32,
+    occ_floor: f32,
+    free_ceiling: f32,
+    lo: f32,
+    hi: f32,
+}
+
+/// One row slice of a reading (see [`sweep`] for the shape that vectorises).
+#[inline(always)]
+fn bayes_row<const NARROW: bool>(cells: &mut [f32], dx0: f32, dy: f32, k: BayesKernel) {
+    let (f0, l0) = k.murphy.start(dx0, dy);
+    for (c, i) in cells.iter_mut().zip(0i32..) {
+        let (region1, strength) = k.murphy.cell::<NARROW>(f0, l0, i);
+        let s = if region1 {
+            fast_max(strength * k.max_occ, k.occ_floor)
+        } else {
+            fast_min(1.0 - strength, k.free_ceiling)
+        };
+        *c = fast_min(fast_max(bayes_update(*c, s), k.lo), k.hi);
     }
 }
 

@@ -10,6 +10,7 @@ use serde::Serialize;
 use super::murphy_kernel::MurphyKernel;
 use super::{beam_map_updater, grid_backed_map, sweep, BeamUpdater, Method, UpdateStats};
 use crate::mapping::grid::{GridGeometry, OccupancyGrid};
+use crate::mapping::raster::fast_max;
 use crate::mapping::sensor_model::{MurphyModel, SonarObservation};
 
 /// Belief masses of one cell; m(unknown) = 1 - occupied - empty.
@@ -81,6 +82,22 @@ fn combine_raw(a: Masses, b: Masses) -> Option<(Masses, f32)> {
     ))
 }
 
+/// [`combine_raw`] without branches, for the update kernel: on total conflict the cell keeps
+/// `a`. Same arithmetic, so same results.
+#[inline(always)]
+fn combine_or_keep(a: Masses, b: Masses) -> Masses {
+    let (au, bu) = (a.unknown(), b.unknown());
+    let agreement = 1.0 - (a.occupied * b.empty + a.empty * b.occupied);
+    let occupied = a.occupied * (b.occupied + bu) + au * b.occupied;
+    let empty = a.empty * (b.empty + bu) + au * b.empty;
+    let inv = 1.0 / fast_max(agreement, MIN_AGREEMENT);
+    let ok = agreement >= MIN_AGREEMENT;
+    Masses {
+        occupied: if ok { occupied * inv } else { a.occupied },
+        empty: if ok { empty * inv } else { a.empty },
+    }
+}
+
 /// Configuration of [`DempsterShaferUpdater`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct DempsterShaferConfig {
@@ -136,27 +153,48 @@ impl BeamUpdater for DempsterShaferUpdater {
             return;
         };
         self.stats.count(true);
-        let k = MurphyKernel::new(&model, &plan, self.grid.geometry().resolution_mm());
-        let max_occ = model.max_occupied as f32;
-        sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
-            for (i, c) in cells.iter_mut().enumerate() {
-                let (region1, strength) = k.cell(dx0 + k.res * i as f32, dy);
-                let reading = if region1 {
-                    Masses {
-                        occupied: strength * max_occ,
-                        empty: 0.0,
-                    }
-                } else {
-                    Masses {
-                        occupied: 0.0,
-                        empty: strength,
-                    }
-                };
-                if let Some((m, _)) = combine_raw(*c, reading) {
-                    *c = m;
-                }
+        let k = DsKernel {
+            murphy: MurphyKernel::new(&model, &plan, self.grid.geometry().resolution_mm()),
+            max_occ: model.max_occupied as f32,
+        };
+        if k.murphy.narrow {
+            sweep(&mut self.grid, &plan.sector, |c, dx0, dy| {
+                ds_row::<true>(c, dx0, dy, k)
+            });
+        } else {
+            sweep(&mut self.grid, &plan.sector, |c, dx0, dy| {
+                ds_row::<false>(c, dx0, dy, k)
+            });
+        }
+    }
+}
+
+/// Constants of one reading for [`ds_row`].
+#[derive(Clone, Copy, Debug)]
+struct DsKernel {
+    murphy: MurphyKernel,
+    max_occ: f32,
+}
+
+/// One row slice of a reading (see [`sweep`](super::sweep) for why this is a separate
+/// function).
+#[inline(always)]
+fn ds_row<const NARROW: bool>(cells: &mut [Masses], dx0: f32, dy: f32, k: DsKernel) {
+    let (f0, l0) = k.murphy.start(dx0, dy);
+    for (c, i) in cells.iter_mut().zip(0i32..) {
+        let (region1, strength) = k.murphy.cell::<NARROW>(f0, l0, i);
+        let reading = if region1 {
+            Masses {
+                occupied: strength * k.max_occ,
+                empty: 0.0,
             }
-        });
+        } else {
+            Masses {
+                occupied: 0.0,
+                empty: strength,
+            }
+        };
+        *c = combine_or_keep(*c, reading);
     }
 }
 

@@ -1,8 +1,9 @@
 //! Histogramic in-motion mapping (Borenstein & Koren 1991; thesis 3.2.3).
 //!
 //! Integer certainty values 0..=15 per cell. A reading touches only the cells on its acoustic
-//! axis: the cell at the measured range gains `increment` (+3), every cell between the
-//! transducer and it loses `decrement` (-1), both saturating. That is what makes HIMM cheap
+//! axis, the 8-connected digital line (Bresenham) from the transducer's cell to the cell of the
+//! measured range: that last cell gains `increment` (+3), every cell before it loses
+//! `decrement` (-1), both saturating. That is what makes HIMM cheap
 //! enough to run at full sonar rate while moving; the sharp map comes from the robot's motion
 //! sweeping the axis across obstacles. Borenstein & Koren's optional 3 x 3 "growth rate
 //! operator" is **not** implemented: plain HIMM as the thesis describes it.
@@ -14,7 +15,6 @@ use serde::Serialize;
 
 use super::{beam_map_updater, grid_backed_map, BeamUpdater, Method, UpdateStats};
 use crate::mapping::grid::{GridGeometry, OccupancyGrid};
-use crate::mapping::raster::trace_segment;
 use crate::mapping::sensor_model::{NoEcho, SonarObservation};
 
 /// Stored value of a cell HIMM has never touched.
@@ -95,21 +95,21 @@ impl BeamUpdater for HimmUpdater {
             self.stats.count(false);
             return;
         }
-        let start = obs.origin();
-        let end = obs.sensor_pose_world * nalgebra::Point2::new(length, 0.0);
         let geom = *self.grid.geometry();
-        let grid = &mut self.grid;
-        let used = trace_segment(&geom, (start.x, start.y), (end.x, end.y), |cell, last| {
-            if let Some(v) = grid.entry(cell) {
-                let base = if *v == HIMM_UNKNOWN { 0 } else { *v };
-                *v = if last && echo {
-                    base.saturating_add(c.increment).min(c.max_value)
-                } else {
-                    base.saturating_sub(c.decrement)
-                };
-            }
+        let end = obs.sensor_pose_world * nalgebra::Point2::new(length, 0.0);
+        let (Some(a), Some(b)) = (geom.world_to_cell(obs.origin()), geom.world_to_cell(end)) else {
+            self.stats.count(false);
+            return;
+        };
+        self.grid.update_line(a, b, |v, last| {
+            let base = if *v == HIMM_UNKNOWN { 0 } else { *v };
+            *v = if last && echo {
+                base.saturating_add(c.increment).min(c.max_value)
+            } else {
+                base.saturating_sub(c.decrement)
+            };
         });
-        self.stats.count(used);
+        self.stats.count(true);
     }
 }
 
@@ -139,8 +139,8 @@ mod tests {
         let hit = g.world_to_cell(o.axis_point()).unwrap();
         assert_eq!(u.grid().known(hit), Some(3));
         let known: Vec<_> = u.grid().known_cells().collect();
-        // A 1000 mm axis at 50 mm crosses roughly 20..40 cells, all of them 0 except the hit.
-        assert!((20..=41).contains(&known.len()), "{}", known.len());
+        // A 1000 mm axis at 50 mm is a line of about 20 cells, all of them 0 except the hit.
+        assert!((19..=22).contains(&known.len()), "{}", known.len());
         assert!(known
             .iter()
             .all(|(c, v)| (*c == hit && *v == 3) || (*c != hit && *v == 0)));

@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use super::{beam_map_updater, grid_backed_map, sweep, BeamUpdater, Method, UpdateStats};
 use crate::mapping::grid::{GridGeometry, OccupancyGrid};
+use crate::mapping::raster::{fast_max, fast_min};
 use crate::mapping::sensor_model::{probability, LogOddsModel, SonarObservation};
 
 /// Configuration of [`LogOddsUpdater`].
@@ -70,25 +71,46 @@ impl BeamUpdater for LogOddsUpdater {
             return;
         };
         self.stats.count(true);
-        let res = self.grid.geometry().resolution_mm() as f32;
         // Squared distances: the kernel needs no square root.
         let free_end = plan.free_end_mm.min(f64::from(f32::MAX).sqrt()) as f32;
-        let free_end2 = free_end * free_end;
-        let (d_free, d_occ) = (m.l_free - m.l0, m.l_occ - m.l0);
-        let lo = self.config.min_log_odds.min(self.config.max_log_odds);
-        let hi = self.config.max_log_odds.max(self.config.min_log_odds);
-        sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
-            let dy2 = dy * dy;
-            for (i, c) in cells.iter_mut().enumerate() {
-                let dx = dx0 + res * i as f32;
-                let delta = if dx * dx + dy2 < free_end2 {
-                    d_free
-                } else {
-                    d_occ
-                };
-                *c = (*c + delta).max(lo).min(hi);
-            }
+        let k = LogOddsKernel {
+            res: self.grid.geometry().resolution_mm() as f32,
+            free_end2: free_end * free_end,
+            d_free: m.l_free - m.l0,
+            d_occ: m.l_occ - m.l0,
+            lo: self.config.min_log_odds.min(self.config.max_log_odds),
+            hi: self.config.max_log_odds.max(self.config.min_log_odds),
+        };
+        sweep(&mut self.grid, &plan.sector, |c, dx0, dy| {
+            log_odds_row(c, dx0, dy, k)
         });
+    }
+}
+
+/// Constants of one reading for [`log_odds_row`].
+#[derive(Clone, Copy, Debug)]
+struct LogOddsKernel {
+    res: f32,
+    free_end2: f32,
+    d_free: f32,
+    d_occ: f32,
+    lo: f32,
+    hi: f32,
+}
+
+/// One row slice of a reading (see [`sweep`](super::sweep) for why this is a separate
+/// function).
+#[inline(always)]
+fn log_odds_row(cells: &mut [f32], dx0: f32, dy: f32, k: LogOddsKernel) {
+    let dy2 = dy * dy;
+    for (c, i) in cells.iter_mut().zip(0i32..) {
+        let dx = dx0 + k.res * i as f32;
+        let delta = if dx * dx + dy2 < k.free_end2 {
+            k.d_free
+        } else {
+            k.d_occ
+        };
+        *c = fast_min(fast_max(*c + delta, k.lo), k.hi);
     }
 }
 
