@@ -375,6 +375,54 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
         }
     }
 
+    /// [`update_row`](Self::update_row) for SIMD kernels: each slice is widened, where the
+    /// tile's storage allows, to a multiple of `lanes` cells, so the kernel's vector loop
+    /// covers it without a scalar tail (which on short row pieces costs as much as the vector
+    /// part). `f` gets the column of the slice's first cell, the slice, and the index range
+    /// `active` of the cells that belong to `x0..=x1`; it must leave the others (padding:
+    /// neighbours in the row, or the next/previous row of the tile) unchanged.
+    pub(crate) fn update_row_padded(
+        &mut self,
+        y: i32,
+        x0: i32,
+        x1: i32,
+        lanes: usize,
+        mut f: impl FnMut(i32, &mut [C], std::ops::Range<usize>),
+    ) {
+        if y.abs() > MAX_CELL_INDEX {
+            return;
+        }
+        let lanes = lanes.clamp(1, TILE_CELLS);
+        let mut x = x0.max(-MAX_CELL_INDEX);
+        let x1 = x1.min(MAX_CELL_INDEX);
+        let ty = y >> SHIFT_Y;
+        let row_base = ((y & MASK_Y) << SHIFT_X) as usize;
+        while x <= x1 {
+            let tx = x >> SHIFT_X;
+            let end = x1.min((tx << SHIFT_X) + MASK_X);
+            let t = self.tile_slot((tx, ty));
+            let lo = row_base + (x & MASK_X) as usize;
+            let len = (end - x) as usize + 1;
+            let padded = len.div_ceil(lanes) * lanes;
+            // Pad after the cells if the tile has room, else before them.
+            let start = if lo + padded <= TILE_CELLS {
+                lo
+            } else {
+                (lo + len).saturating_sub(padded)
+            };
+            let active = lo - start..lo - start + len;
+            let stop = (start + padded).min(TILE_CELLS);
+            if let Some(chunk) = self
+                .tiles
+                .get_mut(t)
+                .and_then(|tile| tile.get_mut(start..stop))
+            {
+                f(x - active.start as i32, chunk, active);
+            }
+            x = end + 1;
+        }
+    }
+
     /// Visit the cells of the 8-connected digital line from `a` to `b` (Bresenham) in order,
     /// allocating tiles as needed; `f` gets each cell and whether it is `b`, the last. Nothing
     /// happens if an end is beyond the supported index range. The tile is looked up only when
@@ -632,6 +680,38 @@ mod tests {
         assert_eq!(xs, (-40..=40).collect::<Vec<_>>());
         let again: Vec<_> = g.known_cells().collect();
         assert_eq!(cells, again);
+    }
+
+    #[test]
+    fn padded_rows_cover_exactly_the_asked_cells_as_active() {
+        let mut g = grid();
+        let mut seen = Vec::new();
+        // Row 15 is the top row of its tiles: padding after column 63 would leave the tile,
+        // so the second tile's piece is padded before.
+        for (x0, x1) in [(-3, 5), (60, 63), (-40, 40)] {
+            g.update_row_padded(15, x0, x1, 4, |first, chunk, active| {
+                assert_eq!(chunk.len() % 4, 0);
+                seen.push((first, chunk.len(), active.clone()));
+                for v in &mut chunk[active] {
+                    *v += 1.0;
+                }
+            });
+        }
+        assert_eq!(
+            seen,
+            vec![
+                (-4, 4, 1..4),
+                (0, 8, 0..6),
+                (60, 4, 0..4),
+                (-40, 40, 0..40),
+                (0, 44, 0..41)
+            ]
+        );
+        let cells: Vec<_> = g.known_cells().collect();
+        assert!(cells.iter().all(|(c, _)| c.y == 15));
+        assert_eq!(cells.len(), 85);
+        assert_eq!(g.known(CellIndex::new(3, 15)), Some(2.0));
+        assert_eq!(g.known(CellIndex::new(62, 15)), Some(1.0));
     }
 
     #[test]

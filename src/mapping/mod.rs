@@ -28,6 +28,8 @@ pub mod update;
 
 #[cfg(test)]
 mod end_to_end_tests;
+#[cfg(test)]
+mod test_support;
 
 pub use grid::{CellIndex, CellRect, GeometryError, GridGeometry, OccupancyGrid};
 pub use output::{write_atomic, MapIoError};

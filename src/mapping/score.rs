@@ -344,24 +344,8 @@ impl<'a> WallIndex<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mapping::grid::{CellRect, GridGeometry, OccupancyGrid};
-
-    struct Fixed(OccupancyGrid<f32>);
-
-    impl OccupancyMap for Fixed {
-        fn geometry(&self) -> GridGeometry {
-            *self.0.geometry()
-        }
-        fn occupancy(&self, c: CellIndex) -> Option<f32> {
-            self.0.known(c)
-        }
-        fn known_bounds(&self) -> Option<CellRect> {
-            self.0.known_bounds()
-        }
-        fn known_occupancy(&self) -> Box<dyn Iterator<Item = (CellIndex, f32)> + '_> {
-            Box::new(self.0.known_cells())
-        }
-    }
+    use crate::mapping::grid::{GridGeometry, OccupancyGrid};
+    use crate::mapping::test_support::FixedMap as Fixed;
 
     fn square_room() -> Vec<Wall> {
         let p = |x, y| Point2::new(x, y);

@@ -159,7 +159,7 @@ impl ThesisFrame {
             let dist = p.coords.norm();
             let bearing = p.y.atan2(p.x).to_degrees();
             // ARIA's bounds are exclusive: a bearing exactly on a whole degree is in no bin.
-            if !(dist < config.max_range_mm) || bearing.fract() == 0.0 {
+            if dist.is_nan() || dist >= config.max_range_mm || bearing.fract() == 0.0 {
                 continue;
             }
             let bin = bearing.floor() as i64 - i64::from(FIRST_BIN_DEG);
@@ -336,7 +336,8 @@ impl ThesisUpdater {
             let Some(hit) = evaluate_bin(&c, case, s7, s8, bin, r) else {
                 continue;
             };
-            if !(hit.p > c.accept_above) {
+            // (a NaN threshold accepts nothing)
+            if hit.p.partial_cmp(&c.accept_above) != Some(std::cmp::Ordering::Greater) {
                 continue;
             }
             accepted += 1;

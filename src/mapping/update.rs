@@ -208,25 +208,30 @@ pub fn new_updater(method: Method, geometry: GridGeometry) -> Box<dyn MapUpdater
     }
 }
 
-/// Run `kernel` over every row slice of `sector`; the kernel gets the slice, the x offset of
-/// its first cell centre from the apex and the row's y offset (mm, as f32 so the per-cell work
-/// vectorises four wide).
+/// SIMD width the row slices are padded to (SSE2: four f32).
+const LANES: usize = 4;
+
+/// Run `kernel` over every row slice of `sector`. The kernel gets the slice (padded to a
+/// multiple of four cells, see [`OccupancyGrid::update_row_padded`]), the x offset of its first
+/// cell centre from the apex and the row's y offset (mm, f32 so the per-cell work vectorises),
+/// and the range of cells it must update; it must leave the others unchanged.
 ///
-/// Kernels should be `#[inline(never)]` functions taking their constants by shared reference
-/// and looping over the slice with an `i32` lane counter: in that shape LLVM knows the
-/// constants cannot alias the cells and vectorises the loop; inlined into this walk (or with
-/// a `usize` counter, whose conversion to f32 has no SSE2 instruction) it stays scalar and runs
-/// about three times slower.
+/// Kernels are `#[inline(always)]` functions taking their constants by value and looping over
+/// the whole slice with an `i32` lane counter, computing every lane and selecting the old
+/// value outside the active range. In that shape LLVM vectorises them; constants read through
+/// a reference inside the walk (which may alias the cells as far as it knows), or a `usize`
+/// counter (no SSE2 conversion to f32), keep the loop scalar and about three times slower.
 pub(crate) fn sweep<C: Copy + PartialEq>(
     grid: &mut OccupancyGrid<C>,
     sector: &Sector,
-    mut kernel: impl FnMut(&mut [C], f32, f32),
+    mut kernel: impl FnMut(&mut [C], f32, f32, (i32, i32)),
 ) {
     let geom = *grid.geometry();
     for row in sector.rows(&geom) {
         let dy = row.dy as f32;
-        grid.update_row(row.y, row.x0, row.x1, |x, chunk| {
-            kernel(chunk, (geom.center_x(x) - sector.apex_x) as f32, dy);
+        grid.update_row_padded(row.y, row.x0, row.x1, LANES, |x, chunk, active| {
+            let active = (active.start as i32, active.end as i32);
+            kernel(chunk, (geom.center_x(x) - sector.apex_x) as f32, dy, active);
         });
     }
 }

@@ -65,25 +65,9 @@ pub fn write_aria_map<M: OccupancyMap + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mapping::grid::{CellIndex, CellRect, GridGeometry, OccupancyGrid};
-    use crate::mapping::output::test_support::TempDir;
-
-    struct Fixed(OccupancyGrid<f32>);
-
-    impl OccupancyMap for Fixed {
-        fn geometry(&self) -> GridGeometry {
-            *self.0.geometry()
-        }
-        fn occupancy(&self, c: CellIndex) -> Option<f32> {
-            self.0.known(c)
-        }
-        fn known_bounds(&self) -> Option<CellRect> {
-            self.0.known_bounds()
-        }
-        fn known_occupancy(&self) -> Box<dyn Iterator<Item = (CellIndex, f32)> + '_> {
-            Box::new(self.0.known_cells())
-        }
-    }
+    use crate::mapping::grid::{CellIndex, GridGeometry, OccupancyGrid};
+    use crate::mapping::test_support::FixedMap as Fixed;
+    use crate::mapping::test_support::TempDir;
 
     #[test]
     fn occupied_cell_centres_become_data_points() {

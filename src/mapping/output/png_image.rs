@@ -236,26 +236,9 @@ impl Rgb {
 mod tests {
     use super::*;
     use crate::mapping::grid::{CellIndex, OccupancyGrid};
-    use crate::mapping::output::test_support::TempDir;
-    use crate::mapping::update::{LogOddsConfig, LogOddsUpdater, OccupancyMap};
-
-    /// A tiny hand-made map: occupancy per cell from a grid of f32 (NaN-free).
-    struct Fixed(OccupancyGrid<f32>);
-
-    impl OccupancyMap for Fixed {
-        fn geometry(&self) -> GridGeometry {
-            *self.0.geometry()
-        }
-        fn occupancy(&self, c: CellIndex) -> Option<f32> {
-            self.0.known(c)
-        }
-        fn known_bounds(&self) -> Option<CellRect> {
-            self.0.known_bounds()
-        }
-        fn known_occupancy(&self) -> Box<dyn Iterator<Item = (CellIndex, f32)> + '_> {
-            Box::new(self.0.known_cells())
-        }
-    }
+    use crate::mapping::test_support::FixedMap as Fixed;
+    use crate::mapping::test_support::TempDir;
+    use crate::mapping::update::{LogOddsConfig, LogOddsUpdater};
 
     fn decode(bytes: &[u8]) -> (usize, usize, Vec<u8>) {
         let dec = png::Decoder::new(std::io::Cursor::new(bytes));

@@ -428,26 +428,10 @@ impl OccupancyMap for RosMap {
 mod tests {
     use super::*;
     use crate::mapping::grid::OccupancyGrid;
-    use crate::mapping::output::test_support::TempDir;
+    use crate::mapping::test_support::FixedMap as Fixed;
+    use crate::mapping::test_support::TempDir;
     use nalgebra::Point2;
     use proptest::prelude::*;
-
-    struct Fixed(OccupancyGrid<f32>);
-
-    impl OccupancyMap for Fixed {
-        fn geometry(&self) -> GridGeometry {
-            *self.0.geometry()
-        }
-        fn occupancy(&self, c: CellIndex) -> Option<f32> {
-            self.0.known(c)
-        }
-        fn known_bounds(&self) -> Option<CellRect> {
-            self.0.known_bounds()
-        }
-        fn known_occupancy(&self) -> Box<dyn Iterator<Item = (CellIndex, f32)> + '_> {
-            Box::new(self.0.known_cells())
-        }
-    }
 
     fn sample_map() -> Fixed {
         let g = GridGeometry::new(50.0, Point2::new(-25.0, 10.0)).unwrap();

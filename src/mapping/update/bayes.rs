@@ -126,12 +126,12 @@ impl BeamUpdater for BayesUpdater {
             hi: self.hi,
         };
         if k.murphy.narrow {
-            sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
-                bayes_row::<true>(cells, dx0, dy, k)
+            sweep(&mut self.grid, &plan.sector, |cells, dx0, dy, active| {
+                bayes_row::<true>(cells, dx0, dy, active, k)
             });
         } else {
-            sweep(&mut self.grid, &plan.sector, |cells, dx0, dy| {
-                bayes_row::<false>(cells, dx0, dy, k)
+            sweep(&mut self.grid, &plan.sector, |cells, dx0, dy, active| {
+                bayes_row::<false>(cells, dx0, dy, active, k)
             });
         }
     }
@@ -150,7 +150,13 @@ struct BayesKernel {
 
 /// One row slice of a reading (see [`sweep`] for the shape that vectorises).
 #[inline(always)]
-fn bayes_row<const NARROW: bool>(cells: &mut [f32], dx0: f32, dy: f32, k: BayesKernel) {
+fn bayes_row<const NARROW: bool>(
+    cells: &mut [f32],
+    dx0: f32,
+    dy: f32,
+    (a, b): (i32, i32),
+    k: BayesKernel,
+) {
     let (f0, l0) = k.murphy.start(dx0, dy);
     for (c, i) in cells.iter_mut().zip(0i32..) {
         let (region1, strength) = k.murphy.cell::<NARROW>(f0, l0, i);
@@ -159,7 +165,8 @@ fn bayes_row<const NARROW: bool>(cells: &mut [f32], dx0: f32, dy: f32, k: BayesK
         } else {
             fast_min(1.0 - strength, k.free_ceiling)
         };
-        *c = fast_min(fast_max(bayes_update(*c, s), k.lo), k.hi);
+        let new = fast_min(fast_max(bayes_update(*c, s), k.lo), k.hi);
+        *c = if (i >= a) & (i < b) { new } else { *c };
     }
 }
 

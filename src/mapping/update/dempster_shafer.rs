@@ -10,7 +10,7 @@ use serde::Serialize;
 use super::murphy_kernel::MurphyKernel;
 use super::{beam_map_updater, grid_backed_map, sweep, BeamUpdater, Method, UpdateStats};
 use crate::mapping::grid::{GridGeometry, OccupancyGrid};
-use crate::mapping::raster::fast_max;
+use crate::mapping::raster::fast_min;
 use crate::mapping::sensor_model::{MurphyModel, SonarObservation};
 
 /// Belief masses of one cell; m(unknown) = 1 - occupied - empty.
@@ -82,19 +82,38 @@ fn combine_raw(a: Masses, b: Masses) -> Option<(Masses, f32)> {
     ))
 }
 
-/// [`combine_raw`] without branches, for the update kernel: on total conflict the cell keeps
-/// `a`. Same arithmetic, so same results.
+/// Largest mass one reading may put on a single hypothesis. Eq. 3.4 reaches 1 at the
+/// transducer itself; capping it keeps every reading short of certainty, so Dempster's
+/// normalisation 1 - K stays >= 1e-3 and the kernel needs no total-conflict branch.
+const MAX_READING_MASS: f32 = 0.999;
+
+/// Dempster's rule ([`combine_raw`]) for a sonar reading, which puts mass on at most one of
+/// occupied / empty: with K = o be + e bo,
+/// o' = (o (1 - be) + u bo) / (1 - K) and e' = (e (1 - bo) + u be) / (1 - K). Written so that
+/// it vectorises: no branches, and the reading's zero mass costs nothing.
 #[inline(always)]
-fn combine_or_keep(a: Masses, b: Masses) -> Masses {
-    let (au, bu) = (a.unknown(), b.unknown());
-    let agreement = 1.0 - (a.occupied * b.empty + a.empty * b.occupied);
-    let occupied = a.occupied * (b.occupied + bu) + au * b.occupied;
-    let empty = a.empty * (b.empty + bu) + au * b.empty;
-    let inv = 1.0 / fast_max(agreement, MIN_AGREEMENT);
-    let ok = agreement >= MIN_AGREEMENT;
+fn combine_sonar(cell: Masses, bo: f32, be: f32) -> Masses {
+    let (o, e) = (cell.occupied, cell.empty);
+    let u = 1.0 - o - e;
+    let inv = 1.0 / (1.0 - (o * be + e * bo));
     Masses {
-        occupied: if ok { occupied * inv } else { a.occupied },
-        empty: if ok { empty * inv } else { a.empty },
+        occupied: flush_tiny((o - o * be + u * bo) * inv),
+        empty: flush_tiny((e - e * bo + u * be) * inv),
+    }
+}
+
+/// Masses below this are set to zero.
+const TINY_MASS: f32 = 1e-12;
+
+/// A cell seen many times has its contrary mass shrink geometrically towards zero; once it
+/// reaches subnormal floats every operation on it costs ~100 cycles (this made the benchmark
+/// four times slower). Far below anything meaningful next to 1, so flushing is harmless.
+#[inline(always)]
+fn flush_tiny(m: f32) -> f32 {
+    if m < TINY_MASS {
+        0.0
+    } else {
+        m
     }
 }
 
@@ -113,9 +132,8 @@ impl Default for DempsterShaferConfig {
     }
 }
 
-/// Dempster-Shafer occupancy grid; see the module doc. A cell in total conflict with a
-/// reading (possible only once rounding has put all its mass on one hypothesis) keeps its
-/// masses.
+/// Dempster-Shafer occupancy grid; see the module doc. Reading masses are capped at
+/// 0.999 (see `MAX_READING_MASS`), so a reading never contradicts a cell totally.
 #[derive(Clone, Debug)]
 pub struct DempsterShaferUpdater {
     grid: OccupancyGrid<Masses>,
@@ -158,12 +176,12 @@ impl BeamUpdater for DempsterShaferUpdater {
             max_occ: model.max_occupied as f32,
         };
         if k.murphy.narrow {
-            sweep(&mut self.grid, &plan.sector, |c, dx0, dy| {
-                ds_row::<true>(c, dx0, dy, k)
+            sweep(&mut self.grid, &plan.sector, |c, dx0, dy, active| {
+                ds_row::<true>(c, dx0, dy, active, k)
             });
         } else {
-            sweep(&mut self.grid, &plan.sector, |c, dx0, dy| {
-                ds_row::<false>(c, dx0, dy, k)
+            sweep(&mut self.grid, &plan.sector, |c, dx0, dy, active| {
+                ds_row::<false>(c, dx0, dy, active, k)
             });
         }
     }
@@ -179,22 +197,30 @@ struct DsKernel {
 /// One row slice of a reading (see [`sweep`](super::sweep) for why this is a separate
 /// function).
 #[inline(always)]
-fn ds_row<const NARROW: bool>(cells: &mut [Masses], dx0: f32, dy: f32, k: DsKernel) {
+fn ds_row<const NARROW: bool>(
+    cells: &mut [Masses],
+    dx0: f32,
+    dy: f32,
+    (a, b): (i32, i32),
+    k: DsKernel,
+) {
     let (f0, l0) = k.murphy.start(dx0, dy);
     for (c, i) in cells.iter_mut().zip(0i32..) {
         let (region1, strength) = k.murphy.cell::<NARROW>(f0, l0, i);
-        let reading = if region1 {
-            Masses {
-                occupied: strength * k.max_occ,
-                empty: 0.0,
-            }
-        } else {
-            Masses {
-                occupied: 0.0,
-                empty: strength,
-            }
-        };
-        *c = combine_or_keep(*c, reading);
+        // Region I supports "occupied", region II "empty"; the rule is the same either way.
+        // Region I puts mass on "occupied", region II on "empty".
+        let m = fast_min(
+            if region1 {
+                strength * k.max_occ
+            } else {
+                strength
+            },
+            MAX_READING_MASS,
+        );
+        let bo = if region1 { m } else { 0.0 };
+        let be = if region1 { 0.0 } else { m };
+        let new = combine_sonar(*c, bo, be);
+        *c = if (i >= a) & (i < b) { new } else { *c };
     }
 }
 
@@ -237,6 +263,21 @@ mod tests {
         assert!(close(c.masses.occupied, 0.21, 0.005));
         assert!(close(c.masses.empty, 0.47, 0.005));
         assert!(close(c.masses.unknown(), 0.32, 0.005));
+    }
+
+    #[test]
+    fn kernel_rule_equals_the_general_rule() {
+        for (o, e) in [(0.0, 0.0), (0.3, 0.2), (0.9, 0.05), (0.01, 0.97)] {
+            for m in [0.0, 0.2, 0.6, 0.98] {
+                let cell = Masses::new(o, e);
+                for (bo, be) in [(m, 0.0), (0.0, m)] {
+                    let general = cell.combine(Masses::new(bo, be)).unwrap().masses;
+                    let kernel = combine_sonar(cell, bo, be);
+                    assert!((general.occupied - kernel.occupied).abs() < 1e-6);
+                    assert!((general.empty - kernel.empty).abs() < 1e-6);
+                }
+            }
+        }
     }
 
     #[test]

@@ -91,7 +91,7 @@ impl BeamUpdater for HimmUpdater {
             (false, NoEcho::FreeUpTo { range_mm }) => range_mm.min(c.max_range_mm),
             (false, NoEcho::Ignore) => -1.0,
         };
-        if !obs.is_valid() || !(length >= 0.0) {
+        if !obs.is_valid() || length.is_nan() || length < 0.0 {
             self.stats.count(false);
             return;
         }

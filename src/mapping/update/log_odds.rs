@@ -81,8 +81,8 @@ impl BeamUpdater for LogOddsUpdater {
             lo: self.config.min_log_odds.min(self.config.max_log_odds),
             hi: self.config.max_log_odds.max(self.config.min_log_odds),
         };
-        sweep(&mut self.grid, &plan.sector, |c, dx0, dy| {
-            log_odds_row(c, dx0, dy, k)
+        sweep(&mut self.grid, &plan.sector, |c, dx0, dy, active| {
+            log_odds_row(c, dx0, dy, active, k)
         });
     }
 }
@@ -101,7 +101,7 @@ struct LogOddsKernel {
 /// One row slice of a reading (see [`sweep`](super::sweep) for why this is a separate
 /// function).
 #[inline(always)]
-fn log_odds_row(cells: &mut [f32], dx0: f32, dy: f32, k: LogOddsKernel) {
+fn log_odds_row(cells: &mut [f32], dx0: f32, dy: f32, (a, b): (i32, i32), k: LogOddsKernel) {
     let dy2 = dy * dy;
     for (c, i) in cells.iter_mut().zip(0i32..) {
         let dx = dx0 + k.res * i as f32;
@@ -110,7 +110,8 @@ fn log_odds_row(cells: &mut [f32], dx0: f32, dy: f32, k: LogOddsKernel) {
         } else {
             k.d_occ
         };
-        *c = fast_min(fast_max(*c + delta, k.lo), k.hi);
+        let new = fast_min(fast_max(*c + delta, k.lo), k.hi);
+        *c = if (i >= a) & (i < b) { new } else { *c };
     }
 }
 
