@@ -58,8 +58,19 @@ impl Edge {
     #[inline]
     fn clip(self, dy: f64, lo: &mut f64, hi: &mut f64) -> bool {
         match self {
-            Edge::Below(m) => *hi = hi.min(dy * m),
-            Edge::Above(m) => *lo = lo.max(dy * m),
+            // Plain comparisons: the operands are finite, so f64::min/max's NaN care is waste.
+            Edge::Below(m) => {
+                let v = dy * m;
+                if v < *hi {
+                    *hi = v;
+                }
+            }
+            Edge::Above(m) => {
+                let v = dy * m;
+                if v > *lo {
+                    *lo = v;
+                }
+            }
             Edge::Rows(sign) => return sign * dy >= 0.0,
         }
         true
@@ -86,6 +97,7 @@ pub(crate) struct Rows {
 impl Iterator for Rows {
     type Item = RowSpan;
 
+    #[inline]
     fn next(&mut self) -> Option<RowSpan> {
         while self.y <= self.last {
             let y = self.y;
