@@ -223,6 +223,34 @@ mod tests {
     }
 
     #[test]
+    fn wide_beams_take_the_general_arctangent_and_agree_too() {
+        let mut config = BayesConfig {
+            neutral_floor: false,
+            min_probability: 1e-6,
+            max_probability: 1.0,
+            ..Default::default()
+        };
+        config.model.half_beam_rad = 35f64.to_radians();
+        let mut u = BayesUpdater::new(GridGeometry::default(), config);
+        let o = obs(2500.0);
+        u.integrate(&o);
+        let mut n = 0;
+        for (c, p) in u.known_occupancy() {
+            let expected = match config.model.evidence(&o, u.geometry().cell_center(c)) {
+                Evidence::Occupied(p) => p,
+                Evidence::Empty(e) => 1.0 - e,
+                Evidence::Nothing => panic!("cell {c:?} outside the model was updated"),
+            };
+            assert!(
+                (f64::from(p) - expected).abs() < 1e-4,
+                "{c:?}: {p} vs {expected}"
+            );
+            n += 1;
+        }
+        assert!(n > 1400, "only {n} cells"); // 0.61 rad * 2550^2 mm^2 = 1590 cells
+    }
+
+    #[test]
     fn update_rule_is_eq_3_13() {
         assert!((bayes_update(0.5, 0.1) - 0.1).abs() < 1e-7); // the thesis's "one wrong reading"
         assert!((bayes_update(0.6, 0.7) - 0.42 / (0.42 + 0.12)).abs() < 1e-6);

@@ -194,8 +194,7 @@ struct DsKernel {
     max_occ: f32,
 }
 
-/// One row slice of a reading (see [`sweep`](super::sweep) for why this is a separate
-/// function).
+/// One row slice of a reading (see [`sweep`](super::sweep) for the shape that vectorises).
 #[inline(always)]
 fn ds_row<const NARROW: bool>(
     cells: &mut [Masses],
@@ -293,6 +292,33 @@ mod tests {
             .combine(Masses::new(0.0, 1.0))
             .is_none());
         assert_eq!(Masses::UNKNOWN.occupancy(), 0.5);
+    }
+
+    #[test]
+    fn one_reading_puts_the_model_masses_on_unknown_cells() {
+        // Unknown is neutral in Dempster's rule, so after one reading every cell holds the
+        // reading's own masses: the kernel checked against the exact model.
+        let mut u =
+            DempsterShaferUpdater::new(GridGeometry::default(), DempsterShaferConfig::default());
+        let o = SonarObservation::new(
+            Isometry2::new(Vector2::new(-300.0, 80.0), -0.7),
+            1800.0,
+            5000.0,
+        );
+        u.integrate(&o);
+        let model = u.config().model;
+        let mut n = 0;
+        for (c, m) in u.grid().known_cells() {
+            let (eo, ee) = match model.evidence(&o, u.geometry().cell_center(c)) {
+                crate::mapping::sensor_model::Evidence::Occupied(p) => (p.min(0.999), 0.0),
+                crate::mapping::sensor_model::Evidence::Empty(p) => (0.0, p.min(0.999)),
+                crate::mapping::sensor_model::Evidence::Nothing => panic!("{c:?} updated"),
+            };
+            assert!((f64::from(m.occupied) - eo).abs() < 1e-4, "{c:?}: {m:?}");
+            assert!((f64::from(m.empty) - ee).abs() < 1e-4, "{c:?}: {m:?}");
+            n += 1;
+        }
+        assert!(n > 300, "{n}");
     }
 
     #[test]

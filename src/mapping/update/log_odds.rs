@@ -98,8 +98,7 @@ struct LogOddsKernel {
     hi: f32,
 }
 
-/// One row slice of a reading (see [`sweep`](super::sweep) for why this is a separate
-/// function).
+/// One row slice of a reading (see [`sweep`](super::sweep) for the shape that vectorises).
 #[inline(always)]
 fn log_odds_row(cells: &mut [f32], dx0: f32, dy: f32, (a, b): (i32, i32), k: LogOddsKernel) {
     let dy2 = dy * dy;
