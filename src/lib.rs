@@ -6,4 +6,5 @@
 
 pub mod cli;
 pub mod fsutil;
+pub mod mapping;
 pub mod replay;
