@@ -375,6 +375,18 @@ impl Session {
                     tracing::debug!(?op, "SIM_CTRL operation accepted")
                 }
             },
+            // A power-on-like reset: the controller announces it (ARIA drops the connection
+            // on 0xFF) and comes back up waiting for a handshake, robot stopped.
+            Command::Reset => {
+                push(
+                    out,
+                    &ServerPacket::Reset {
+                        id: 0xFF,
+                        data: p3d_protocol::ByteString::default(),
+                    },
+                );
+                self.end(robot, actions, "controller reset");
+            }
             other => {
                 self.stats.ignored += 1;
                 tracing::debug!(id = other.id(), name = other.name(), "command ignored");

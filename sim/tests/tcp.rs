@@ -1,6 +1,7 @@
 //! The simulator over real TCP loopback sockets: ports bound to 0, sequential and concurrent
-//! clients, a misbehaving client beside a good one. Runs at 5x speed to keep wall time short;
-//! assertions are about packets, never about wall-clock durations.
+//! clients, a misbehaving client beside a good one. Paused tokio time: the runtime polls the
+//! sockets before it lets the clock jump, so loopback data is never overtaken by the clock,
+//! and simulated seconds cost no wall time.
 
 mod support;
 
@@ -19,17 +20,14 @@ fn world() -> World {
 async fn start(listeners: Listeners) -> tokio_util::sync::CancellationToken {
     let stop = tokio_util::sync::CancellationToken::new();
     let s = stop.clone();
-    let cfg = SimConfig {
-        speed: 5.0,
-        ..SimConfig::default()
-    };
+    let cfg = SimConfig::default();
     tokio::spawn(async move {
         p3d_sim::run(listeners, cfg, world(), s.cancelled_owned()).await;
     });
     stop
 }
 
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn sequential_clients_on_one_robot_port() {
     let l = TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = l.local_addr().unwrap();
@@ -48,7 +46,7 @@ async fn sequential_clients_on_one_robot_port() {
     stop.cancel();
 }
 
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn second_client_on_a_busy_robot_is_refused() {
     let l = TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = l.local_addr().unwrap();
@@ -62,7 +60,7 @@ async fn second_client_on_a_busy_robot_is_refused() {
     stop.cancel();
 }
 
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn factory_serves_concurrent_clients_and_garbage_does_not_hurt_the_others() {
     let l = TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = l.local_addr().unwrap();
@@ -89,23 +87,23 @@ async fn factory_serves_concurrent_clients_and_garbage_does_not_hurt_the_others(
     bad.send_raw(&flood).await;
     good.packets.clear();
     other.packets.clear();
-    // 2 simulated seconds at 5x: the good clients keep getting ~20 SIPs.
+    // 2 simulated seconds: the good clients keep getting their 20 SIPs.
     for _ in 0..8 {
-        good.pump(Duration::from_millis(50)).await;
-        other.pump(Duration::from_millis(50)).await;
+        good.pump(Duration::from_millis(250)).await;
+        other.pump(Duration::from_millis(250)).await;
         good.send(Command::Pulse).await;
         other.send(Command::Pulse).await;
     }
     let n_good = good.sips().len();
     let n_other = other.sips().len();
-    assert!(n_good >= 12, "good client got {n_good} SIPs");
-    assert!(n_other >= 12, "other client got {n_other} SIPs");
+    assert!(n_good >= 18, "good client got {n_good} SIPs");
+    assert!(n_other >= 18, "other client got {n_other} SIPs");
     bad.pump(Duration::from_millis(200)).await;
     assert!(bad.eof, "the flooding client was dropped");
     stop.cancel();
 }
 
-#[tokio::test]
+#[tokio::test(start_paused = true)]
 async fn robots_on_consecutive_ports_are_independent() {
     let a = TcpListener::bind("127.0.0.1:0").await.unwrap();
     let b = TcpListener::bind("127.0.0.1:0").await.unwrap();
@@ -118,8 +116,8 @@ async fn robots_on_consecutive_ports_are_independent() {
     ca.send(Command::Enable(true)).await;
     ca.send(Command::Vel(500)).await;
     for _ in 0..10 {
-        ca.pump(Duration::from_millis(60)).await;
-        cb.pump(Duration::from_millis(60)).await;
+        ca.pump(Duration::from_millis(300)).await;
+        cb.pump(Duration::from_millis(300)).await;
         ca.send(Command::Vel(500)).await;
         cb.send(Command::Pulse).await;
     }
@@ -127,5 +125,49 @@ async fn robots_on_consecutive_ports_are_independent() {
     let xb = cb.last_sip().unwrap().x_raw;
     assert!(xa > 100, "robot A moved: {xa}");
     assert_eq!(xb, 0, "robot B did not");
+    stop.cancel();
+}
+
+#[tokio::test(start_paused = true)]
+async fn full_session_config_motion_watchdog_close() {
+    let l = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = l.local_addr().unwrap();
+    let stop = start(Listeners::Robots(vec![l])).await;
+    let mut c = Client::new(TcpStream::connect(addr).await.unwrap());
+    c.handshake().await;
+    c.send(Command::Config).await;
+    assert!(
+        c.wait_for(
+            Duration::from_secs(1),
+            |p| matches!(p, p3d_protocol::ServerPacket::Config(cfg) if cfg.serial_number == "SIM")
+        )
+        .await
+    );
+    // SIP cadence: 10 per simulated second.
+    c.packets.clear();
+    c.pump(Duration::from_secs(2)).await;
+    let n = c.sips().len();
+    assert!((19..=21).contains(&n), "{n} SIPs in 2 s");
+    // Motion.
+    c.send(Command::Enable(true)).await;
+    c.send(Command::Vel(400)).await;
+    c.pump(Duration::from_millis(1500)).await;
+    let moving = c.last_sip().unwrap();
+    assert!(
+        moving.left_vel_raw > 300 && moving.right_vel_raw > 300,
+        "{moving:?}"
+    );
+    // Silence for 3 s: the watchdog stops the robot.
+    c.pump(Duration::from_secs(3)).await;
+    let held = c.last_sip().unwrap();
+    assert_eq!((held.left_vel_raw, held.right_vel_raw), (0, 0));
+    // A PULSE revives it toward the commanded 400 mm/s.
+    c.send(Command::Pulse).await;
+    c.pump(Duration::from_millis(1800)).await;
+    let revived = c.last_sip().unwrap();
+    assert!(revived.left_vel_raw > 300, "{revived:?}");
+    c.send(Command::Close).await;
+    c.pump(Duration::from_millis(300)).await;
+    assert!(c.eof);
     stop.cancel();
 }

@@ -368,3 +368,62 @@ fn vel2_and_dhead_move_as_commanded() {
     let turned = p3d_protocol::units::fix_angle_deg(th1 - th0);
     assert!((turned + 90.0).abs() < 10.0, "{th0} -> {th1}");
 }
+
+#[test]
+fn reset_stops_and_announces() {
+    let (mut c, r) = core(SessionKind::Firmware);
+    handshake(&mut c, r);
+    send(&mut c, r, &[Command::Enable(true), Command::Vel(300)]);
+    run(&mut c, 1.0);
+    let _ = packets(&mut c, r);
+    send(&mut c, r, &[Command::Reset]);
+    let p = packets(&mut c, r);
+    assert!(
+        matches!(p.last(), Some(ServerPacket::Reset { id: 0xFF, .. })),
+        "{p:?}"
+    );
+    run(&mut c, 0.5);
+    assert_eq!(sips(&packets(&mut c, r)), 0);
+    assert!(!c.robot(r).unwrap().drive.motors_enabled());
+}
+
+#[test]
+fn sim_ctrl_loads_a_map_and_reports_it() {
+    let (mut c, r) = core(SessionKind::MobileSim);
+    handshake(&mut c, r);
+    let dir = std::env::temp_dir().join(format!("p3d-simctrl-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("tiny.map");
+    std::fs::write(
+        &path,
+        "2D-Map\nCairn: RobotHome 500 700 90 \"\" ICON \"Home\"\nLINES\n0 0 2000 0\n2000 0 2000 2000\n",
+    )
+    .unwrap();
+    let p = path.to_string_lossy().to_string();
+    send(
+        &mut c,
+        r,
+        &[Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap {
+            path: p.as_str().into(),
+        })],
+    );
+    let out = packets(&mut c, r);
+    let ServerPacket::SimMapChanged(m) = &out[0] else {
+        panic!("{out:?}")
+    };
+    assert_eq!((m.user, m.loaded, m.filename.as_str()), (0, 1, p.as_str()));
+    assert_eq!(c.world().segments().len(), 2);
+    let pose = c.robot(r).unwrap().true_pose;
+    assert_eq!((pose.translation.x, pose.translation.y), (500.0, 700.0));
+    // A missing file: reported as not loaded, world unchanged.
+    send(
+        &mut c,
+        r,
+        &[Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap {
+            path: "/no/such.map".into(),
+        })],
+    );
+    let out = packets(&mut c, r);
+    assert!(matches!(&out[0], ServerPacket::SimMapChanged(m) if m.loaded == 0));
+    assert_eq!(c.world().segments().len(), 2);
+}
