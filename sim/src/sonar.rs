@@ -152,10 +152,17 @@ impl SonarRing {
                 self.next_in_bank[bank] = (k + 1) % list.len();
                 if let Some(u) = list.get(k).and_then(|&i| self.units.get(i)).copied() {
                     let range = self.realistic_reading(&p, &u, pose, world, rng);
-                    self.pending.push(SonarReading {
+                    let reading = SonarReading {
                         number: u.number,
                         range_raw: range,
-                    });
+                    };
+                    // Like the firmware, keep only the newest unsent reading of each
+                    // transducer: with no SIP going out (before OPEN, after CLOSE) older
+                    // ones are overwritten, so a SIP never carries more than one per disc.
+                    match self.pending.iter_mut().find(|r| r.number == u.number) {
+                        Some(old) => *old = reading,
+                        None => self.pending.push(reading),
+                    }
                 }
             }
             self.next_fire += p.fire_period;
@@ -363,6 +370,25 @@ mod tests {
         // Banks fire in step: 0 and 8, then 1 and 9, …
         assert_eq!(&order[..6], &[0, 8, 1, 9, 2, 10]);
         assert_eq!(order[16], 0);
+    }
+
+    #[test]
+    fn unsent_readings_are_overwritten_not_piled_up() {
+        let params = RobotParams::p3dx();
+        let mut ring =
+            SonarRing::new(SonarModel::Realistic(RealisticSonar::default()), &params.sonar);
+        let w = World::empty();
+        let mut g = rng();
+        // A minute of firing with no SIP taken.
+        for k in 1..=6000 {
+            ring.step(k as f64 * 0.01, &Isometry2::identity(), &w, &mut g);
+        }
+        let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut g);
+        assert_eq!(r.len(), 16);
+        let mut numbers: Vec<u8> = r.iter().map(|s| s.number).collect();
+        numbers.sort();
+        numbers.dedup();
+        assert_eq!(numbers.len(), 16);
     }
 
     #[test]
