@@ -5,4 +5,6 @@
 //! behaviour controller, mapping, and the command line.
 
 pub mod cli;
+pub mod client;
 pub mod replay;
+pub mod transport;

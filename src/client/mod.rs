@@ -1,0 +1,10 @@
+//! The robot client: connect to a Pioneer (or MobileSim) and keep the link alive, the way
+//! ARIA's `ArRobot` does.
+//!
+//! The protocol logic is sans-IO (STYLE.md): [`handshake::Handshake`],
+//! [`reflector::Reflector`] and [`session::Session`] take the current time as an argument and
+//! say what to send; [`connection`] is the one task that owns the transport and runs them;
+//! [`Robot`] is the handle applications hold.
+
+pub mod config;
+pub mod handshake;
