@@ -8,3 +8,4 @@
 
 pub mod config;
 pub mod handshake;
+pub mod reflector;
