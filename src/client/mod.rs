@@ -8,5 +8,7 @@
 
 pub mod config;
 pub mod handshake;
+pub mod laser;
 pub mod reflector;
 pub mod sonar;
+pub mod state;
