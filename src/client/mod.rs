@@ -10,5 +10,6 @@ pub mod config;
 pub mod handshake;
 pub mod laser;
 pub mod reflector;
+pub mod session;
 pub mod sonar;
 pub mod state;
