@@ -13,3 +13,16 @@ pub mod reflector;
 pub mod session;
 pub mod sonar;
 pub mod state;
+pub mod connection;
+pub mod error;
+pub mod record;
+pub mod robot;
+
+pub use config::ClientConfig;
+pub use error::{ClientError, ConnectError};
+pub use handshake::{Connected, HandshakeError};
+pub use record::Recorder;
+pub use robot::Robot;
+pub use session::{Request, Session};
+pub use sonar::Closest;
+pub use state::{RobotEvent, RobotState};

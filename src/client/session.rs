@@ -204,6 +204,11 @@ impl Session {
         &self.state
     }
 
+    /// Counts an event the application's channel had no room for.
+    pub fn note_dropped_event(&mut self) {
+        self.state.link.dropped_events += 1;
+    }
+
     /// Whether the state changed since the last call (a SIP arrived).
     pub fn take_dirty(&mut self) -> bool {
         std::mem::take(&mut self.dirty)
@@ -459,6 +464,9 @@ impl Session {
                 r.last_sip = now;
                 r.last_cycle = now;
                 self.state.link.reconnects += 1;
+                self.events.push_back(RobotEvent::LinkRestored {
+                    reconnects: self.state.link.reconnects,
+                });
                 *r
             }
             None => {

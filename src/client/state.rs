@@ -310,8 +310,8 @@ pub enum RobotEvent {
     },
     /// The link is back after a reconnect.
     LinkRestored {
-        /// Attempts it took.
-        attempts: u32,
+        /// Reconnects so far.
+        reconnects: u32,
     },
 }
 
