@@ -249,6 +249,14 @@ impl Robot {
         }
     }
 
+    /// Ends the connection task at once, without stopping or CLOSEing the robot, as a
+    /// crashed process would. For tests of robots left open; use [`Robot::disconnect`].
+    pub fn kill(mut self) {
+        if let Some(t) = self.task.take() {
+            t.abort();
+        }
+    }
+
     /// Waits until the connection ends by itself (link lost without `--reconnect`).
     pub async fn wait(&mut self) -> Result<(), ClientError> {
         match self.task.as_mut() {
