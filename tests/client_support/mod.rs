@@ -30,6 +30,8 @@ pub struct FakeConfig {
     pub baud: Option<u32>,
     /// Override the wheel speed, mm/s (for odometry tests).
     pub forced_speed: Option<f64>,
+    /// In pty mode, switch to the rate HOSTBAUD asks for (ARCOS does).
+    pub follows_hostbaud: bool,
 }
 
 impl Default for FakeConfig {
@@ -42,13 +44,16 @@ impl Default for FakeConfig {
             stay_open: false,
             baud: None,
             forced_speed: None,
+            follows_hostbaud: true,
         }
     }
 }
 
 /// What persists across connections, and what tests look at.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Model {
+    /// Counts CLOSEs, for tests to wait on.
+    pub closes_tx: tokio::sync::watch::Sender<u32>,
     /// OPEN received and no CLOSE since.
     pub open: bool,
     pub motors: bool,
@@ -67,7 +72,26 @@ pub struct Model {
 pub type Shared = Arc<Mutex<Model>>;
 
 pub fn model() -> Shared {
-    Arc::new(Mutex::new(Model::default()))
+    Arc::new(Mutex::new(Model {
+        closes_tx: tokio::sync::watch::channel(0).0,
+        open: false,
+        motors: false,
+        x_mm: 0.0,
+        y_mm: 0.0,
+        th_rad: 0.0,
+        vel: 0.0,
+        rot_vel_deg: 0.0,
+        sips: 0,
+        commands: Vec::new(),
+        connections: 0,
+        closes: 0,
+    }))
+}
+
+/// Waits (at most 5 s) until the robot has seen `n` CLOSEs.
+pub async fn wait_closes(m: &Shared, n: u32) {
+    let mut rx = m.lock().unwrap().closes_tx.subscribe();
+    let _ = tokio::time::timeout(Duration::from_secs(5), rx.wait_for(|c| *c >= n)).await;
 }
 
 /// What the fake robot needs from its end of the link.
@@ -140,7 +164,8 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
     let mut tick = tokio::time::interval(Duration::from_millis(100));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut seq = 0u8;
-    let rate_ok = |line: &L| match cfg.baud {
+    let mut rate = cfg.baud;
+    let rate_ok = |line: &L, rate: Option<u32>| match rate {
         None => true,
         Some(b) => line.line_baud() == Some(b),
     };
@@ -150,7 +175,7 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
             r = line.read(&mut buf) => {
                 let n = match r { Ok(0) | Err(_) => return, Ok(n) => n };
                 let mut bytes = buf[..n].to_vec();
-                if !rate_ok(&line) {
+                if !rate_ok(&line, rate) {
                     // At the wrong rate a UART sees noise.
                     for b in &mut bytes { *b = !*b; }
                 }
@@ -178,6 +203,8 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
                         (true, Command::Close) | (true, Command::Sync2) => {
                             g.open = false;
                             g.closes += 1;
+                            let c = g.closes;
+                            g.closes_tx.send_replace(c);
                             g.vel = 0.0;
                             g.rot_vel_deg = 0.0;
                             g.motors = false;
@@ -186,6 +213,9 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
                             ConfigPacket::mobilesim("Pioneer", "p3dx", &cfg.name),
                         ))),
                         (true, Command::Enable(on)) => g.motors = *on,
+                        (true, Command::HostBaud(code)) if cfg.follows_hostbaud && rate.is_some() => {
+                            rate = p3d_protocol::units::baud_of_code(*code).or(rate);
+                        }
                         (true, Command::Vel(v)) => g.vel = f64::from(*v),
                         (true, Command::RVel(v)) => g.rot_vel_deg = f64::from(*v),
                         (true, Command::Stop) | (true, Command::EStop) => {
@@ -215,7 +245,7 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
             }
         }
         if !out.is_empty() {
-            if !rate_ok(&line) {
+            if !rate_ok(&line, rate) {
                 for b in &mut out {
                     *b = !*b;
                 }
