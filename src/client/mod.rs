@@ -13,6 +13,7 @@ pub mod reflector;
 pub mod session;
 pub mod sonar;
 pub mod state;
+pub mod verify;
 pub mod connection;
 pub mod error;
 pub mod record;

@@ -166,6 +166,27 @@ impl Reflector {
         }
     }
 
+    /// Replay verification: pretend the keep-alive command `c` went out at `at` (the time
+    /// the recorded client sent it), so later refresh decisions start from the same point.
+    pub fn reanchor(&mut self, c: &Command, at: Instant) {
+        match c {
+            Command::Pulse => self.last_keepalive = Some(at),
+            Command::Vel(_) | Command::Vel2 { .. } => {
+                if let Some((_, t)) = self.last_trans.as_mut() {
+                    *t = at;
+                }
+                self.last_keepalive = Some(at);
+            }
+            Command::RVel(_) | Command::Head(_) => {
+                if let Some((_, t)) = self.last_rot.as_mut() {
+                    *t = at;
+                }
+                self.last_keepalive = Some(at);
+            }
+            _ => {}
+        }
+    }
+
     /// The translation setpoint.
     pub fn translation(&self) -> Translation {
         self.trans

@@ -204,6 +204,14 @@ impl Session {
         &self.state
     }
 
+    /// Replay verification: the keep-alive command `c` is taken as sent at `at`
+    /// (see [`Reflector::reanchor`]).
+    pub fn reanchor_keepalive(&mut self, c: &Command, at: Instant) {
+        if let Phase::Running(r) = &mut self.phase {
+            r.reflector.reanchor(c, at);
+        }
+    }
+
     /// Counts an event the application's channel had no room for.
     pub fn note_dropped_event(&mut self) {
         self.state.link.dropped_events += 1;

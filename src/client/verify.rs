@@ -1,0 +1,634 @@
+//! `p3d replay FILE --verify`: feed a recorded `s2c` stream into the client's own state
+//! machines with the recorded timing and compare what the client would send with the
+//! recorded `c2s`.
+//!
+//! The recorded commands fall into two kinds. Those the client produces by itself (the
+//! handshake, OPEN/CONFIG, BATTERYINFO, the first cycle's SETV/SETA/SETRV/SETRA, PULSE and
+//! the 500 ms refresh of VEL/RVEL/HEAD/VEL2) are *verified*: the session must send the same
+//! bytes at about the same time. Those that come from the recorded application (ENABLE,
+//! SONAR, simulator commands, explicit CONFIG, a new VEL value, `stop()`, disconnect) are
+//! *replayed*: they are injected into the session through the same request API at the
+//! recorded time (a new setpoint just before the SIP whose cycle sent it), so the session's
+//! reaction to them is verified too.
+//!
+//! Tolerances (documented, because the capture's times are the relay's, not ARIA's clock):
+//! * handshake: 25 ms. ARIA's steps are timed by its own sleeps (70 ms between steps, 90 ms
+//!   before OPEN, 1 s SYNC waits); the relay sees them within a few ms.
+//! * everything after the handshake: 110 ms, one SIP period plus jitter. ARIA's 500 ms
+//!   refresh test runs once per SIP, so whether a PULSE or refresh goes out on the fifth or
+//!   the sixth SIP after the last one is decided by sub-millisecond jitter.
+
+use std::collections::VecDeque;
+use std::fmt;
+use std::time::{Duration, Instant};
+
+use p3d_protocol::capture::{Capture, DataRecord, Direction, Record};
+use p3d_protocol::{Command, FrameDecoder};
+
+use super::config::ClientConfig;
+use super::session::{Output, Request, Session};
+
+/// Tolerances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerifyOptions {
+    /// For handshake commands.
+    pub handshake_tolerance: Duration,
+    /// For everything after the handshake.
+    pub tolerance: Duration,
+    /// How long after the relay saw a packet the recorded client handled it (the median
+    /// gap between a SIP and the command it triggered is 0.5 ms in the shared captures).
+    pub reaction: Duration,
+}
+
+impl Default for VerifyOptions {
+    fn default() -> Self {
+        Self {
+            handshake_tolerance: Duration::from_millis(25),
+            tolerance: Duration::from_millis(110),
+            reaction: Duration::from_micros(500),
+        }
+    }
+}
+
+/// Where in a session a command belongs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Section {
+    /// SYNC, OPEN, CONFIG, BATTERYINFO, dislodge OPENs, CLOSEs of a robot left open.
+    Handshake,
+    /// Limits, PULSE and motion refresh.
+    KeepAlive,
+    /// Injected from the recorded application.
+    Application,
+    /// The clean close.
+    Disconnect,
+}
+
+/// One difference between the client and the recording.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Difference {
+    /// Seconds since the connection started.
+    pub t_s: f64,
+    /// "missing" (recorded, not sent by the client) or "extra" (sent, not recorded), or
+    /// "end" (the session ended at a different time).
+    pub kind: &'static str,
+    /// The command, as text.
+    pub command: String,
+    /// Section.
+    pub section: Section,
+    /// A deliberate p3d behaviour, not a defect.
+    pub intended: Option<&'static str>,
+}
+
+/// The result for one connection of the capture.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ConnectionReport {
+    /// Connection number.
+    pub conn: u32,
+    /// Recorded client commands.
+    pub recorded: usize,
+    /// Commands the client sent in the replay.
+    pub sent: usize,
+    /// Recorded commands matched by the client's.
+    pub matched: usize,
+    /// The handshake commands are identical, byte for byte and in order.
+    pub handshake_identical: bool,
+    /// Handshake commands compared.
+    pub handshake_commands: usize,
+    /// Largest time offset of a matched handshake command, ms.
+    pub handshake_max_offset_ms: f64,
+    /// Largest time offset of a matched later command, ms.
+    pub max_offset_ms: f64,
+    /// Keep-alive commands sent one SIP earlier or later than recorded (matched within the
+    /// tolerance; ARIA's 500 ms test on a SIP boundary is decided by jitter).
+    pub shifted: usize,
+    /// How the replayed session ended.
+    pub outcome: String,
+    /// The differences.
+    pub differences: Vec<Difference>,
+}
+
+impl ConnectionReport {
+    /// Differences that are not deliberate.
+    pub fn unexpected(&self) -> impl Iterator<Item = &Difference> {
+        self.differences.iter().filter(|d| d.intended.is_none())
+    }
+}
+
+/// The result for a capture.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct VerifyReport {
+    /// Per connection.
+    pub connections: Vec<ConnectionReport>,
+}
+
+impl VerifyReport {
+    /// True when every handshake is identical and no difference is unexpected.
+    pub fn passed(&self) -> bool {
+        self.connections
+            .iter()
+            .all(|c| c.handshake_identical && c.unexpected().next().is_none())
+    }
+}
+
+impl fmt::Display for VerifyReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for c in &self.connections {
+            writeln!(f, "connection {}: {}", c.conn, c.outcome)?;
+            writeln!(
+                f,
+                "  handshake: {} ({} commands, max offset {:.1} ms)",
+                if c.handshake_identical {
+                    "identical byte for byte"
+                } else {
+                    "DIFFERS"
+                },
+                c.handshake_commands,
+                c.handshake_max_offset_ms
+            )?;
+            writeln!(
+                f,
+                "  matched {} of {} recorded commands ({} sent), max offset after the handshake {:.1} ms",
+                c.matched, c.recorded, c.sent, c.max_offset_ms
+            )?;
+            if c.shifted > 0 {
+                writeln!(
+                    f,
+                    "  {} keep-alive command(s) one SIP off the recorded one (within the {} ms tolerance)",
+                    c.shifted, 110
+                )?;
+            }
+            for d in &c.differences {
+                write!(
+                    f,
+                    "  {:>9.3} s  {:7}  {:<28} {:?}",
+                    d.t_s, d.kind, d.command, d.section
+                )?;
+                match d.intended {
+                    Some(why) => writeln!(f, "  (intended: {why})")?,
+                    None => writeln!(f)?,
+                }
+            }
+        }
+        write!(
+            f,
+            "verify: {}",
+            if self.passed() {
+                "PASS"
+            } else {
+                "differences found"
+            }
+        )
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Rec {
+    t: f64,
+    cmd: Command,
+    section: Section,
+}
+
+enum Inject {
+    Request(Request),
+    Close,
+}
+
+fn frames_with_times<'a>(data: impl Iterator<Item = &'a DataRecord>) -> Vec<(f64, u8, Vec<u8>, Command)> {
+    let mut d = FrameDecoder::new();
+    let mut out = Vec::new();
+    for r in data {
+        d.push(&r.bytes);
+        while let Some(f) = d.next_frame() {
+            out.push((r.t, f.id, f.payload.to_vec(), Command::parse(f)));
+        }
+    }
+    out
+}
+
+fn text(c: &Command) -> String {
+    let s = format!("{c:?}");
+    format!("{} {}", c.name(), s.split_once('(').map_or("", |(_, r)| r.trim_end_matches(')')))
+        .trim()
+        .to_string()
+}
+
+/// Verifies every connection of a capture.
+pub fn verify(cap: &Capture, opts: VerifyOptions) -> VerifyReport {
+    VerifyReport {
+        connections: cap
+            .connections()
+            .into_iter()
+            .map(|c| verify_connection(cap, c, opts))
+            .collect(),
+    }
+}
+
+fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> ConnectionReport {
+    let events: Vec<(f64, &str)> = cap
+        .records
+        .iter()
+        .filter_map(|r| match r {
+            Record::Event(e) if e.conn == conn => Some((e.t, e.ev.as_str())),
+            _ => None,
+        })
+        .collect();
+    let s2c: Vec<&DataRecord> = cap.data(Direction::S2c, Some(conn)).collect();
+    let c2s = frames_with_times(cap.data(Direction::C2s, Some(conn)));
+    let sip_times: Vec<f64> = frames_with_times(s2c.iter().copied())
+        .into_iter()
+        .filter(|(_, id, _, _)| *id == 0x32 || *id == 0x33)
+        .map(|(t, ..)| t)
+        .collect();
+    let first_t = c2s.first().map(|x| x.0).unwrap_or(0.0);
+    let start = events
+        .iter()
+        .find(|(_, e)| *e == "connected" || *e == "accept")
+        .map(|(t, _)| *t)
+        .unwrap_or(first_t - 0.07);
+    let rel = |t: f64| t - start;
+
+    // Classify the recorded commands and build the application script.
+    let connected_at = c2s
+        .iter()
+        .position(|(_, _, _, c)| *c == Command::BatteryInfo(1));
+    let mut recs: Vec<Rec> = Vec::new();
+    let mut script: Vec<(f64, Inject)> = Vec::new();
+    let mut trans: Option<Command> = None;
+    let mut rot: Option<Command> = None;
+    let at_sip = |t: f64| {
+        sip_times
+            .iter()
+            .rev()
+            .find(|s| **s <= t && t - **s <= 0.005)
+            .copied()
+    };
+    let mut skip = 0;
+    for (i, (t, _, _, c)) in c2s.iter().enumerate() {
+        if skip > 0 {
+            skip -= 1;
+            continue;
+        }
+        let t = *t;
+        let handshake_end = connected_at.map_or(usize::MAX, |k| k);
+        let bi_t = connected_at.and_then(|k| c2s.get(k)).map(|x| x.0);
+        let section = if i <= handshake_end
+            || (matches!(c, Command::Config) && bi_t.is_some_and(|b| (t - b).abs() < 0.001))
+        {
+            Section::Handshake
+        } else {
+            match c {
+                Command::Pulse | Command::SetV(_) | Command::SetA(_) | Command::SetRv(_) | Command::SetRa(_) => {
+                    Section::KeepAlive
+                }
+                Command::Vel(_) | Command::RVel(_) | Command::Head(_) | Command::Vel2 { .. } | Command::Move(_) => {
+                    let is_trans = !matches!(c, Command::RVel(_) | Command::Head(_));
+                    let slot = if is_trans { &mut trans } else { &mut rot };
+                    match at_sip(t) {
+                        None => {
+                            // Sent outside a cycle: ARIA's stop() is VEL 0 + RVEL 0 at once.
+                            let next = c2s.get(i + 1);
+                            if *c == Command::Vel(0)
+                                && next.is_some_and(|n| n.3 == Command::RVel(0) && (n.0 - t).abs() < 0.001)
+                            {
+                                trans = Some(Command::Vel(0));
+                                rot = Some(Command::RVel(0));
+                                script.push((rel(t), Inject::Request(Request::Stop)));
+                                recs.push(Rec { t: rel(t), cmd: c.clone(), section: Section::Application });
+                                recs.push(Rec { t: rel(t), cmd: Command::RVel(0), section: Section::Application });
+                                skip = 1;
+                                continue;
+                            }
+                            script.push((rel(t), Inject::Request(Request::Raw(c.clone()))));
+                            Section::Application
+                        }
+                        Some(sip) => {
+                            if slot.as_ref() != Some(c) {
+                                *slot = Some(c.clone());
+                                if let Some(req) = setpoint(c) {
+                                    let before = rel(sip) + opts.reaction.as_secs_f64() - 1e-6;
+                                    script.push((before, Inject::Request(req)));
+                                }
+                            }
+                            Section::KeepAlive
+                        }
+                    }
+                }
+                Command::Enable(false)
+                    if c2s
+                        .get(i + 1)
+                        .is_some_and(|n| n.3 == Command::Close && n.0 - t < 0.3) =>
+                {
+                    script.push((rel(t), Inject::Close));
+                    Section::Disconnect
+                }
+                Command::Close => {
+                    if !recs.last().is_some_and(|r| r.section == Section::Disconnect) {
+                        script.push((rel(t), Inject::Close));
+                    }
+                    Section::Disconnect
+                }
+                other => {
+                    script.push((rel(t), Inject::Request(Request::Raw(other.clone()))));
+                    Section::Application
+                }
+            }
+        };
+        recs.push(Rec {
+            t: rel(t),
+            cmd: c.clone(),
+            section,
+        });
+    }
+    script.sort_by(|a, b| a.0.total_cmp(&b.0));
+
+    // Replay.
+    let end_t = cap
+        .records
+        .iter()
+        .filter_map(|r| match r {
+            Record::Data(d) if d.conn == conn => Some(d.t),
+            Record::Event(e) if e.conn == conn => Some(e.t),
+            _ => None,
+        })
+        .fold(start, f64::max);
+    let keepalive: Vec<(f64, Command)> = recs
+        .iter()
+        .filter(|r| r.section == Section::KeepAlive)
+        .map(|r| (r.t, r.cmd.clone()))
+        .collect();
+    let (ours, outcome, ended_at) = replay(&s2c, script, &keepalive, opts, start, rel(end_t));
+
+    // Compare.
+    let mut used = vec![false; ours.len()];
+    let mut matched = 0;
+    let mut diffs = Vec::new();
+    let (mut hs_max, mut max) = (0.0f64, 0.0f64);
+    let mut shifted = 0;
+    for r in &recs {
+        let tol = if r.section == Section::Handshake {
+            opts.handshake_tolerance
+        } else {
+            opts.tolerance
+        }
+        .as_secs_f64();
+        let best = ours
+            .iter()
+            .enumerate()
+            .filter(|(j, o)| !used[*j] && o.1 == r.cmd && (o.0 - r.t).abs() <= tol)
+            .min_by(|a, b| (a.1 .0 - r.t).abs().total_cmp(&(b.1 .0 - r.t).abs()))
+            .map(|(j, _)| j);
+        match best {
+            Some(j) => {
+                used[j] = true;
+                matched += 1;
+                let off = (ours[j].0 - r.t).abs() * 1000.0;
+                if r.section == Section::Handshake {
+                    hs_max = hs_max.max(off);
+                } else {
+                    max = max.max(off);
+                    if off > 50.0 {
+                        shifted += 1;
+                    }
+                }
+            }
+            None => diffs.push(Difference {
+                t_s: r.t,
+                kind: "missing",
+                command: text(&r.cmd),
+                section: r.section,
+                intended: None,
+            }),
+        }
+    }
+    for (j, (t, c, section)) in ours.iter().enumerate() {
+        if used[j] {
+            continue;
+        }
+        let intended = (*section == Section::Disconnect
+            && matches!(c, Command::Vel(0) | Command::RVel(0)))
+        .then_some("p3d stops the wheels before ENABLE 0 and CLOSE");
+        diffs.push(Difference {
+            t_s: *t,
+            kind: "extra",
+            command: text(c),
+            section: *section,
+            intended,
+        });
+    }
+    // A failed handshake: ARIA closes the link when it gives up.
+    if let Some(t) = ended_at {
+        let rec_end = events
+            .iter()
+            .find(|(_, e)| *e == "c2s_eof" || *e == "closed")
+            .map(|(t, _)| rel(*t));
+        if let Some(re) = rec_end {
+            if (re - t).abs() > opts.handshake_tolerance.as_secs_f64() {
+                diffs.push(Difference {
+                    t_s: t,
+                    kind: "end",
+                    command: format!("gave up at {t:.3} s, ARIA at {re:.3} s"),
+                    section: Section::Handshake,
+                    intended: None,
+                });
+            }
+        }
+    }
+    diffs.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    let hs_rec: Vec<&Command> = recs
+        .iter()
+        .filter(|r| r.section == Section::Handshake)
+        .map(|r| &r.cmd)
+        .collect();
+    let hs_ours: Vec<&Command> = ours
+        .iter()
+        .filter(|o| o.2 == Section::Handshake)
+        .map(|o| &o.1)
+        .collect();
+    let bytes = |v: &[&Command]| -> Vec<u8> {
+        v.iter()
+            .flat_map(|c| c.to_bytes().map(|b| b.to_vec()).unwrap_or_default())
+            .collect()
+    };
+    ConnectionReport {
+        conn,
+        recorded: recs.len(),
+        sent: ours.len(),
+        matched,
+        handshake_identical: bytes(&hs_rec) == bytes(&hs_ours)
+            && diffs.iter().all(|d| d.section != Section::Handshake),
+        handshake_commands: hs_rec.len(),
+        handshake_max_offset_ms: hs_max,
+        max_offset_ms: max,
+        shifted,
+        outcome,
+        differences: diffs,
+    }
+}
+
+fn setpoint(c: &Command) -> Option<Request> {
+    Some(match c {
+        Command::Vel(v) => Request::SetVel(f64::from(*v)),
+        Command::RVel(v) => Request::SetRotVel(f64::from(*v)),
+        Command::Head(h) => Request::SetHeading(f64::from(*h)),
+        Command::Move(mm) => Request::MoveBy(f64::from(*mm)),
+        Command::Vel2 { left, right } => Request::SetVel2 {
+            left: f64::from(*left) * 20.0,
+            right: f64::from(*right) * 20.0,
+        },
+        _ => return None,
+    })
+}
+
+type Sent = (f64, Command, Section);
+
+/// Runs a session over the recorded s2c bytes and the script, in virtual time.
+fn replay(
+    s2c: &[&DataRecord],
+    script: Vec<(f64, Inject)>,
+    keepalive: &[(f64, Command)],
+    opts: VerifyOptions,
+    start: f64,
+    end: f64,
+) -> (Vec<Sent>, String, Option<f64>) {
+    let mut anchored = vec![false; keepalive.len()];
+    let t0 = Instant::now();
+    let at = |s: f64| t0 + Duration::from_secs_f64(s.max(0.0));
+    let secs = |i: Instant| i.duration_since(t0).as_secs_f64();
+    let mut s = Session::new(ClientConfig::default(), t0);
+    let react = opts.reaction.as_secs_f64();
+    let mut data: VecDeque<(f64, &[u8])> = s2c
+        .iter()
+        .map(|d| (d.t - start + react, d.bytes.as_slice()))
+        .collect();
+    let mut script: VecDeque<(f64, Inject)> = script.into();
+    let mut out: Vec<Sent> = Vec::new();
+    let mut section = Section::Handshake;
+    let mut outcome = String::from("the recording ended with the client still connected");
+    let mut ended = None;
+    let mut now = t0;
+    loop {
+        while let Some(o) = s.poll_output() {
+            let t = secs(now);
+            match o {
+                Output::Send(c) => {
+                    let sec = if s.is_running() && section == Section::Handshake {
+                        // The connect-time burst is still handshake.
+                        match c {
+                            Command::BatteryInfo(_) | Command::Config => Section::Handshake,
+                            _ => {
+                                section = Section::KeepAlive;
+                                section
+                            }
+                        }
+                    } else {
+                        section
+                    };
+                    if sec == Section::KeepAlive {
+                        // Take the recorded send of the same command within the tolerance as
+                        // the reference for the next refresh, so one jittery decision does
+                        // not shift all later ones.
+                        let tol = opts.tolerance.as_secs_f64();
+                        let hit = keepalive
+                            .iter()
+                            .enumerate()
+                            .filter(|(k, (rt, rc))| !anchored[*k] && *rc == c && (rt - t).abs() <= tol)
+                            .min_by(|a, b| (a.1 .0 - t).abs().total_cmp(&(b.1 .0 - t).abs()))
+                            .map(|(k, (rt, _))| (k, *rt));
+                        if let Some((k, rt)) = hit {
+                            anchored[k] = true;
+                            s.reanchor_keepalive(&c, at(rt));
+                        }
+                    }
+                    out.push((t, c, sec));
+                }
+                Output::Failed(e) => {
+                    outcome = format!("the client gave up at {t:.3} s: {e}");
+                    ended = Some(t);
+                }
+                Output::LinkLost(r) => outcome = format!("link lost at {t:.3} s: {r}"),
+                Output::Closed => outcome = format!("closed cleanly at {t:.3} s"),
+                Output::SendRaw(_) | Output::SetBaud(_) | Output::Event(_) => {}
+            }
+        }
+        if s.is_over() {
+            break;
+        }
+        let next_data = data.front().map(|d| d.0);
+        let next_script = script.front().map(|d| d.0);
+        let next_timer = s.poll_timeout().map(secs);
+        let next = [next_data, next_script, next_timer]
+            .into_iter()
+            .flatten()
+            .fold(f64::INFINITY, f64::min);
+        if !next.is_finite() || next > end + 1.0 {
+            break;
+        }
+        now = at(next).max(now);
+        if next_script == Some(next) {
+            if let Some((_, inj)) = script.pop_front() {
+                match inj {
+                    Inject::Request(r) => {
+                        if matches!(r, Request::Raw(_) | Request::Stop) {
+                            let prev = section;
+                            section = Section::Application;
+                            let _ = s.request(now, r);
+                            // Outputs are taken below with the application label.
+                            while let Some(o) = s.poll_output() {
+                                if let Output::Send(c) = o {
+                                    out.push((secs(now), c, section));
+                                }
+                            }
+                            section = prev;
+                        } else {
+                            let _ = s.request(now, r);
+                        }
+                    }
+                    Inject::Close => {
+                        section = Section::Disconnect;
+                        s.close(now);
+                    }
+                }
+            }
+        } else if next_data == Some(next) {
+            if let Some((_, b)) = data.pop_front() {
+                s.on_bytes(now, b);
+            }
+        } else {
+            s.on_timeout(now);
+        }
+    }
+    (out, outcome, ended)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check(name: &str, text: &str) -> VerifyReport {
+        let r = verify(&Capture::parse_jsonl(text), VerifyOptions::default());
+        assert!(r.connections.iter().all(|c| c.handshake_identical), "{name}:\n{r}");
+        assert!(r.passed(), "{name}:\n{r}");
+        for c in &r.connections {
+            // Every recorded command is matched; the only extras are p3d's intended stop
+            // before ENABLE 0 / CLOSE.
+            assert_eq!(c.matched, c.recorded, "{name}:\n{r}");
+            assert!(c.shifted * 8 <= c.recorded, "{name}: too many shifted:\n{r}");
+        }
+        r
+    }
+
+    #[test]
+    fn aria_handshakes_match_in_all_captures() {
+        for (name, text) in [
+            ("a", include_str!("../../tests/fixtures/amrisim_a_simpleConnect.jsonl")),
+            ("b", include_str!("../../tests/fixtures/amrisim_b_driveSonar.jsonl")),
+            ("b3", include_str!("../../tests/fixtures/amrisim_b3_simpleMotionCommands.jsonl")),
+            ("c", include_str!("../../tests/fixtures/amrisim_c_configEncoder.jsonl")),
+            ("d", include_str!("../../tests/fixtures/amrisim_d_testMobileSim_simstat_setpose_config.jsonl")),
+            ("e", include_str!("../../tests/fixtures/nosrv_e_silentListener_simpleConnect.jsonl")),
+        ] {
+            let r = check(name, text);
+            println!("{name}:\n{r}");
+        }
+    }
+}
