@@ -1,7 +1,9 @@
 //! The `p3d` command line: argument types and dispatch. Each subcommand lives in its own
 //! module; `main.rs` only installs logging and turns errors into a message and exit code.
 
+mod connect;
 mod replay;
+mod teleop;
 
 use std::path::PathBuf;
 
@@ -54,8 +56,13 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Commands {
-    /// Decode a recorded session (JSON-lines capture or raw .bin) and summarise it.
+    /// Decode a recorded session (JSON-lines capture or raw .bin) and summarise it, or
+    /// verify the client against it (--verify).
     Replay(replay::ReplayArgs),
+    /// Connect to a robot (serial port path or TCP host[:port]) and show its state.
+    Connect(connect::ConnectArgs),
+    /// Drive a robot with the arrow keys.
+    Teleop(teleop::TeleopArgs),
 }
 
 impl Cli {
@@ -63,6 +70,8 @@ impl Cli {
     pub fn run(self) -> Result<(), CliError> {
         match self.command {
             Commands::Replay(a) => replay::run(a),
+            Commands::Connect(a) => connect::run(a),
+            Commands::Teleop(a) => teleop::run(a),
         }
     }
 }

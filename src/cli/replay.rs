@@ -21,6 +21,10 @@ pub struct ReplayArgs {
     /// Print one JSON object per decoded packet.
     #[arg(long)]
     pub packets_json: bool,
+    /// Feed the recorded robot side into the client's own state machines with the recorded
+    /// timing and compare what the client would send with the recorded client side.
+    #[arg(long, conflicts_with = "packets_json")]
+    pub verify: bool,
     /// Direction of a raw `.bin` stream.
     #[arg(long, value_enum, default_value_t = RawDir::S2c)]
     pub raw_dir: RawDir,
@@ -93,6 +97,22 @@ fn print(a: ReplayArgs) -> Result<(), CliError> {
         what: "to standard output".into(),
         source,
     };
+    if a.verify {
+        let report = crate::client::verify::verify(&cap, crate::client::verify::VerifyOptions::default());
+        if a.summary_json {
+            let s = serde_json::to_string(&report).map_err(|e| CliError::Other(e.to_string()))?;
+            writeln!(out, "{s}").map_err(write_err)?;
+        } else {
+            writeln!(out, "{report}").map_err(write_err)?;
+        }
+        out.flush().map_err(write_err)?;
+        if !report.passed() {
+            return Err(CliError::Other(
+                "the client's commands differ from the recording".into(),
+            ));
+        }
+        return Ok(());
+    }
     if a.packets_json {
         for p in packets(&cap) {
             let line = serde_json::to_string(&p).map_err(|e| CliError::Other(e.to_string()))?;

@@ -27,6 +27,7 @@ use p3d_protocol::{Command, FrameDecoder};
 
 use super::config::ClientConfig;
 use super::session::{Output, Request, Session};
+use super::state::RobotState;
 
 /// Tolerances.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -205,6 +206,30 @@ fn frames_with_times<'a>(data: impl Iterator<Item = &'a DataRecord>) -> Vec<(f64
     out
 }
 
+/// Client frames with their time and the time of the last robot bytes before them in the
+/// file (what the recorded client had read when it sent them).
+fn c2s_frames(cap: &Capture, conn: u32) -> Vec<(f64, f64, Command)> {
+    let mut d = FrameDecoder::new();
+    let mut last_s2c = f64::NEG_INFINITY;
+    let mut out = Vec::new();
+    for r in &cap.records {
+        let Record::Data(r) = r else { continue };
+        if r.conn != conn {
+            continue;
+        }
+        match r.dir {
+            Direction::S2c => last_s2c = r.t,
+            Direction::C2s => {
+                d.push(&r.bytes);
+                while let Some(f) = d.next_frame() {
+                    out.push((r.t, last_s2c, Command::parse(f)));
+                }
+            }
+        }
+    }
+    out
+}
+
 fn text(c: &Command) -> String {
     let s = format!("{c:?}");
     format!("{} {}", c.name(), s.split_once('(').map_or("", |(_, r)| r.trim_end_matches(')')))
@@ -214,16 +239,25 @@ fn text(c: &Command) -> String {
 
 /// Verifies every connection of a capture.
 pub fn verify(cap: &Capture, opts: VerifyOptions) -> VerifyReport {
-    VerifyReport {
-        connections: cap
-            .connections()
-            .into_iter()
-            .map(|c| verify_connection(cap, c, opts))
-            .collect(),
-    }
+    verify_with_state(cap, opts).0
 }
 
-fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> ConnectionReport {
+/// [`verify`], also returning the state the client decoded from each connection's robot
+/// side, as it was when the replay ended.
+pub fn verify_with_state(cap: &Capture, opts: VerifyOptions) -> (VerifyReport, Vec<RobotState>) {
+    let (connections, states) = cap
+        .connections()
+        .into_iter()
+        .map(|c| verify_connection(cap, c, opts))
+        .unzip();
+    (VerifyReport { connections }, states)
+}
+
+fn verify_connection(
+    cap: &Capture,
+    conn: u32,
+    opts: VerifyOptions,
+) -> (ConnectionReport, RobotState) {
     let events: Vec<(f64, &str)> = cap
         .records
         .iter()
@@ -233,24 +267,27 @@ fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> Connectio
         })
         .collect();
     let s2c: Vec<&DataRecord> = cap.data(Direction::S2c, Some(conn)).collect();
-    let c2s = frames_with_times(cap.data(Direction::C2s, Some(conn)));
+    let c2s: Vec<(f64, f64, Command)> = c2s_frames(cap, conn);
     let sip_times: Vec<f64> = frames_with_times(s2c.iter().copied())
         .into_iter()
         .filter(|(_, id, _, _)| *id == 0x32 || *id == 0x33)
         .map(|(t, ..)| t)
         .collect();
     let first_t = c2s.first().map(|x| x.0).unwrap_or(0.0);
+    let react = opts.reaction.as_secs_f64();
     let start = events
         .iter()
         .find(|(_, e)| *e == "connected" || *e == "accept")
         .map(|(t, _)| *t)
         .unwrap_or(first_t - 0.07);
     let rel = |t: f64| t - start;
+    // A direct command goes in after the robot bytes the recorded client had read.
+    let direct_at = |t: f64, prev: f64| (t - start).max(prev - start + react + 1e-6);
 
     // Classify the recorded commands and build the application script.
     let connected_at = c2s
         .iter()
-        .position(|(_, _, _, c)| *c == Command::BatteryInfo(1));
+        .position(|(_, _, c)| *c == Command::BatteryInfo(1));
     let mut recs: Vec<Rec> = Vec::new();
     let mut script: Vec<(f64, Inject)> = Vec::new();
     let mut trans: Option<Command> = None;
@@ -263,12 +300,13 @@ fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> Connectio
             .copied()
     };
     let mut skip = 0;
-    for (i, (t, _, _, c)) in c2s.iter().enumerate() {
+    for (i, (t, prev, c)) in c2s.iter().enumerate() {
         if skip > 0 {
             skip -= 1;
             continue;
         }
         let t = *t;
+        let prev = *prev;
         let handshake_end = connected_at.map_or(usize::MAX, |k| k);
         let bi_t = connected_at.and_then(|k| c2s.get(k)).map(|x| x.0);
         let section = if i <= handshake_end
@@ -282,30 +320,51 @@ fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> Connectio
                 }
                 Command::Vel(_) | Command::RVel(_) | Command::Head(_) | Command::Vel2 { .. } | Command::Move(_) => {
                     let is_trans = !matches!(c, Command::RVel(_) | Command::Head(_));
-                    let slot = if is_trans { &mut trans } else { &mut rot };
-                    match at_sip(t) {
+                    // ARIA's stop() (and p3d's) is VEL 0 + RVEL 0 sent at once. The reflector
+                    // never repeats a value within its refresh time, so such a pair followed
+                    // soon by a cycle's VEL 0 was sent directly even if it follows a SIP.
+                    let next = c2s.get(i + 1);
+                    let stop_pair = *c == Command::Vel(0)
+                        && next.is_some_and(|n| n.2 == Command::RVel(0) && (n.0 - t).abs() < 0.001);
+                    let closing = stop_pair
+                        && c2s.get(i + 2).is_some_and(|n| n.2 == Command::Enable(false) && n.0 - t < 0.001)
+                        && c2s.get(i + 3).is_some_and(|n| n.2 == Command::Close && n.0 - t < 0.001);
+                    if closing {
+                        // p3d's own clean close; the close injection reproduces it.
+                        recs.push(Rec { t: rel(t), cmd: c.clone(), section: Section::Disconnect });
+                        recs.push(Rec { t: rel(t), cmd: Command::RVel(0), section: Section::Disconnect });
+                        skip = 1;
+                        continue;
+                    }
+                    let repeated_by_cycle = stop_pair
+                        && c2s
+                            .iter()
+                            .skip(i + 2)
+                            .find(|n| matches!(n.2, Command::Vel(_) | Command::Vel2 { .. } | Command::Move(_)))
+                            .is_some_and(|n| {
+                                n.2 == Command::Vel(0) && n.0 - t > 0.02 && n.0 - t < 0.4 && at_sip(n.0).is_some()
+                            });
+                    let direct = repeated_by_cycle || at_sip(t).is_none();
+                    match (!direct).then(|| at_sip(t)).flatten() {
                         None => {
-                            // Sent outside a cycle: ARIA's stop() is VEL 0 + RVEL 0 at once.
-                            let next = c2s.get(i + 1);
-                            if *c == Command::Vel(0)
-                                && next.is_some_and(|n| n.3 == Command::RVel(0) && (n.0 - t).abs() < 0.001)
-                            {
+                            if stop_pair {
                                 trans = Some(Command::Vel(0));
                                 rot = Some(Command::RVel(0));
-                                script.push((rel(t), Inject::Request(Request::Stop)));
+                                script.push((direct_at(t, prev), Inject::Request(Request::Stop)));
                                 recs.push(Rec { t: rel(t), cmd: c.clone(), section: Section::Application });
                                 recs.push(Rec { t: rel(t), cmd: Command::RVel(0), section: Section::Application });
                                 skip = 1;
                                 continue;
                             }
-                            script.push((rel(t), Inject::Request(Request::Raw(c.clone()))));
+                            script.push((direct_at(t, prev), Inject::Request(Request::Raw(c.clone()))));
                             Section::Application
                         }
                         Some(sip) => {
+                            let slot = if is_trans { &mut trans } else { &mut rot };
                             if slot.as_ref() != Some(c) {
                                 *slot = Some(c.clone());
                                 if let Some(req) = setpoint(c) {
-                                    let before = rel(sip) + opts.reaction.as_secs_f64() - 1e-6;
+                                    let before = rel(sip) + react - 1e-6;
                                     script.push((before, Inject::Request(req)));
                                 }
                             }
@@ -316,19 +375,19 @@ fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> Connectio
                 Command::Enable(false)
                     if c2s
                         .get(i + 1)
-                        .is_some_and(|n| n.3 == Command::Close && n.0 - t < 0.3) =>
+                        .is_some_and(|n| n.2 == Command::Close && n.0 - t < 0.3) =>
                 {
-                    script.push((rel(t), Inject::Close));
+                    script.push((direct_at(t, prev), Inject::Close));
                     Section::Disconnect
                 }
                 Command::Close => {
                     if !recs.last().is_some_and(|r| r.section == Section::Disconnect) {
-                        script.push((rel(t), Inject::Close));
+                        script.push((direct_at(t, prev), Inject::Close));
                     }
                     Section::Disconnect
                 }
                 other => {
-                    script.push((rel(t), Inject::Request(Request::Raw(other.clone()))));
+                    script.push((direct_at(t, prev), Inject::Request(Request::Raw(other.clone()))));
                     Section::Application
                 }
             }
@@ -356,7 +415,8 @@ fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> Connectio
         .filter(|r| r.section == Section::KeepAlive)
         .map(|r| (r.t, r.cmd.clone()))
         .collect();
-    let (ours, outcome, ended_at) = replay(&s2c, script, &keepalive, opts, start, rel(end_t));
+    let (ours, outcome, ended_at, state) =
+        replay(&s2c, script, &keepalive, opts, start, rel(end_t));
 
     // Compare.
     let mut used = vec![false; ours.len()];
@@ -449,7 +509,7 @@ fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> Connectio
             .flat_map(|c| c.to_bytes().map(|b| b.to_vec()).unwrap_or_default())
             .collect()
     };
-    ConnectionReport {
+    let report = ConnectionReport {
         conn,
         recorded: recs.len(),
         sent: ours.len(),
@@ -462,7 +522,8 @@ fn verify_connection(cap: &Capture, conn: u32, opts: VerifyOptions) -> Connectio
         shifted,
         outcome,
         differences: diffs,
-    }
+    };
+    (report, state)
 }
 
 fn setpoint(c: &Command) -> Option<Request> {
@@ -489,13 +550,14 @@ fn replay(
     opts: VerifyOptions,
     start: f64,
     end: f64,
-) -> (Vec<Sent>, String, Option<f64>) {
+) -> (Vec<Sent>, String, Option<f64>, RobotState) {
     let mut anchored = vec![false; keepalive.len()];
     let t0 = Instant::now();
     let at = |s: f64| t0 + Duration::from_secs_f64(s.max(0.0));
     let secs = |i: Instant| i.duration_since(t0).as_secs_f64();
     let mut s = Session::new(ClientConfig::default(), t0);
     let react = opts.reaction.as_secs_f64();
+    let mut deferred: VecDeque<Request> = VecDeque::new();
     let mut data: VecDeque<(f64, &[u8])> = s2c
         .iter()
         .map(|d| (d.t - start + react, d.bytes.as_slice()))
@@ -553,6 +615,16 @@ fn replay(
         if s.is_over() {
             break;
         }
+        if s.is_running() {
+            while let Some(r) = deferred.pop_front() {
+                let _ = s.request(now, r);
+                while let Some(o) = s.poll_output() {
+                    if let Output::Send(c) = o {
+                        out.push((secs(now), c, Section::Application));
+                    }
+                }
+            }
+        }
         let next_data = data.front().map(|d| d.0);
         let next_script = script.front().map(|d| d.0);
         let next_timer = s.poll_timeout().map(secs);
@@ -564,11 +636,18 @@ fn replay(
             break;
         }
         now = at(next).max(now);
-        if next_script == Some(next) {
+        if next_timer == Some(next) {
+            // At equal times the client's own step comes first (a connect step and an
+            // application command recorded in the same instant).
+            s.on_timeout(now);
+        } else if next_script == Some(next) {
             if let Some((_, inj)) = script.pop_front() {
                 match inj {
                     Inject::Request(r) => {
-                        if matches!(r, Request::Raw(_) | Request::Stop) {
+                        if !s.is_running() {
+                            // Issued while the replayed handshake is a moment behind.
+                            deferred.push_back(r);
+                        } else if matches!(r, Request::Raw(_) | Request::Stop) {
                             let prev = section;
                             section = Section::Application;
                             let _ = s.request(now, r);
@@ -589,15 +668,11 @@ fn replay(
                     }
                 }
             }
-        } else if next_data == Some(next) {
-            if let Some((_, b)) = data.pop_front() {
-                s.on_bytes(now, b);
-            }
-        } else {
-            s.on_timeout(now);
+        } else if let Some((_, b)) = data.pop_front() {
+            s.on_bytes(now, b);
         }
     }
-    (out, outcome, ended)
+    (out, outcome, ended, s.state().clone())
 }
 
 #[cfg(test)]

@@ -1,0 +1,148 @@
+//! `p3d teleop TARGET`: drive with the arrow keys. Motors are enabled at start and disabled
+//! (and the robot closed) at exit, whatever the exit.
+
+use std::io::Write;
+use std::time::Duration;
+
+use clap::Args;
+use crossterm::event::{Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use tokio::sync::mpsc;
+
+use super::connect::{runtime, status_line, LinkArgs};
+use super::CliError;
+
+/// Arguments of `p3d teleop`.
+#[derive(Debug, Args)]
+pub struct TeleopArgs {
+    #[command(flatten)]
+    pub link: LinkArgs,
+    /// Speed step per key press, mm/s.
+    #[arg(long, default_value_t = 100.0)]
+    pub step: f64,
+    /// Turn-rate step per key press, deg/s.
+    #[arg(long, default_value_t = 10.0)]
+    pub turn_step: f64,
+    /// Top speed, mm/s.
+    #[arg(long, default_value_t = 600.0)]
+    pub max_speed: f64,
+}
+
+/// Restores the terminal however teleop ends.
+struct RawMode;
+
+impl RawMode {
+    fn on() -> Result<Self, CliError> {
+        crossterm::terminal::enable_raw_mode()
+            .map_err(|e| CliError::Other(format!("cannot put the terminal in raw mode: {e}")))?;
+        Ok(Self)
+    }
+}
+
+impl Drop for RawMode {
+    fn drop(&mut self) {
+        let _ = crossterm::terminal::disable_raw_mode();
+    }
+}
+
+enum Key {
+    Up,
+    Down,
+    Left,
+    Right,
+    Stop,
+    Quit,
+}
+
+fn key(e: KeyEvent) -> Option<Key> {
+    if e.kind == KeyEventKind::Release {
+        return None;
+    }
+    Some(match e.code {
+        KeyCode::Up | KeyCode::Char('w') => Key::Up,
+        KeyCode::Down | KeyCode::Char('s') => Key::Down,
+        KeyCode::Left | KeyCode::Char('a') => Key::Left,
+        KeyCode::Right | KeyCode::Char('d') => Key::Right,
+        KeyCode::Char(' ') => Key::Stop,
+        KeyCode::Esc | KeyCode::Char('q') => Key::Quit,
+        KeyCode::Char('c') if e.modifiers.contains(KeyModifiers::CONTROL) => Key::Quit,
+        _ => return None,
+    })
+}
+
+/// Runs `p3d teleop`.
+pub fn run(a: TeleopArgs) -> Result<(), CliError> {
+    let (target, cfg) = a.link.config()?;
+    runtime()?.block_on(async move {
+        let robot = a.link.connect(cfg, &target).await?;
+        let r = drive(&robot, &a).await;
+        let _ = robot.stop().await;
+        let _ = robot.disable_motors().await;
+        let closed = robot.disconnect().await;
+        eprintln!("\r\np3d: motors disabled, robot closed");
+        r?;
+        closed.map_err(|e| CliError::Other(e.to_string()))
+    })
+}
+
+async fn drive(robot: &crate::client::Robot, a: &TeleopArgs) -> Result<(), CliError> {
+    let other = |e: crate::client::ClientError| CliError::Other(e.to_string());
+    robot.enable_motors().await.map_err(other)?;
+    let _raw = RawMode::on()?;
+    eprint!("arrows (or WASD) drive, space stops, q quits\r\n");
+    // Keys are read on a plain thread (crossterm blocks) and forwarded.
+    let (tx, mut keys) = mpsc::channel(16);
+    std::thread::spawn(move || loop {
+        match crossterm::event::poll(Duration::from_millis(200)) {
+            Ok(true) => match crossterm::event::read() {
+                Ok(Event::Key(k)) => {
+                    if let Some(k) = key(k) {
+                        if tx.blocking_send(k).is_err() {
+                            return;
+                        }
+                    }
+                }
+                Ok(_) => {}
+                Err(_) => return,
+            },
+            Ok(false) => {
+                if tx.is_closed() {
+                    return;
+                }
+            }
+            Err(_) => return,
+        }
+    });
+    let (mut v, mut w) = (0.0f64, 0.0f64);
+    let mut state = robot.state();
+    let mut out = std::io::stderr();
+    loop {
+        tokio::select! {
+            k = keys.recv() => {
+                match k {
+                    None | Some(Key::Quit) => return Ok(()),
+                    Some(Key::Up) => v = (v + a.step).min(a.max_speed),
+                    Some(Key::Down) => v = (v - a.step).max(-a.max_speed),
+                    Some(Key::Left) => w += a.turn_step,
+                    Some(Key::Right) => w -= a.turn_step,
+                    Some(Key::Stop) => {
+                        v = 0.0;
+                        w = 0.0;
+                        robot.stop().await.map_err(other)?;
+                        continue;
+                    }
+                }
+                robot.set_vel(v).await.map_err(other)?;
+                robot.set_rot_vel(w).await.map_err(other)?;
+            }
+            r = state.changed() => {
+                if r.is_err() {
+                    return Err(CliError::Other("the connection to the robot has ended".into()));
+                }
+                let line = status_line(&state.borrow_and_update());
+                let _ = write!(out, "\r\x1b[2K cmd v {v:4.0} w {w:4.0} | {line}");
+                let _ = out.flush();
+            }
+            _ = tokio::signal::ctrl_c() => return Ok(()),
+        }
+    }
+}
