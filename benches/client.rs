@@ -97,7 +97,11 @@ fn connected_session() -> (Session, Instant) {
     let t0 = Instant::now();
     let mut s = Session::new(ClientConfig::default(), t0);
     let mut now = t0;
-    let start = cap.data(Direction::S2c, None).next().map(|d| d.t).unwrap_or(0.0);
+    let start = cap
+        .data(Direction::S2c, None)
+        .next()
+        .map(|d| d.t)
+        .unwrap_or(0.0);
     for d in cap.data(Direction::S2c, None).take(5) {
         let at = t0 + Duration::from_secs_f64((d.t - start).max(0.0) + 0.1);
         while let Some(t) = s.poll_timeout() {

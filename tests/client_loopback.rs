@@ -17,9 +17,13 @@ async fn wait_sips(robot: &Robot, n: u64) {
 #[tokio::test(start_paused = true)]
 async fn connect_drive_read_sonar_disconnect() {
     let m = model();
-    let robot = Robot::connect_with(duplex_connector(FakeConfig::default(), m.clone()), ClientConfig::default(), None)
-        .await
-        .unwrap();
+    let robot = Robot::connect_with(
+        duplex_connector(FakeConfig::default(), m.clone()),
+        ClientConfig::default(),
+        None,
+    )
+    .await
+    .unwrap();
     assert!(robot.info().simulator);
     assert_eq!(robot.info().robot.name, "MobileSim");
     robot.enable_motors().await.unwrap();
@@ -41,7 +45,12 @@ async fn connect_drive_read_sonar_disconnect() {
     let tail: Vec<&Command> = cmds.iter().rev().take(4).collect();
     assert_eq!(
         tail,
-        vec![&Command::Close, &Command::Enable(false), &Command::RVel(0), &Command::Vel(0)]
+        vec![
+            &Command::Close,
+            &Command::Enable(false),
+            &Command::RVel(0),
+            &Command::Vel(0)
+        ]
     );
     assert!(!g.open);
     // Keep-alive while driving: VEL re-sent about every 500 ms, no PULSE needed.
@@ -61,14 +70,20 @@ async fn thousand_connect_disconnect_cycles() {
         .await
         .unwrap_or_else(|e| panic!("cycle {i}: {e}"));
         wait_sips(&robot, 1).await;
-        robot.disconnect().await.unwrap_or_else(|e| panic!("cycle {i}: {e}"));
+        robot
+            .disconnect()
+            .await
+            .unwrap_or_else(|e| panic!("cycle {i}: {e}"));
     }
     let g = m.lock().unwrap();
     assert_eq!(g.connections, 1000);
     assert_eq!(g.closes, 1000);
     // Every connect took exactly SYNC0, SYNC1, SYNC2: no retry.
-    assert!(g.commands.iter().all(|c| c.iter().take(3).cloned().collect::<Vec<_>>()
-        == vec![Command::Pulse, Command::Sync1, Command::Sync2]));
+    assert!(g
+        .commands
+        .iter()
+        .all(|c| c.iter().take(3).cloned().collect::<Vec<_>>()
+            == vec![Command::Pulse, Command::Sync1, Command::Sync2]));
 }
 
 #[tokio::test(start_paused = true)]
@@ -78,16 +93,24 @@ async fn killed_client_then_new_connect_succeeds_first_try() {
         stay_open: true,
         ..FakeConfig::default()
     };
-    let robot = Robot::connect_with(duplex_connector(cfg.clone(), m.clone()), ClientConfig::default(), None)
-        .await
-        .unwrap();
+    let robot = Robot::connect_with(
+        duplex_connector(cfg.clone(), m.clone()),
+        ClientConfig::default(),
+        None,
+    )
+    .await
+    .unwrap();
     wait_sips(&robot, 3).await;
     robot.kill();
     tokio::time::sleep(Duration::from_millis(300)).await;
     assert!(m.lock().unwrap().open, "no CLOSE: the robot is left open");
-    let robot = Robot::connect_with(duplex_connector(cfg, m.clone()), ClientConfig::default(), None)
-        .await
-        .unwrap();
+    let robot = Robot::connect_with(
+        duplex_connector(cfg, m.clone()),
+        ClientConfig::default(),
+        None,
+    )
+    .await
+    .unwrap();
     // The SIPs of the open robot were met with CLOSE, then the handshake went through in
     // the same connect call.
     let cmds = m.lock().unwrap().commands[1].clone();
@@ -105,18 +128,32 @@ async fn never_answering_server_fails_within_aria_limits() {
         ..FakeConfig::default()
     };
     let t0 = tokio::time::Instant::now();
-    let err = Robot::connect_with(duplex_connector(cfg, m.clone()), ClientConfig::default(), None)
-        .await
-        .unwrap_err();
+    let err = Robot::connect_with(
+        duplex_connector(cfg, m.clone()),
+        ClientConfig::default(),
+        None,
+    )
+    .await
+    .unwrap_err();
     let took = t0.elapsed();
-    assert!(took >= Duration::from_millis(6400) && took <= Duration::from_millis(6500), "{took:?}");
-    let ConnectError::Handshake { source: HandshakeError::NoResponse { attempts }, .. } = &err else {
+    assert!(
+        took >= Duration::from_millis(6400) && took <= Duration::from_millis(6500),
+        "{took:?}"
+    );
+    let ConnectError::Handshake {
+        source: HandshakeError::NoResponse { attempts },
+        ..
+    } = &err
+    else {
         panic!("{err}")
     };
     assert_eq!(attempts[0].syncs, 6);
     let msg = err.to_string();
     assert!(msg.contains("fake robot: no robot answered"), "{msg}");
-    assert!(msg.contains("SYNC 6 times") && msg.contains("OPEN twice"), "{msg}");
+    assert!(
+        msg.contains("SYNC 6 times") && msg.contains("OPEN twice"),
+        "{msg}"
+    );
     let sent = m.lock().unwrap().commands[0].clone();
     let opens = sent.iter().filter(|c| **c == Command::Open).count();
     assert_eq!(opens, 2);
@@ -130,9 +167,13 @@ async fn garbage_and_corrupt_checksums_are_survived_and_counted() {
         corrupt_every: 3,
         ..FakeConfig::default()
     };
-    let robot = Robot::connect_with(duplex_connector(cfg, m.clone()), ClientConfig::default(), None)
-        .await
-        .unwrap();
+    let robot = Robot::connect_with(
+        duplex_connector(cfg, m.clone()),
+        ClientConfig::default(),
+        None,
+    )
+    .await
+    .unwrap();
     robot.set_vel(200.0).await.unwrap();
     wait_sips(&robot, 40).await;
     let s = robot.snapshot();
@@ -152,9 +193,13 @@ async fn odometry_above_one_metre_per_second_through_the_wrap() {
         forced_speed: Some(1800.0),
         ..FakeConfig::default()
     };
-    let robot = Robot::connect_with(duplex_connector(cfg, m.clone()), ClientConfig::default(), None)
-        .await
-        .unwrap();
+    let robot = Robot::connect_with(
+        duplex_connector(cfg, m.clone()),
+        ClientConfig::default(),
+        None,
+    )
+    .await
+    .unwrap();
     let mut rx = robot.state();
     rx.wait_for(|s| s.link.sips >= 2).await.unwrap();
     let x0 = rx.borrow().pose.x_mm;
@@ -169,8 +214,10 @@ async fn odometry_above_one_metre_per_second_through_the_wrap() {
 #[tokio::test(start_paused = true)]
 async fn reconnect_resumes_after_link_loss() {
     let m = model();
-    let mut cfg = ClientConfig::default();
-    cfg.reconnect = Some(p3d::client::config::ReconnectPolicy::default());
+    let cfg = ClientConfig {
+        reconnect: Some(p3d::client::config::ReconnectPolicy::default()),
+        ..ClientConfig::default()
+    };
     let fake = FakeConfig::default();
     let m2 = m.clone();
     let mut n = 0;
@@ -199,13 +246,27 @@ async fn reconnect_resumes_after_link_loss() {
             break;
         }
     }
-    assert!(seen.iter().any(|e| matches!(e, RobotEvent::LinkLost { .. })), "{seen:?}");
-    assert!(seen.iter().any(|e| matches!(e, RobotEvent::LinkRestored { reconnects: 1 })), "{seen:?}");
+    assert!(
+        seen.iter()
+            .any(|e| matches!(e, RobotEvent::LinkLost { .. })),
+        "{seen:?}"
+    );
+    assert!(
+        seen.iter()
+            .any(|e| matches!(e, RobotEvent::LinkRestored { reconnects: 1 })),
+        "{seen:?}"
+    );
     wait_sips(&robot, 5).await;
     let s = robot.snapshot();
     assert!(s.link.connected && !s.link.stale && s.link.reconnects == 1);
     // The setpoint was restored on the new link.
-    assert!(m.lock().unwrap().commands.last().unwrap().contains(&Command::Vel(100)));
+    assert!(m
+        .lock()
+        .unwrap()
+        .commands
+        .last()
+        .unwrap()
+        .contains(&Command::Vel(100)));
     robot.disconnect().await.unwrap();
 }
 
@@ -220,7 +281,9 @@ async fn tcp_loopback_connect_drive_disconnect() {
         serve(s, FakeConfig::default(), m2).await;
     });
     let target: p3d::transport::Target = format!("127.0.0.1:{}", addr.port()).parse().unwrap();
-    let robot = Robot::connect(&target, 9600, ClientConfig::default(), None).await.unwrap();
+    let robot = Robot::connect(&target, 9600, ClientConfig::default(), None)
+        .await
+        .unwrap();
     robot.set_vel(100.0).await.unwrap();
     wait_sips(&robot, 5).await;
     assert_eq!(robot.snapshot().sonar_range(4), Some(1400.0));

@@ -29,15 +29,22 @@ impl Write for Buf {
 async fn record_then_replay_reproduces_live_state_and_commands() {
     let m = model();
     let buf = Buf::default();
-    let rec = Recorder::new(Box::new(buf.clone()), tokio::time::Instant::now().into_std());
+    let rec = Recorder::new(
+        Box::new(buf.clone()),
+        tokio::time::Instant::now().into_std(),
+    );
     let cfg = FakeConfig {
         garbage: 3,
         corrupt_every: 7,
         ..FakeConfig::default()
     };
-    let robot = Robot::connect_with(duplex_connector(cfg, m.clone()), ClientConfig::default(), Some(rec))
-        .await
-        .unwrap();
+    let robot = Robot::connect_with(
+        duplex_connector(cfg, m.clone()),
+        ClientConfig::default(),
+        Some(rec),
+    )
+    .await
+    .unwrap();
     robot.enable_motors().await.unwrap();
     robot.set_vel(250.0).await.unwrap();
     robot.set_rot_vel(12.0).await.unwrap();
@@ -71,7 +78,10 @@ async fn record_then_replay_reproduces_live_state_and_commands() {
     let c = &report.connections[0];
     assert!(c.handshake_identical, "{report}");
     assert_eq!(c.matched, c.recorded, "{report}");
-    assert_eq!(c.sent, c.recorded, "the client against its own recording sends nothing else:\n{report}");
+    assert_eq!(
+        c.sent, c.recorded,
+        "the client against its own recording sends nothing else:\n{report}"
+    );
     assert_eq!(c.shifted, 0, "{report}");
     assert!(report.passed());
 
@@ -101,10 +111,12 @@ fn a_tampered_recording_is_reported() {
     assert!(!r.passed(), "{r}");
     let c = &r.connections[0];
     assert!(!c.handshake_identical);
-    assert!(c
-        .differences
-        .iter()
-        .any(|d| d.kind == "missing" && d.command.starts_with("SYNC1")), "{r}");
+    assert!(
+        c.differences
+            .iter()
+            .any(|d| d.kind == "missing" && d.command.starts_with("SYNC1")),
+        "{r}"
+    );
     assert!(r.to_string().contains("DIFFERS"));
 }
 
@@ -125,8 +137,15 @@ fn replay_verify_cli_passes_on_aria_captures() {
             .output()
             .unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{f}: {stdout}{}", String::from_utf8_lossy(&out.stderr));
-        assert!(stdout.contains("handshake: identical byte for byte"), "{stdout}");
+        assert!(
+            out.status.success(),
+            "{f}: {stdout}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            stdout.contains("handshake: identical byte for byte"),
+            "{stdout}"
+        );
         assert!(stdout.trim_end().ends_with("verify: PASS"), "{stdout}");
     }
 }

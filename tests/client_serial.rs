@@ -22,7 +22,8 @@ fn pty_connector(
     cfg: FakeConfig,
     m: Shared,
     baud: u32,
-) -> FnConnector<impl FnMut() -> std::future::Ready<std::io::Result<SerialStream>> + Send + 'static> {
+) -> FnConnector<impl FnMut() -> std::future::Ready<std::io::Result<SerialStream>> + Send + 'static>
+{
     let (master, slave) = SerialStream::pair().expect("pty pair");
     let path = PathBuf::from(slave.name().expect("slave name"));
     drop(slave);
@@ -56,9 +57,13 @@ fn fast() -> ClientConfig {
 #[tokio::test]
 async fn pty_connect_drive_read_sonar_disconnect() {
     let m = model();
-    let robot = Robot::connect_with(pty_connector(FakeConfig::default(), m.clone(), 9600), ClientConfig::default(), None)
-        .await
-        .unwrap();
+    let robot = Robot::connect_with(
+        pty_connector(FakeConfig::default(), m.clone(), 9600),
+        ClientConfig::default(),
+        None,
+    )
+    .await
+    .unwrap();
     // CONFIG says AUTOBAUD 2 and p3dx.p says SwitchToBaudRate 38400: ARIA switches.
     assert_eq!(robot.info().baud, Some(38400));
     robot.set_vel(200.0).await.unwrap();

@@ -4,10 +4,10 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::time::Duration;
 
-use clap::Args;
 use crate::client::config::{ReconnectPolicy, SerialHandshake};
 use crate::client::{ClientConfig, Recorder, Robot, RobotState};
 use crate::transport::{Target, DEFAULT_BAUD};
+use clap::Args;
 use p3d_protocol::params::RobotParams;
 
 use super::CliError;
@@ -76,7 +76,9 @@ impl LinkArgs {
             cfg.reconnect = Some(ReconnectPolicy::default());
         }
         if !(self.link_timeout.is_finite() && self.link_timeout > 0.0) {
-            return Err(CliError::Other("--link-timeout must be a positive number of seconds".into()));
+            return Err(CliError::Other(
+                "--link-timeout must be a positive number of seconds".into(),
+            ));
         }
         cfg.link_timeout = Duration::from_secs_f64(self.link_timeout);
         if let Some(p) = &self.params {
@@ -97,12 +99,12 @@ impl LinkArgs {
     pub async fn connect(&self, cfg: ClientConfig, target: &Target) -> Result<Robot, CliError> {
         let recorder = match &self.record {
             Some(path) => Some(
-                Recorder::create(path, tokio::time::Instant::now().into_std()).map_err(|source| {
-                    CliError::Write {
+                Recorder::create(path, tokio::time::Instant::now().into_std()).map_err(
+                    |source| CliError::Write {
                         what: path.display().to_string(),
                         source,
-                    }
-                })?,
+                    },
+                )?,
             ),
             None => None,
         };
@@ -128,7 +130,9 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
     cfg.encoders = a.encoders;
     if let Some(d) = a.duration {
         if !(d.is_finite() && d >= 0.0) {
-            return Err(CliError::Other("--duration must be a number of seconds".into()));
+            return Err(CliError::Other(
+                "--duration must be a number of seconds".into(),
+            ));
         }
     }
     runtime()?.block_on(session(a, target, cfg))
@@ -197,8 +201,13 @@ async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<()
     }
     if let Some(r) = ended {
         return match r {
-            Err(CliError::Write { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
-                robot.disconnect().await.map_err(|e| CliError::Other(e.to_string()))
+            Err(CliError::Write { source, .. })
+                if source.kind() == std::io::ErrorKind::BrokenPipe =>
+            {
+                robot
+                    .disconnect()
+                    .await
+                    .map_err(|e| CliError::Other(e.to_string()))
             }
             Err(e) => {
                 let _ = robot.disconnect().await;

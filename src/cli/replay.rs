@@ -98,7 +98,8 @@ fn print(a: ReplayArgs) -> Result<(), CliError> {
         source,
     };
     if a.verify {
-        let report = crate::client::verify::verify(&cap, crate::client::verify::VerifyOptions::default());
+        let report =
+            crate::client::verify::verify(&cap, crate::client::verify::VerifyOptions::default());
         if a.summary_json {
             let s = serde_json::to_string(&report).map_err(|e| CliError::Other(e.to_string()))?;
             writeln!(out, "{s}").map_err(write_err)?;

@@ -100,7 +100,15 @@ pub(crate) async fn run<C: Connect>(
             Some(r) => Session::resume(cfg.clone(), t, r),
             None => Session::new(cfg.clone(), t),
         };
-        let end = drive(link, &mut session, &mut ch, &mut recorder, conn, &mut disconnect_ack).await;
+        let end = drive(
+            link,
+            &mut session,
+            &mut ch,
+            &mut recorder,
+            conn,
+            &mut disconnect_ack,
+        )
+        .await;
         if let Some(r) = recorder.as_mut() {
             r.event(now(), "closed", conn);
         }

@@ -182,16 +182,47 @@ impl HandshakeError {
 
 #[derive(Debug, Clone)]
 enum Phase {
-    Init { at: Instant },
-    Gap { until: Instant },
-    Await { sent_at: Instant },
-    CloseWindow { until: Instant },
-    Sweep { idx: usize, at: Instant },
-    OpenDelay { at: Instant },
-    Config { opened_at: Instant, last_request: Instant, next_step: Instant },
-    BaudHost { at: Instant, new: u32, old: u32 },
-    BaudPulse { at: Instant, new: u32, old: u32, switched_at: Instant },
-    BaudVerify { next_pulse: Instant, new: u32, old: u32, switched_at: Instant },
+    Init {
+        at: Instant,
+    },
+    Gap {
+        until: Instant,
+    },
+    Await {
+        sent_at: Instant,
+    },
+    CloseWindow {
+        until: Instant,
+    },
+    Sweep {
+        idx: usize,
+        at: Instant,
+    },
+    OpenDelay {
+        at: Instant,
+    },
+    Config {
+        opened_at: Instant,
+        last_request: Instant,
+        next_step: Instant,
+    },
+    BaudHost {
+        at: Instant,
+        new: u32,
+        old: u32,
+    },
+    BaudPulse {
+        at: Instant,
+        new: u32,
+        old: u32,
+        switched_at: Instant,
+    },
+    BaudVerify {
+        next_pulse: Instant,
+        new: u32,
+        old: u32,
+        switched_at: Instant,
+    },
     Done,
 }
 

@@ -150,7 +150,11 @@ fn silent_listener_matches_aria_capture() {
     assert_eq!(attempts.len(), 1);
     let a = &attempts[0];
     assert_eq!((a.syncs, a.silent, a.dislodge_opens), (6, 6, 2));
-    assert!((a.elapsed.as_secs_f64() - eof).abs() < 0.015, "{:?} vs {eof}", a.elapsed);
+    assert!(
+        (a.elapsed.as_secs_f64() - eof).abs() < 0.015,
+        "{:?} vs {eof}",
+        a.elapsed
+    );
     let msg = e.to_string();
     assert!(msg.contains("sent SYNC 6 times in 6.4 s"), "{msg}");
     assert!(msg.contains("OPEN twice to dislodge"), "{msg}");
@@ -309,7 +313,13 @@ fn gives_up_after_fifty_tries_of_nonsense() {
         panic!("{:?}", hs.outcome())
     };
     assert_eq!(attempts[0].syncs, 50);
-    assert!(hs.outcome().unwrap().as_ref().unwrap_err().to_string().contains("never completed"));
+    assert!(hs
+        .outcome()
+        .unwrap()
+        .as_ref()
+        .unwrap_err()
+        .to_string()
+        .contains("never completed"));
 }
 
 fn serial(baud: u32) -> HandshakeConfig {
@@ -346,10 +356,19 @@ fn serial_silence_sweeps_close_then_every_baud() {
     let bauds: Vec<Option<u32>> = attempts.iter().map(|a| a.baud).collect();
     assert_eq!(
         bauds,
-        vec![Some(9600), Some(19200), Some(38400), Some(57600), Some(115200)]
+        vec![
+            Some(9600),
+            Some(19200),
+            Some(38400),
+            Some(57600),
+            Some(115200)
+        ]
     );
     let msg = hs.outcome().unwrap().as_ref().unwrap_err().to_string();
-    assert!(msg.starts_with("no robot answered: at 9600 baud sent SYNC"), "{msg}");
+    assert!(
+        msg.starts_with("no robot answered: at 9600 baud sent SYNC"),
+        "{msg}"
+    );
     assert!(msg.contains("; then at 115200 baud"), "{msg}");
     assert!(msg.contains("CLOSE at all five baud rates once"), "{msg}");
 }
@@ -377,7 +396,9 @@ fn serial_sweep_finds_robot_at_another_rate() {
     // MobileSim's CONFIG says AUTOBAUD 2 but 38400 is not faster than the p3dx file's
     // SwitchToBaudRate, so no HOSTBAUD.
     assert_eq!(c.baud, Some(38400));
-    assert!(!sent(&log).iter().any(|(_, c)| matches!(c, Command::HostBaud(_))));
+    assert!(!sent(&log)
+        .iter()
+        .any(|(_, c)| matches!(c, Command::HostBaud(_))));
 }
 
 #[test]

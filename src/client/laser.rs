@@ -84,7 +84,8 @@ impl LaserAssembler {
             self.active = true;
             return true;
         }
-        let continues = self.active && total == self.total && usize::from(first) == self.ranges.len();
+        let continues =
+            self.active && total == self.total && usize::from(first) == self.ranges.len();
         if !continues && self.active {
             self.dropped += 1;
             self.active = false;

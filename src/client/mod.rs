@@ -7,17 +7,17 @@
 //! [`Robot`] is the handle applications hold.
 
 pub mod config;
+pub mod connection;
+pub mod error;
 pub mod handshake;
 pub mod laser;
+pub mod record;
 pub mod reflector;
+pub mod robot;
 pub mod session;
 pub mod sonar;
 pub mod state;
 pub mod verify;
-pub mod connection;
-pub mod error;
-pub mod record;
-pub mod robot;
 
 pub use config::ClientConfig;
 pub use error::{ClientError, ConnectError};

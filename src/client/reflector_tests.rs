@@ -145,7 +145,10 @@ fn velocity_is_clamped_to_current_maximum() {
     run.cycle(0);
     run.r.set_vel(5000.0);
     run.r.set_rot_vel(-400.0);
-    assert_eq!(run.cycle(100), vec![Command::Vel(3000), Command::RVel(-150)]);
+    assert_eq!(
+        run.cycle(100),
+        vec![Command::Vel(3000), Command::RVel(-150)]
+    );
 }
 
 #[test]
@@ -182,13 +185,7 @@ fn vel2_replaces_rotation() {
     run.cycle(0);
     run.r.set_rot_vel(10.0);
     run.r.set_vel2(-100.0, 100.0);
-    assert_eq!(
-        run.cycle(100),
-        vec![Command::Vel2 {
-            left: -5,
-            right: 5
-        }]
-    );
+    assert_eq!(run.cycle(100), vec![Command::Vel2 { left: -5, right: 5 }]);
     assert_eq!(run.r.rotation(), Rotation::None);
 }
 

@@ -156,7 +156,13 @@ impl Session {
     /// A session that continues after a lost link: the same time base, the pose and the
     /// setpoints carry over.
     pub fn resume(cfg: ClientConfig, now: Instant, from: Resume) -> Self {
-        Self::build(cfg, now, from.started, from.state, from.running.map(Box::new))
+        Self::build(
+            cfg,
+            now,
+            from.started,
+            from.state,
+            from.running.map(Box::new),
+        )
     }
 
     fn build(
@@ -264,10 +270,7 @@ impl Session {
             h.note_input(bytes.len(), 0);
         }
         self.decoder.push(bytes);
-        loop {
-            let Some(frame) = self.decoder.next_frame() else {
-                break;
-            };
+        while let Some(frame) = self.decoder.next_frame() {
             match ServerPacket::parse(frame) {
                 Ok(p) => self.on_packet(now, &p),
                 Err(e) => {
@@ -298,7 +301,9 @@ impl Session {
         match &mut self.phase {
             Phase::Handshake(h) => h.on_packet(now, p),
             Phase::Running(r) => {
-                if r.tracker.on_packet(t_s, p, &mut self.state, &mut self.events) {
+                if r.tracker
+                    .on_packet(t_s, p, &mut self.state, &mut self.events)
+                {
                     r.last_sip = now;
                     r.last_cycle = now;
                     let off = r.tracker.raw_offset_deg();

@@ -70,9 +70,11 @@ impl Bench {
                         subclass: "p3dx".into(),
                     })),
                     Command::Open => self.opened = true,
-                    Command::Config => replies.push(ServerPacket::Config(
-                        ConfigPacket::mobilesim("Pioneer", "p3dx", "MobileSim"),
-                    )),
+                    Command::Config => replies.push(ServerPacket::Config(ConfigPacket::mobilesim(
+                        "Pioneer",
+                        "p3dx",
+                        "MobileSim",
+                    ))),
                     Command::Close => self.opened = false,
                     _ => {}
                 }
@@ -90,12 +92,21 @@ impl Bench {
             for r in replies {
                 self.s.on_bytes(self.now, &bytes_of(&r));
             }
-            if !self.s.poll_output().map(|o| self.out.push((self.ms(), o))).is_none() {
+            if let Some(o) = self.s.poll_output() {
+                let ms = self.ms();
+                self.out.push((ms, o));
                 continue;
             }
-            let timeout = self.s.poll_timeout().map(|t| t.duration_since(self.t0).as_millis() as u64);
+            let timeout = self
+                .s
+                .poll_timeout()
+                .map(|t| t.duration_since(self.t0).as_millis() as u64);
             let sip_at = (sips && self.opened).then_some(next_sip);
-            let next = [timeout, sip_at, Some(until_ms)].into_iter().flatten().min().unwrap();
+            let next = [timeout, sip_at, Some(until_ms)]
+                .into_iter()
+                .flatten()
+                .min()
+                .unwrap();
             if next > until_ms || self.s.is_over() && timeout.is_none() {
                 self.now = self.t0 + Duration::from_millis(until_ms);
                 return;
@@ -192,7 +203,10 @@ fn connect_drive_stop_close() {
 #[test]
 fn requests_before_connect_are_refused() {
     let mut s = Session::new(ClientConfig::default(), Instant::now());
-    assert_eq!(s.request(Instant::now(), Request::SetVel(1.0)), Err(NotConnected));
+    assert_eq!(
+        s.request(Instant::now(), Request::SetVel(1.0)),
+        Err(NotConnected)
+    );
     // Closing before OPEN sends nothing to the robot.
     s.close(Instant::now());
     assert_eq!(s.poll_output(), Some(Output::Closed));
@@ -216,7 +230,10 @@ fn silent_robot_is_kept_alive_then_declared_lost_after_8_s() {
     let (at, reason) = &lost[0];
     assert!(reason.contains("no SIP"), "{reason}");
     let last_sip = t; // the last SIP arrived at about `t`
-    assert!(*at >= last_sip + 7900 && *at <= last_sip + 8000, "{at} vs {last_sip}");
+    assert!(
+        *at >= last_sip + 7900 && *at <= last_sip + 8000,
+        "{at} vs {last_sip}"
+    );
     // Meanwhile the robot's watchdog was fed: a PULSE at least every 600 ms.
     let pulses: Vec<u64> = b
         .out
@@ -252,8 +269,14 @@ fn resumed_session_keeps_pose_and_setpoints() {
     assert!(st.pose.x_mm >= x_before, "{} < {x_before}", st.pose.x_mm);
     assert!(st.pose.x_mm < x_before + 1000.0);
     let after = b.sent_after(t);
-    assert!(after.contains(&Command::Vel(200)), "the setpoint is re-sent: {after:?}");
-    assert!(after.contains(&Command::SetV(3000)), "limits are re-sent: {after:?}");
+    assert!(
+        after.contains(&Command::Vel(200)),
+        "the setpoint is re-sent: {after:?}"
+    );
+    assert!(
+        after.contains(&Command::SetV(3000)),
+        "limits are re-sent: {after:?}"
+    );
 }
 
 #[test]

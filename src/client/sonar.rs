@@ -41,7 +41,11 @@ pub struct Closest {
 
 /// ARIA's `angleBetween`: whether `angle` lies strictly between `start` and `end`, going CCW.
 pub fn angle_between(angle: f64, start: f64, end: f64) -> bool {
-    let (a, s, e) = (fix_angle_deg(angle), fix_angle_deg(start), fix_angle_deg(end));
+    let (a, s, e) = (
+        fix_angle_deg(angle),
+        fix_angle_deg(start),
+        fix_angle_deg(end),
+    );
     (s < e && a > s && a < e) || (s > e && (a > s || a < e))
 }
 

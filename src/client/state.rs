@@ -254,7 +254,8 @@ impl RobotState {
 
     /// ARIA `cumulativeReadingPolar(start, end)`.
     pub fn cumulative_polar(&self, start_deg: f64, end_deg: f64) -> Closest {
-        self.cumulative.closest_polar(&self.pose, start_deg, end_deg)
+        self.cumulative
+            .closest_polar(&self.pose, start_deg, end_deg)
     }
 
     /// Last range of transducer `number`, mm.
@@ -375,7 +376,8 @@ impl Tracker {
             .collect();
         let front_cfg = config.map_or(0, |c| c.front_bumps);
         let rear_cfg = config.map_or(0, |c| c.rear_bumps);
-        state.bumpers.front_segments = ring(params.front_bumpers, params.num_front_bumpers, front_cfg);
+        state.bumpers.front_segments =
+            ring(params.front_bumpers, params.num_front_bumpers, front_cfg);
         state.bumpers.rear_segments = ring(params.rear_bumpers, params.num_rear_bumpers, rear_cfg);
         Self {
             conv,
@@ -428,7 +430,8 @@ impl Tracker {
                 return true;
             }
             ServerPacket::Config(c) => {
-                state.bumpers.front_segments = state.bumpers.front_segments.max(c.front_bumps.min(7));
+                state.bumpers.front_segments =
+                    state.bumpers.front_segments.max(c.front_bumps.min(7));
                 state.bumpers.rear_segments = state.bumpers.rear_segments.max(c.rear_bumps.min(7));
                 state.config = Some(Arc::new(c.clone()));
             }
@@ -479,7 +482,8 @@ impl Tracker {
             conv.rot_vel_deg_s(sip.tail.rot_vel_raw, sip.left_vel_raw, sip.right_vel_raw);
         state.lat_vel_mm_s = sip.tail.lat_vel_raw.map_or(0.0, |v| conv.vel_mm_s(v));
         state.moving = sip.moving;
-        state.battery_v = f64::from(sip.tail.battery_x10.unwrap_or(u16::from(sip.battery_dv))) / 10.0;
+        state.battery_v =
+            f64::from(sip.tail.battery_x10.unwrap_or(u16::from(sip.battery_dv))) / 10.0;
         state.state_of_charge = sip.tail.state_of_charge;
         state.temperature_c = sip.tail.temperature_c.filter(|t| *t > -127);
         state.compass_raw = sip.compass_raw;
@@ -564,10 +568,16 @@ impl Tracker {
         let cum2 = cfg.cumulative_max_range_mm * cfg.cumulative_max_range_mm;
         for r in &sip.sonar {
             let i = self.slot[usize::from(r.number)];
-            let (Some(g), Some(s)) = (self.geom.get(usize::from(i)), state.sonar.get_mut(usize::from(i))) else {
+            let (Some(g), Some(s)) = (
+                self.geom.get(usize::from(i)),
+                state.sonar.get_mut(usize::from(i)),
+            ) else {
                 if !self.warned_sonar {
                     self.warned_sonar = true;
-                    tracing::warn!(number = r.number, "SIP carries a sonar the parameter file does not define; ignored");
+                    tracing::warn!(
+                        number = r.number,
+                        "SIP carries a sonar the parameter file does not define; ignored"
+                    );
                 }
                 continue;
             };
@@ -594,7 +604,9 @@ impl Tracker {
                 state.current.push(p);
             }
             if d2 < cum2 {
-                state.cumulative.push_spaced(p, cfg.cumulative_min_spacing_mm);
+                state
+                    .cumulative
+                    .push_spaced(p, cfg.cumulative_min_spacing_mm);
             }
         }
     }

@@ -67,7 +67,9 @@ fn drive_sonar_capture_reproduces_aria_pose_and_sonar() {
         d < 5100.0
     }));
     assert!(s.sip_rate_ok());
-    assert!(ev.iter().any(|e| matches!(e, RobotEvent::MotorsEnabled(false))));
+    assert!(ev
+        .iter()
+        .any(|e| matches!(e, RobotEvent::MotorsEnabled(false))));
 }
 
 impl RobotState {
@@ -131,11 +133,22 @@ fn p3dx_file_ignores_bumpers_unless_config_reports_segments() {
     };
     let (mut t, mut s, mut ev) = tracker(Some(&cfg));
     t.on_sip(0.0, &sip_with(0), &mut s, &mut ev);
-    t.on_sip(0.1, &sip_with(rear0 | front2 | stall_bits::rear_segment(6)), &mut s, &mut ev);
-    assert_eq!(s.bumpers.rear, 0b1, "segment 6 is beyond the 5 the robot has");
+    t.on_sip(
+        0.1,
+        &sip_with(rear0 | front2 | stall_bits::rear_segment(6)),
+        &mut s,
+        &mut ev,
+    );
+    assert_eq!(
+        s.bumpers.rear, 0b1,
+        "segment 6 is beyond the 5 the robot has"
+    );
     assert_eq!(s.bumpers.front, 0);
     assert!(s.bumpers.rear_bumped());
-    assert_eq!(ev.pop_front(), Some(RobotEvent::Bumped { front: 0, rear: 1 }));
+    assert_eq!(
+        ev.pop_front(),
+        Some(RobotEvent::Bumped { front: 0, rear: 1 })
+    );
     t.on_sip(0.2, &sip_with(0), &mut s, &mut ev);
     assert_eq!(ev.pop_front(), Some(RobotEvent::BumpersReleased));
 
@@ -155,13 +168,24 @@ fn stall_edges() {
     let (mut t, mut s, mut ev) = tracker(None);
     t.on_sip(0.0, &sip_with(0), &mut s, &mut ev);
     t.on_sip(0.1, &sip_with(stall_bits::LEFT_STALL), &mut s, &mut ev);
-    t.on_sip(0.2, &sip_with(stall_bits::LEFT_STALL | stall_bits::RIGHT_STALL), &mut s, &mut ev);
+    t.on_sip(
+        0.2,
+        &sip_with(stall_bits::LEFT_STALL | stall_bits::RIGHT_STALL),
+        &mut s,
+        &mut ev,
+    );
     t.on_sip(0.3, &sip_with(0), &mut s, &mut ev);
     assert_eq!(
         Vec::from(ev),
         vec![
-            RobotEvent::Stalled { left: true, right: false },
-            RobotEvent::Stalled { left: false, right: true },
+            RobotEvent::Stalled {
+                left: true,
+                right: false
+            },
+            RobotEvent::Stalled {
+                left: false,
+                right: true
+            },
             RobotEvent::StallCleared,
         ]
     );
@@ -182,7 +206,11 @@ fn odometry_above_1_m_per_s_through_the_15_bit_wrap() {
         x = (x + 309) & 0x7FFF;
     }
     let want = 39.0 * 309.0 * 0.485;
-    assert!((s.pose.x_mm - want).abs() < 1e-6, "{} vs {want}", s.pose.x_mm);
+    assert!(
+        (s.pose.x_mm - want).abs() < 1e-6,
+        "{} vs {want}",
+        s.pose.x_mm
+    );
     assert_eq!(s.pose.y_mm, 0.0);
 }
 
@@ -197,7 +225,10 @@ fn simstat_laser_encoder_io_land_in_state() {
         ..SimStat::default()
     };
     t.on_packet(1.0, &ServerPacket::SimStat(stat), &mut s, &mut ev);
-    assert_eq!(s.true_pose.map(|p| (p.x_mm, p.y_mm, p.th_deg)), Some((1000.0, -500.0, 45.0)));
+    assert_eq!(
+        s.true_pose.map(|p| (p.x_mm, p.y_mm, p.th_deg)),
+        Some((1000.0, -500.0, 45.0))
+    );
     t.on_packet(
         1.0,
         &ServerPacket::Encoder(EncoderPacket {
@@ -215,5 +246,8 @@ fn simstat_laser_encoder_io_land_in_state() {
         ..LaserPacket::default()
     };
     t.on_packet(1.2, &ServerPacket::Laser(laser), &mut s, &mut ev);
-    assert_eq!(s.laser.as_ref().map(|l| l.ranges_mm.clone()), Some(vec![100, 200]));
+    assert_eq!(
+        s.laser.as_ref().map(|l| l.ranges_mm.clone()),
+        Some(vec![100, 200])
+    );
 }

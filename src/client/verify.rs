@@ -194,7 +194,9 @@ enum Inject {
     Close,
 }
 
-fn frames_with_times<'a>(data: impl Iterator<Item = &'a DataRecord>) -> Vec<(f64, u8, Vec<u8>, Command)> {
+fn frames_with_times<'a>(
+    data: impl Iterator<Item = &'a DataRecord>,
+) -> Vec<(f64, u8, Vec<u8>, Command)> {
     let mut d = FrameDecoder::new();
     let mut out = Vec::new();
     for r in data {
@@ -232,9 +234,14 @@ fn c2s_frames(cap: &Capture, conn: u32) -> Vec<(f64, f64, Command)> {
 
 fn text(c: &Command) -> String {
     let s = format!("{c:?}");
-    format!("{} {}", c.name(), s.split_once('(').map_or("", |(_, r)| r.trim_end_matches(')')))
-        .trim()
-        .to_string()
+    format!(
+        "{} {}",
+        c.name(),
+        s.split_once('(')
+            .map_or("", |(_, r)| r.trim_end_matches(')'))
+    )
+    .trim()
+    .to_string()
 }
 
 /// Verifies every connection of a capture.
@@ -315,10 +322,16 @@ fn verify_connection(
             Section::Handshake
         } else {
             match c {
-                Command::Pulse | Command::SetV(_) | Command::SetA(_) | Command::SetRv(_) | Command::SetRa(_) => {
-                    Section::KeepAlive
-                }
-                Command::Vel(_) | Command::RVel(_) | Command::Head(_) | Command::Vel2 { .. } | Command::Move(_) => {
+                Command::Pulse
+                | Command::SetV(_)
+                | Command::SetA(_)
+                | Command::SetRv(_)
+                | Command::SetRa(_) => Section::KeepAlive,
+                Command::Vel(_)
+                | Command::RVel(_)
+                | Command::Head(_)
+                | Command::Vel2 { .. }
+                | Command::Move(_) => {
                     let is_trans = !matches!(c, Command::RVel(_) | Command::Head(_));
                     // ARIA's stop() (and p3d's) is VEL 0 + RVEL 0 sent at once. The reflector
                     // never repeats a value within its refresh time, so such a pair followed
@@ -327,12 +340,24 @@ fn verify_connection(
                     let stop_pair = *c == Command::Vel(0)
                         && next.is_some_and(|n| n.2 == Command::RVel(0) && (n.0 - t).abs() < 0.001);
                     let closing = stop_pair
-                        && c2s.get(i + 2).is_some_and(|n| n.2 == Command::Enable(false) && n.0 - t < 0.001)
-                        && c2s.get(i + 3).is_some_and(|n| n.2 == Command::Close && n.0 - t < 0.001);
+                        && c2s
+                            .get(i + 2)
+                            .is_some_and(|n| n.2 == Command::Enable(false) && n.0 - t < 0.001)
+                        && c2s
+                            .get(i + 3)
+                            .is_some_and(|n| n.2 == Command::Close && n.0 - t < 0.001);
                     if closing {
                         // p3d's own clean close; the close injection reproduces it.
-                        recs.push(Rec { t: rel(t), cmd: c.clone(), section: Section::Disconnect });
-                        recs.push(Rec { t: rel(t), cmd: Command::RVel(0), section: Section::Disconnect });
+                        recs.push(Rec {
+                            t: rel(t),
+                            cmd: c.clone(),
+                            section: Section::Disconnect,
+                        });
+                        recs.push(Rec {
+                            t: rel(t),
+                            cmd: Command::RVel(0),
+                            section: Section::Disconnect,
+                        });
                         skip = 1;
                         continue;
                     }
@@ -340,9 +365,17 @@ fn verify_connection(
                         && c2s
                             .iter()
                             .skip(i + 2)
-                            .find(|n| matches!(n.2, Command::Vel(_) | Command::Vel2 { .. } | Command::Move(_)))
+                            .find(|n| {
+                                matches!(
+                                    n.2,
+                                    Command::Vel(_) | Command::Vel2 { .. } | Command::Move(_)
+                                )
+                            })
                             .is_some_and(|n| {
-                                n.2 == Command::Vel(0) && n.0 - t > 0.02 && n.0 - t < 0.4 && at_sip(n.0).is_some()
+                                n.2 == Command::Vel(0)
+                                    && n.0 - t > 0.02
+                                    && n.0 - t < 0.4
+                                    && at_sip(n.0).is_some()
                             });
                     let direct = repeated_by_cycle || at_sip(t).is_none();
                     match (!direct).then(|| at_sip(t)).flatten() {
@@ -351,12 +384,23 @@ fn verify_connection(
                                 trans = Some(Command::Vel(0));
                                 rot = Some(Command::RVel(0));
                                 script.push((direct_at(t, prev), Inject::Request(Request::Stop)));
-                                recs.push(Rec { t: rel(t), cmd: c.clone(), section: Section::Application });
-                                recs.push(Rec { t: rel(t), cmd: Command::RVel(0), section: Section::Application });
+                                recs.push(Rec {
+                                    t: rel(t),
+                                    cmd: c.clone(),
+                                    section: Section::Application,
+                                });
+                                recs.push(Rec {
+                                    t: rel(t),
+                                    cmd: Command::RVel(0),
+                                    section: Section::Application,
+                                });
                                 skip = 1;
                                 continue;
                             }
-                            script.push((direct_at(t, prev), Inject::Request(Request::Raw(c.clone()))));
+                            script.push((
+                                direct_at(t, prev),
+                                Inject::Request(Request::Raw(c.clone())),
+                            ));
                             Section::Application
                         }
                         Some(sip) => {
@@ -381,13 +425,19 @@ fn verify_connection(
                     Section::Disconnect
                 }
                 Command::Close => {
-                    if !recs.last().is_some_and(|r| r.section == Section::Disconnect) {
+                    if !recs
+                        .last()
+                        .is_some_and(|r| r.section == Section::Disconnect)
+                    {
                         script.push((direct_at(t, prev), Inject::Close));
                     }
                     Section::Disconnect
                 }
                 other => {
-                    script.push((direct_at(t, prev), Inject::Request(Request::Raw(other.clone()))));
+                    script.push((
+                        direct_at(t, prev),
+                        Inject::Request(Request::Raw(other.clone())),
+                    ));
                     Section::Application
                 }
             }
@@ -593,7 +643,9 @@ fn replay(
                         let hit = keepalive
                             .iter()
                             .enumerate()
-                            .filter(|(k, (rt, rc))| !anchored[*k] && *rc == c && (rt - t).abs() <= tol)
+                            .filter(|(k, (rt, rc))| {
+                                !anchored[*k] && *rc == c && (rt - t).abs() <= tol
+                            })
                             .min_by(|a, b| (a.1 .0 - t).abs().total_cmp(&(b.1 .0 - t).abs()))
                             .map(|(k, (rt, _))| (k, *rt));
                         if let Some((k, rt)) = hit {
@@ -681,13 +733,19 @@ mod tests {
 
     fn check(name: &str, text: &str) -> VerifyReport {
         let r = verify(&Capture::parse_jsonl(text), VerifyOptions::default());
-        assert!(r.connections.iter().all(|c| c.handshake_identical), "{name}:\n{r}");
+        assert!(
+            r.connections.iter().all(|c| c.handshake_identical),
+            "{name}:\n{r}"
+        );
         assert!(r.passed(), "{name}:\n{r}");
         for c in &r.connections {
             // Every recorded command is matched; the only extras are p3d's intended stop
             // before ENABLE 0 / CLOSE.
             assert_eq!(c.matched, c.recorded, "{name}:\n{r}");
-            assert!(c.shifted * 8 <= c.recorded, "{name}: too many shifted:\n{r}");
+            assert!(
+                c.shifted * 8 <= c.recorded,
+                "{name}: too many shifted:\n{r}"
+            );
         }
         r
     }
@@ -695,12 +753,32 @@ mod tests {
     #[test]
     fn aria_handshakes_match_in_all_captures() {
         for (name, text) in [
-            ("a", include_str!("../../tests/fixtures/amrisim_a_simpleConnect.jsonl")),
-            ("b", include_str!("../../tests/fixtures/amrisim_b_driveSonar.jsonl")),
-            ("b3", include_str!("../../tests/fixtures/amrisim_b3_simpleMotionCommands.jsonl")),
-            ("c", include_str!("../../tests/fixtures/amrisim_c_configEncoder.jsonl")),
-            ("d", include_str!("../../tests/fixtures/amrisim_d_testMobileSim_simstat_setpose_config.jsonl")),
-            ("e", include_str!("../../tests/fixtures/nosrv_e_silentListener_simpleConnect.jsonl")),
+            (
+                "a",
+                include_str!("../../tests/fixtures/amrisim_a_simpleConnect.jsonl"),
+            ),
+            (
+                "b",
+                include_str!("../../tests/fixtures/amrisim_b_driveSonar.jsonl"),
+            ),
+            (
+                "b3",
+                include_str!("../../tests/fixtures/amrisim_b3_simpleMotionCommands.jsonl"),
+            ),
+            (
+                "c",
+                include_str!("../../tests/fixtures/amrisim_c_configEncoder.jsonl"),
+            ),
+            (
+                "d",
+                include_str!(
+                    "../../tests/fixtures/amrisim_d_testMobileSim_simstat_setpose_config.jsonl"
+                ),
+            ),
+            (
+                "e",
+                include_str!("../../tests/fixtures/nosrv_e_silentListener_simpleConnect.jsonl"),
+            ),
         ] {
             let r = check(name, text);
             println!("{name}:\n{r}");

@@ -125,7 +125,13 @@ mod tests {
 
     #[test]
     fn paths_are_serial() {
-        for p in ["/dev/ttyS0", "/dev/ttyUSB0", "./pty", "../x/ttyV0", "/tmp/p3d-pty"] {
+        for p in [
+            "/dev/ttyS0",
+            "/dev/ttyUSB0",
+            "./pty",
+            "../x/ttyV0",
+            "/tmp/p3d-pty",
+        ] {
             assert_eq!(t(p), Ok(Target::Serial { path: p.into() }), "{p}");
         }
     }

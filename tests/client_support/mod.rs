@@ -237,7 +237,7 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
                 g.y_mm += v * g.th_rad.sin() * dt;
                 g.sips += 1;
                 seq = seq.wrapping_add(1);
-                let corrupt = cfg.corrupt_every > 0 && g.sips % u64::from(cfg.corrupt_every) == 0;
+                let corrupt = cfg.corrupt_every > 0 && g.sips.is_multiple_of(u64::from(cfg.corrupt_every));
                 if cfg.garbage > 0 {
                     out.extend((0..cfg.garbage).map(|i| (i as u8).wrapping_mul(37).wrapping_add(seq) | 0x80));
                 }
@@ -255,7 +255,11 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
             }
         }
         let open = m.lock().unwrap().open;
-        if !open && !cfg.stay_open && m.lock().unwrap().closes > 0 && m.lock().unwrap().commands[conn].contains(&Command::Close) {
+        if !open
+            && !cfg.stay_open
+            && m.lock().unwrap().closes > 0
+            && m.lock().unwrap().commands[conn].contains(&Command::Close)
+        {
             // MobileSim ends the session (and the socket) on CLOSE.
             return;
         }
