@@ -69,12 +69,7 @@ async fn record_then_replay_reproduces_live_state_and_commands() {
     let (frames, _) = p3d_protocol::decode_all(&c2s);
     assert_eq!(frames.len(), m.lock().unwrap().commands[0].len());
 
-    // p3d records with no reaction delay (the relay of the ARIA captures adds one).
-    let opts = VerifyOptions {
-        reaction: Duration::ZERO,
-        ..VerifyOptions::default()
-    };
-    let (report, states) = verify_with_state(&cap, opts);
+    let (report, states) = verify_with_state(&cap, VerifyOptions::default());
     let c = &report.connections[0];
     assert!(c.handshake_identical, "{report}");
     assert_eq!(c.matched, c.recorded, "{report}");

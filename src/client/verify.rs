@@ -36,9 +36,11 @@ pub struct VerifyOptions {
     pub handshake_tolerance: Duration,
     /// For everything after the handshake.
     pub tolerance: Duration,
-    /// How long after the relay saw a packet the recorded client handled it (the median
-    /// gap between a SIP and the command it triggered is 0.5 ms in the shared captures).
-    pub reaction: Duration,
+    /// How long after the recorder saw a packet the recorded client handled it. `None`
+    /// estimates it from the capture: the median gap between a SIP and the keep-alive
+    /// command it triggered (0.5 ms for the relay of the shared captures, 0 for p3d's own
+    /// recordings).
+    pub reaction: Option<Duration>,
 }
 
 impl Default for VerifyOptions {
@@ -46,7 +48,7 @@ impl Default for VerifyOptions {
         Self {
             handshake_tolerance: Duration::from_millis(25),
             tolerance: Duration::from_millis(110),
-            reaction: Duration::from_micros(500),
+            reaction: None,
         }
     }
 }
@@ -281,7 +283,9 @@ fn verify_connection(
         .map(|(t, ..)| t)
         .collect();
     let first_t = c2s.first().map(|x| x.0).unwrap_or(0.0);
-    let react = opts.reaction.as_secs_f64();
+    let react = opts
+        .reaction
+        .map_or_else(|| estimate_reaction(&c2s, &sip_times), |d| d.as_secs_f64());
     let start = events
         .iter()
         .find(|(_, e)| *e == "connected" || *e == "accept")
@@ -466,7 +470,7 @@ fn verify_connection(
         .map(|r| (r.t, r.cmd.clone()))
         .collect();
     let (ours, outcome, ended_at, state) =
-        replay(&s2c, script, &keepalive, opts, start, rel(end_t));
+        replay(&s2c, script, &keepalive, opts, react, start, rel(end_t));
 
     // Compare.
     let mut used = vec![false; ours.len()];
@@ -576,6 +580,21 @@ fn verify_connection(
     (report, state)
 }
 
+/// Median gap between a SIP and a keep-alive command sent within 5 ms after it.
+fn estimate_reaction(c2s: &[(f64, f64, Command)], sips: &[f64]) -> f64 {
+    let mut gaps: Vec<f64> = c2s
+        .iter()
+        .filter(|(_, _, c)| matches!(c, Command::Pulse | Command::Vel(_) | Command::RVel(_)))
+        .filter_map(|(t, _, _)| {
+            let i = sips.partition_point(|s| s <= t);
+            let s = sips.get(i.checked_sub(1)?)?;
+            (t - s <= 0.005).then_some(t - s)
+        })
+        .collect();
+    gaps.sort_by(f64::total_cmp);
+    gaps.get(gaps.len() / 2).copied().unwrap_or(0.0)
+}
+
 fn setpoint(c: &Command) -> Option<Request> {
     Some(match c {
         Command::Vel(v) => Request::SetVel(f64::from(*v)),
@@ -598,6 +617,7 @@ fn replay(
     script: Vec<(f64, Inject)>,
     keepalive: &[(f64, Command)],
     opts: VerifyOptions,
+    react: f64,
     start: f64,
     end: f64,
 ) -> (Vec<Sent>, String, Option<f64>, RobotState) {
@@ -606,7 +626,6 @@ fn replay(
     let at = |s: f64| t0 + Duration::from_secs_f64(s.max(0.0));
     let secs = |i: Instant| i.duration_since(t0).as_secs_f64();
     let mut s = Session::new(ClientConfig::default(), t0);
-    let react = opts.reaction.as_secs_f64();
     let mut deferred: VecDeque<Request> = VecDeque::new();
     let mut data: VecDeque<(f64, &[u8])> = s2c
         .iter()
