@@ -139,7 +139,10 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
 }
 
 async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<(), CliError> {
-    let mut robot = a.link.connect(cfg, &target).await?;
+    let mut robot = tokio::select! {
+        r = a.link.connect(cfg, &target) => r?,
+        _ = tokio::signal::ctrl_c() => return Err(CliError::Other("interrupted while connecting".into())),
+    };
     let info = robot.info();
     eprintln!(
         "p3d: connected to {} ({} {} \"{}\"{}{}) in {:.2} s",

@@ -91,6 +91,10 @@ pub struct SerialHandshake {
     pub sweep: Vec<u32>,
     /// Send ARIA's `WMS2\r` modem preamble first.
     pub preamble: bool,
+    /// At the swept rates, give up after this many silent SYNC waits (a robot at the right
+    /// rate answers the first SYNC0 or is seen sending SIPs). The configured rate gets
+    /// ARIA's full schedule.
+    pub sweep_silent_limit: u32,
 }
 
 impl SerialHandshake {
@@ -100,6 +104,7 @@ impl SerialHandshake {
             baud,
             sweep: p3d_protocol::units::BAUD_RATES.to_vec(),
             preamble: true,
+            sweep_silent_limit: 2,
         }
     }
 }

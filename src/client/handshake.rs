@@ -22,9 +22,11 @@
 //!   and keep the new rate only if a packet arrives within 900 ms.
 //! * Connected: BATTERYINFO 1, and CONFIG again if it never came.
 //!
-//! p3d adds one rule: on a serial link where nothing valid arrived at all, the whole handshake
-//! is retried at each rate of [`SerialHandshake::sweep`] before giving up, because a previous
-//! run may have left the robot at another rate.
+//! p3d adds one rule: on a serial link where nothing valid arrived at all, the handshake is
+//! retried at each rate of [`SerialHandshake::sweep`] before giving up, because a previous
+//! run may have left the robot at another rate. A robot at the right rate answers the first
+//! SYNC0 (or shows its SIPs), so each swept rate gets only
+//! [`SerialHandshake::sweep_silent_limit`] silent waits: about 2.2 s, 15 s for all five.
 
 use std::collections::VecDeque;
 use std::fmt;
@@ -256,6 +258,7 @@ pub struct Handshake {
     config: Option<ConfigPacket>,
     params: Option<RobotParams>,
     total_tries: u32,
+    swept: bool,
 }
 
 impl Handshake {
@@ -297,6 +300,7 @@ impl Handshake {
             config: None,
             params: None,
             total_tries: 0,
+            swept: false,
         }
     }
 
@@ -594,9 +598,19 @@ impl Handshake {
         self.attempt.silent += 1;
         let (s, tries) = (self.silent, self.tries);
         self.state = 0;
-        if (s > 5 && s >= tries) || s > 10 {
+        let sweep_limit = self
+            .cfg
+            .serial
+            .as_ref()
+            .map_or(u32::MAX, |x| x.sweep_silent_limit.max(1));
+        if (s > 5 && s >= tries) || s > 10 || (self.swept && s >= sweep_limit) {
             self.attempt_failed(now);
-        } else if s == 2 && s >= tries && self.cfg.serial.is_some() && self.cfg.try_harder {
+        } else if s == 2
+            && s >= tries
+            && self.cfg.serial.is_some()
+            && self.cfg.try_harder
+            && !self.swept
+        {
             self.attempt.close_sweeps += 1;
             self.phase = Phase::Sweep { idx: 0, at: now };
         } else {
@@ -616,6 +630,7 @@ impl Handshake {
             let next = self.bauds_left.remove(0);
             tracing::info!(baud = next, "nothing answered; trying another baud rate");
             self.baud = Some(next);
+            self.swept = true;
             self.actions.push_back(Action::SetBaud(next));
             self.attempt = Attempt {
                 baud: Some(next),

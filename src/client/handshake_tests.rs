@@ -371,6 +371,17 @@ fn serial_silence_sweeps_close_then_every_baud() {
     );
     assert!(msg.contains("; then at 115200 baud"), "{msg}");
     assert!(msg.contains("CLOSE at all five baud rates once"), "{msg}");
+    // ARIA's 6.4 s at 9600 (plus 23 ms for the CLOSE sweep's bytes on the wire), then two
+    // silent SYNC0s (2.14 s) at each other rate.
+    assert_eq!(attempts[0].silent, 6);
+    assert!(attempts[1..]
+        .iter()
+        .all(|a| a.silent == 2 && a.close_sweeps == 0));
+    let total: f64 = attempts.iter().map(|a| a.elapsed.as_secs_f64()).sum();
+    assert!(
+        (total - (6.42 + 0.023 + 4.0 * 2.14)).abs() < 0.001,
+        "{total}"
+    );
 }
 
 #[test]

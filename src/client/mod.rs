@@ -6,6 +6,11 @@
 //! say what to send; [`connection`] is the one task that owns the transport and runs them;
 //! [`Robot`] is the handle applications hold.
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 pub mod config;
 pub mod connection;
 pub mod error;

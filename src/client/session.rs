@@ -583,8 +583,8 @@ pub fn limits(params: &RobotParams, config: Option<&ConfigPacket>) -> Limits {
         ),
     };
     let mut desired = [0.0; 6];
-    for i in 0..6 {
-        desired[i] = if file[i] > 0.0 { file[i] } else { firmware[i] };
+    for ((d, f), w) in desired.iter_mut().zip(file).zip(firmware) {
+        *d = if f > 0.0 { f } else { w };
     }
     Limits {
         desired,

@@ -5,6 +5,11 @@
 //! [`Link`] is what the connection task needs from a byte stream: read, write, and (serial
 //! only) change the baud rate. [`Connect`] opens a link, again on every reconnect.
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 mod serial;
 mod target;
 mod tcp;
