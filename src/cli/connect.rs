@@ -154,6 +154,21 @@ async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<()
         info.baud.map(|b| format!(", {b} baud")).unwrap_or_default(),
         info.elapsed.as_secs_f64(),
     );
+    let mut out = std::io::stdout();
+    if a.json {
+        // The identification and CONFIG once; then one state object per SIP.
+        let head = serde_json::json!({
+            "connected": {
+                "target": target.to_string(),
+                "robot": &info.robot,
+                "simulator": info.simulator,
+                "baud": info.baud,
+                "config": &info.config,
+                "params": info.params.subclass,
+            }
+        });
+        writeln!(out, "{head}").map_err(write_err)?;
+    }
     let mut rx = robot.state();
     let deadline = a.duration.map(Duration::from_secs_f64);
     let sleep = async {
@@ -164,7 +179,7 @@ async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<()
     };
     tokio::pin!(sleep);
     let tty = std::io::stdout().is_terminal();
-    let mut out = std::io::stdout();
+    let mut last_sips = 0;
     let mut last_line = tokio::time::Instant::now();
     let mut ended: Option<Result<(), CliError>> = None;
     loop {
@@ -176,7 +191,11 @@ async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<()
                     break;
                 }
                 let st = rx.borrow_and_update().clone();
-                let w = if a.json {
+                let new_sip = st.link.sips != last_sips;
+                last_sips = st.link.sips;
+                let w = if a.json && !new_sip {
+                    Ok(())
+                } else if a.json {
                     serde_json::to_string(&st)
                         .map_err(|e| CliError::Other(e.to_string()))
                         .and_then(|l| writeln!(out, "{l}").map_err(write_err))

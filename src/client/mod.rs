@@ -5,6 +5,27 @@
 //! [`reflector::Reflector`] and [`session::Session`] take the current time as an argument and
 //! say what to send; [`connection`] is the one task that owns the transport and runs them;
 //! [`Robot`] is the handle applications hold.
+//!
+//! ```no_run
+//! # async fn demo() -> Result<(), Box<dyn std::error::Error>> {
+//! use p3d::client::{ClientConfig, Robot};
+//! let target = "localhost:8101".parse()?;
+//! let robot = Robot::connect(&target, 9600, ClientConfig::default(), None).await?;
+//! robot.enable_motors().await?;
+//! robot.set_vel(200.0).await?;
+//! let mut state = robot.state();
+//! state.changed().await?;
+//! let ahead = state.borrow().polar(-45.0, 45.0); // ARIA currentReadingPolar
+//! if ahead.range_mm < 500.0 {
+//!     robot.stop().await?;
+//! }
+//! robot.disconnect().await?; // VEL 0, RVEL 0, ENABLE 0, CLOSE
+//! # Ok(()) }
+//! ```
+//!
+//! ARIA's defaults mirrored here are listed in [`config`]: cycle 100 ms, connection timeout
+//! 8000 ms, state-reflection refresh 500 ms, sonar current buffer 24 readings / 5 s, cumulative
+//! 64 / 15 s / 3000 mm / 50 mm.
 
 #![cfg_attr(
     not(test),

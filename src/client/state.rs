@@ -117,11 +117,13 @@ pub struct TruePose {
 pub struct RobotState {
     /// Link status and quality.
     pub link: LinkState,
-    /// SYNC2 identification.
+    /// SYNC2 identification (not in the per-SIP JSON; see `p3d connect --json`).
+    #[serde(skip)]
     pub robot: Option<Arc<RobotId>>,
     /// The peer is a simulator (ARIA's test).
     pub simulator: bool,
-    /// The decoded CONFIG packet.
+    /// The decoded CONFIG packet (not in the per-SIP JSON).
+    #[serde(skip)]
     pub config: Option<Arc<ConfigPacket>>,
     /// Serial rate in use.
     pub baud: Option<u32>,
