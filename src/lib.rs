@@ -6,5 +6,6 @@
 
 pub mod cli;
 pub mod client;
+pub mod fsutil;
 pub mod replay;
 pub mod transport;

@@ -4,6 +4,7 @@
 mod connect;
 mod replay;
 mod teleop;
+mod sim;
 
 use std::path::PathBuf;
 
@@ -63,6 +64,8 @@ pub enum Commands {
     Connect(connect::ConnectArgs),
     /// Drive a robot with the arrow keys.
     Teleop(teleop::TeleopArgs),
+    /// Run the bundled MobileSim-compatible simulator (TCP 8101, or a pty with --serial).
+    Sim(sim::SimArgs),
 }
 
 impl Cli {
@@ -72,6 +75,7 @@ impl Cli {
             Commands::Replay(a) => replay::run(a),
             Commands::Connect(a) => connect::run(a),
             Commands::Teleop(a) => teleop::run(a),
+            Commands::Sim(a) => sim::run(a),
         }
     }
 }
