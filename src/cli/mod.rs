@@ -3,8 +3,8 @@
 
 mod connect;
 mod replay;
-mod teleop;
 mod sim;
+mod teleop;
 
 use std::path::PathBuf;
 

@@ -27,6 +27,9 @@
 //! run may have left the robot at another rate. A robot at the right rate answers the first
 //! SYNC0 (or shows its SIPs), so each swept rate gets only
 //! [`SerialHandshake::sweep_silent_limit`] silent waits: about 2.2 s, 15 s for all five.
+//! A robot that answers ARIA's CLOSE sweep at another rate is followed there at once (a
+//! robot in its SYNC state takes that CLOSE, command 2, for SYNC2 and identifies itself, so
+//! the client goes on with OPEN).
 
 use std::collections::VecDeque;
 use std::fmt;
@@ -93,6 +96,8 @@ pub struct Attempt {
     pub bytes: u64,
     /// Frames with a bad checksum.
     pub bad_checksums: u64,
+    /// The robot answered the CLOSE sweep at this rate, so the attempt moved there.
+    pub heard_at: Option<u32>,
     /// How long the attempt took.
     pub elapsed: Duration,
 }
@@ -136,6 +141,9 @@ impl fmt::Display for Attempt {
                 ", CLOSE {} to a robot still open from an earlier session",
                 times(self.closes)
             )?;
+        }
+        if let Some(r) = self.heard_at {
+            return write!(f, "; the robot answered the CLOSE sweep at {r} baud");
         }
         match (self.bytes, self.packets) {
             (0, _) => write!(f, "; nothing came back"),
@@ -259,6 +267,10 @@ pub struct Handshake {
     params: Option<RobotParams>,
     total_tries: u32,
     swept: bool,
+    /// A valid packet arrived during the CLOSE sweep while the line was at this rate.
+    heard_at: Option<u32>,
+    /// ... and it was the robot's identification (it took the sweep's CLOSE for SYNC2).
+    heard_id: Option<RobotId>,
 }
 
 impl Handshake {
@@ -301,6 +313,8 @@ impl Handshake {
             params: None,
             total_tries: 0,
             swept: false,
+            heard_at: None,
+            heard_id: None,
         }
     }
 
@@ -365,6 +379,20 @@ impl Handshake {
 
     /// A verified packet arrived.
     pub fn on_packet(&mut self, now: Instant, packet: &ServerPacket) {
+        if let Phase::Sweep { idx, .. } = self.phase {
+            // The line is at one of the sweep's rates, not the attempt's: a robot that
+            // answers now is at that rate.
+            let rate = idx
+                .checked_sub(1)
+                .and_then(|i| aria::CLOSE_SWEEP_BAUDS.get(i).copied());
+            if rate.is_some() && rate != self.baud {
+                self.heard_at = rate;
+                if let ServerPacket::RobotId(r) = packet {
+                    self.heard_id = Some(r.clone());
+                }
+                return;
+            }
+        }
         self.attempt.packets += 1;
         match &self.phase {
             // ARIA drops what is waiting when it starts.
@@ -461,7 +489,25 @@ impl Handshake {
                     if let Some(b) = self.baud {
                         self.actions.push_back(Action::SetBaud(b));
                     }
-                    self.end_step(now);
+                    match self.heard_at.take() {
+                        // Something answered at another rate: go there now.
+                        Some(rate) if self.bauds_left.contains(&rate) => {
+                            self.bauds_left.retain(|b| *b != rate);
+                            self.bauds_left.insert(0, rate);
+                            self.attempt.heard_at = Some(rate);
+                            self.attempt_failed(now);
+                            // A robot is known to be there: ARIA's full schedule, and if it
+                            // identified itself it is waiting for OPEN.
+                            self.swept = false;
+                            if let Some(id) = self.heard_id.take() {
+                                self.robot = Some(id);
+                                self.phase = Phase::OpenDelay {
+                                    at: now + t.open_delay,
+                                };
+                            }
+                        }
+                        _ => self.end_step(now),
+                    }
                 }
             },
             Phase::OpenDelay { .. } => self.open(now),

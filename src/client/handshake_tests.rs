@@ -474,3 +474,33 @@ fn switch_baud_zero_never_switches() {
         .any(|(_, a)| matches!(a, Action::Send(Command::HostBaud(_)))));
     assert!(matches!(hs.outcome(), Some(Ok(c)) if c.baud == Some(9600)));
 }
+
+#[test]
+fn robot_answering_the_close_sweep_is_followed_to_its_rate() {
+    // A robot at 38400 in its SYNC state takes the sweep's CLOSE (#2) for SYNC2 and answers
+    // with its identification: the client moves to 38400 at once instead of waiting out
+    // the 9600 attempt.
+    let t0 = Instant::now();
+    let mut hs = Handshake::new(serial(9600), t0);
+    let mut rate = 9600;
+    let mut sims = mobilesim(true);
+    let mut peer = |t: f64, a: &Action| {
+        if let Action::SetBaud(b) = a {
+            rate = *b;
+        }
+        if rate != 38400 {
+            return Vec::new();
+        }
+        match a {
+            Action::Send(Command::Close) => vec![(0.001, ServerPacket::RobotId(mobilesim_id()))],
+            _ => sims(t, a),
+        }
+    };
+    let log = drive(&mut hs, t0, 60.0, &mut peer);
+    let Some(Ok(c)) = hs.outcome() else {
+        panic!("{:?}", hs.outcome())
+    };
+    assert_eq!(c.baud, Some(38400));
+    let end = log.last().map(|(t, _)| *t).unwrap();
+    assert!(end < 3.0, "connected after {end} s");
+}
