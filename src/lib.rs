@@ -5,6 +5,8 @@
 //! behaviour controller, mapping, and the command line.
 
 pub mod cli;
+pub mod client;
 pub mod fsutil;
 pub mod mapping;
 pub mod replay;
+pub mod transport;
