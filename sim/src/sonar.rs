@@ -375,8 +375,10 @@ mod tests {
     #[test]
     fn unsent_readings_are_overwritten_not_piled_up() {
         let params = RobotParams::p3dx();
-        let mut ring =
-            SonarRing::new(SonarModel::Realistic(RealisticSonar::default()), &params.sonar);
+        let mut ring = SonarRing::new(
+            SonarModel::Realistic(RealisticSonar::default()),
+            &params.sonar,
+        );
         let w = World::empty();
         let mut g = rng();
         // A minute of firing with no SIP taken.

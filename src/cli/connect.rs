@@ -139,9 +139,10 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
 }
 
 async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<(), CliError> {
+    let mut interrupts = super::signals::Interrupts::new()?;
     let mut robot = tokio::select! {
         r = a.link.connect(cfg, &target) => r?,
-        _ = tokio::signal::ctrl_c() => return Err(CliError::Other("interrupted while connecting".into())),
+        _ = interrupts.recv() => return Err(CliError::Other("interrupted while connecting".into())),
     };
     let info = robot.info();
     eprintln!(
@@ -184,7 +185,7 @@ async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<()
     let mut ended: Option<Result<(), CliError>> = None;
     loop {
         tokio::select! {
-            _ = tokio::signal::ctrl_c() => break,
+            _ = interrupts.recv() => break,
             _ = &mut sleep => break,
             r = rx.changed() => {
                 if r.is_err() {

@@ -3,6 +3,7 @@
 
 mod connect;
 mod replay;
+mod signals;
 mod sim;
 mod teleop;
 

@@ -228,6 +228,7 @@ pub fn run(a: SimArgs) -> Result<(), CliError> {
 }
 
 async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, CliError> {
+    let mut interrupts = super::signals::Interrupts::new()?;
     let duration = a.duration;
     let sim_duration = async move {
         match duration {
@@ -244,7 +245,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
     };
     let stop = async {
         tokio::select! {
-            _ = tokio::signal::ctrl_c() => eprintln!("p3d sim: interrupted, shutting down"),
+            _ = interrupts.recv() => eprintln!("p3d sim: interrupted, shutting down"),
             _ = sim_duration => {}
         }
     };

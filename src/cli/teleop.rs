@@ -73,8 +73,9 @@ fn key(e: KeyEvent) -> Option<Key> {
 pub fn run(a: TeleopArgs) -> Result<(), CliError> {
     let (target, cfg) = a.link.config()?;
     runtime()?.block_on(async move {
+        let mut interrupts = super::signals::Interrupts::new()?;
         let robot = a.link.connect(cfg, &target).await?;
-        let r = drive(&robot, &a).await;
+        let r = drive(&robot, &a, &mut interrupts).await;
         let _ = robot.stop().await;
         let _ = robot.disable_motors().await;
         let closed = robot.disconnect().await;
@@ -84,7 +85,11 @@ pub fn run(a: TeleopArgs) -> Result<(), CliError> {
     })
 }
 
-async fn drive(robot: &crate::client::Robot, a: &TeleopArgs) -> Result<(), CliError> {
+async fn drive(
+    robot: &crate::client::Robot,
+    a: &TeleopArgs,
+    interrupts: &mut super::signals::Interrupts,
+) -> Result<(), CliError> {
     let other = |e: crate::client::ClientError| CliError::Other(e.to_string());
     robot.enable_motors().await.map_err(other)?;
     let _raw = RawMode::on()?;
@@ -142,7 +147,7 @@ async fn drive(robot: &crate::client::Robot, a: &TeleopArgs) -> Result<(), CliEr
                 let _ = write!(out, "\r\x1b[2K cmd v {v:4.0} w {w:4.0} | {line}");
                 let _ = out.flush();
             }
-            _ = tokio::signal::ctrl_c() => return Ok(()),
+            _ = interrupts.recv() => return Ok(()),
         }
     }
 }

@@ -1,0 +1,36 @@
+//! Ctrl-C (SIGINT) and SIGTERM for the long-running commands.
+//!
+//! The handlers are installed when [`Interrupts::new`] runs, at the start of a command, so a
+//! signal that arrives at any later moment is seen: a `tokio::signal::ctrl_c()` future made
+//! inside a loop only starts listening when first polled, and the process's default action
+//! (exit at once, robot still moving) would win the race.
+
+use tokio::signal::unix::{signal, Signal, SignalKind};
+
+/// Pending interrupt and terminate signals.
+pub struct Interrupts {
+    int: Signal,
+    term: Signal,
+}
+
+impl Interrupts {
+    /// Installs the handlers.
+    pub fn new() -> Result<Self, super::CliError> {
+        let install = |k| {
+            signal(k)
+                .map_err(|e| super::CliError::Other(format!("cannot install signal handlers: {e}")))
+        };
+        Ok(Self {
+            int: install(SignalKind::interrupt())?,
+            term: install(SignalKind::terminate())?,
+        })
+    }
+
+    /// Waits for the next SIGINT or SIGTERM.
+    pub async fn recv(&mut self) {
+        tokio::select! {
+            _ = self.int.recv() => {}
+            _ = self.term.recv() => {}
+        }
+    }
+}
