@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod client;
 pub mod fsutil;
+pub mod mapper;
 pub mod mapping;
 pub mod replay;
 pub mod transport;

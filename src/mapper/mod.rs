@@ -1,0 +1,15 @@
+//! The mapping pipeline: from a robot's byte stream (live or recorded) to map files.
+//!
+//! [`builder::MapBuilder`] turns SIPs into sonar observations and feeds an update rule of
+//! [`crate::mapping`]; [`compass`] calibrates the compass and picks the heading source;
+//! [`output`] writes the map files; [`tap`] gives a live session's bytes to a builder exactly
+//! as they are recorded, so a map built live equals one built later from the recording.
+
+pub mod builder;
+pub mod calibrate;
+pub mod compass;
+pub mod output;
+pub mod tap;
+
+pub use builder::{BuildStats, MapBuildConfig, MapBuilder, PathPoint};
+pub use compass::{CalibrationError, CompassCalibration, HeadingEstimator, HeadingSource};
