@@ -57,7 +57,13 @@ async fn worst_error(robot: &Robot, cal: &CompassCalibration) -> f64 {
         // Ideal compass: clockwise from map +y.
         let true_compass = 90.0 - truth.th_deg;
         if std::env::var_os("P3D_DBG").is_some() {
-            eprintln!("raw {} cal {:.1} true {:.1} th {:.1}", st.compass_deg, cal.apply(st.compass_deg), true_compass, truth.th_deg);
+            eprintln!(
+                "raw {} cal {:.1} true {:.1} th {:.1}",
+                st.compass_deg,
+                cal.apply(st.compass_deg),
+                true_compass,
+                truth.th_deg
+            );
         }
         errors.push(fix_angle_deg(cal.apply(st.compass_deg) - true_compass));
     }
@@ -74,14 +80,19 @@ async fn worst_error(robot: &Robot, cal: &CompassCalibration) -> f64 {
 #[tokio::test(start_paused = true)]
 async fn four_sector_calibration_brings_the_thesis_lab_compass_within_5_degrees() {
     let (sim, robot) = connect(0.0, 1).await;
-    let (cal, samples) = calibrate(&robot, CalibrateOptions::default()).await.unwrap();
+    let (cal, samples) = calibrate(&robot, CalibrateOptions::default())
+        .await
+        .unwrap();
     assert!(samples.len() > 150, "{} samples", samples.len());
     assert_eq!(cal.sectors, 4);
     let calibrated = worst_error(&robot, &cal).await;
     let raw = worst_error(&robot, &CompassCalibration::identity()).await;
     eprintln!("thesis-lab compass: worst error {raw:.1}° raw, {calibrated:.1}° calibrated");
     assert!(calibrated <= 5.0, "calibrated error {calibrated:.1}°");
-    assert!(raw > calibrated + 3.0, "raw {raw:.1}° vs calibrated {calibrated:.1}°");
+    assert!(
+        raw > calibrated + 3.0,
+        "raw {raw:.1}° vs calibrated {calibrated:.1}°"
+    );
     robot.disconnect().await.unwrap();
     sim.shutdown().await;
 }

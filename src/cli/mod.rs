@@ -1,7 +1,9 @@
 //! The `p3d` command line: argument types and dispatch. Each subcommand lives in its own
 //! module; `main.rs` only installs logging and turns errors into a message and exit code.
 
+mod calibrate;
 mod connect;
+mod map;
 mod replay;
 mod signals;
 mod sim;
@@ -67,6 +69,12 @@ pub enum Commands {
     Teleop(teleop::TeleopArgs),
     /// Run the bundled MobileSim-compatible simulator (TCP 8101, or a pty with --serial).
     Sim(sim::SimArgs),
+    /// Build occupancy maps from a recorded session (every method with --method all).
+    Map(map::MapArgs),
+    /// Score a map (ROS YAML + PGM) against a world's walls.
+    MapScore(map::MapScoreArgs),
+    /// Turn the robot in place and calibrate its compass.
+    CalibrateCompass(calibrate::CalibrateArgs),
 }
 
 impl Cli {
@@ -77,6 +85,9 @@ impl Cli {
             Commands::Connect(a) => connect::run(a),
             Commands::Teleop(a) => teleop::run(a),
             Commands::Sim(a) => sim::run(a),
+            Commands::Map(a) => map::run(a),
+            Commands::MapScore(a) => map::run_score(a),
+            Commands::CalibrateCompass(a) => calibrate::run(a),
         }
     }
 }

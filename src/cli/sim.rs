@@ -127,7 +127,7 @@ pub enum CompatArg {
     Mobilesim,
 }
 
-fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
+pub(crate) fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|t| t.trim().parse::<f64>())
@@ -204,7 +204,7 @@ impl SimArgs {
     }
 }
 
-fn load_world(spec: &str) -> Result<World, CliError> {
+pub(crate) fn load_world(spec: &str) -> Result<World, CliError> {
     let (map, _) = resolve(spec).map_err(|e| CliError::BadFile {
         path: PathBuf::from(spec),
         reason: e.to_string(),

@@ -38,6 +38,11 @@ pub struct MapBuildConfig {
     pub calibration: CompassCalibration,
     /// Range a sonar reports for "no echo", mm.
     pub sonar_max_range_mm: f64,
+    /// Echoes from farther than this are used as "no echo" (free space only, up to each
+    /// rule's free-space limit): at 3 m a 30° beam is 1.6 m wide, so a far echo says little
+    /// about where the obstacle is, and marking its whole arc occupied costs more precision
+    /// than it gains recall. The thesis used only echoes below 1.5 m.
+    pub max_trusted_range_mm: f64,
     /// Time between two firings of one sonar bank, s.
     pub fire_period_s: f64,
     /// The thesis method's acceptance threshold on the fused P. The thesis text says 0.5;
@@ -54,6 +59,7 @@ impl Default for MapBuildConfig {
             heading: HeadingSource::Odometry,
             calibration: CompassCalibration::identity(),
             sonar_max_range_mm: 5000.0,
+            max_trusted_range_mm: 3000.0,
             fire_period_s: 0.040,
             thesis_accept_above: ThesisConfig::as_written().accept_above,
         }
@@ -62,21 +68,21 @@ impl Default for MapBuildConfig {
 
 /// The update rule in use; the thesis method is kept by type for its text log.
 enum Updater {
-    Thesis(ThesisUpdater),
+    Thesis(Box<ThesisUpdater>),
     Other(Box<dyn MapUpdater + Send>),
 }
 
 impl Updater {
     fn get(&self) -> &(dyn MapUpdater + Send) {
         match self {
-            Self::Thesis(t) => t,
+            Self::Thesis(t) => t.as_ref(),
             Self::Other(b) => b.as_ref(),
         }
     }
 
     fn get_mut(&mut self) -> &mut (dyn MapUpdater + Send) {
         match self {
-            Self::Thesis(t) => t,
+            Self::Thesis(t) => t.as_mut(),
             Self::Other(b) => b.as_mut(),
         }
     }
@@ -139,13 +145,13 @@ impl MapBuilder {
     pub fn new(cfg: MapBuildConfig) -> Result<Self, GeometryError> {
         let geometry = GridGeometry::new(cfg.resolution_mm, Point2::origin())?;
         let updater = match cfg.method {
-            Method::Thesis => Updater::Thesis(ThesisUpdater::new(
+            Method::Thesis => Updater::Thesis(Box::new(ThesisUpdater::new(
                 geometry,
                 ThesisConfig {
                     accept_above: cfg.thesis_accept_above,
                     ..ThesisConfig::default()
                 },
-            )),
+            ))),
             m => Updater::Other(new_updater(m, geometry)),
         };
         Ok(Self {
@@ -216,10 +222,15 @@ impl MapBuilder {
             let Some(unit) = self.params.sonar_unit(r.number).copied() else {
                 continue;
             };
-            let range = conv.range_mm(r.range_raw);
+            let measured = conv.range_mm(r.range_raw);
             if let Some(slot) = self.latest.get_mut(usize::from(r.number)) {
-                *slot = Some(range);
+                *slot = Some(measured);
             }
+            let range = if measured > self.cfg.max_trusted_range_mm {
+                self.cfg.sonar_max_range_mm
+            } else {
+                measured
+            };
             let age = if snapshot {
                 0.0
             } else {

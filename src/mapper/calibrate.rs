@@ -41,7 +41,10 @@ pub async fn calibrate(
     let fail = |e: crate::client::ClientError| CalibrationError::NotEnoughData(e.to_string());
     let mut rx = robot.state();
     robot.enable_motors().await.map_err(fail)?;
-    robot.set_rot_vel(opts.rot_vel_deg_s.abs()).await.map_err(fail)?;
+    robot
+        .set_rot_vel(opts.rot_vel_deg_s.abs())
+        .await
+        .map_err(fail)?;
     let mut samples = Vec::new();
     let mut turned = 0.0;
     let mut last_sips = 0;

@@ -318,7 +318,8 @@ impl HeadingEstimator {
                 let d_odo = self.last_odo.map_or(0.0, |l| fix_angle_deg(odo_deg - l));
                 self.last_odo = Some(odo_deg);
                 let predicted = fix_angle_deg(prev + d_odo);
-                let f = fix_angle_deg(predicted + self.gain * fix_angle_deg(from_compass - predicted));
+                let f =
+                    fix_angle_deg(predicted + self.gain * fix_angle_deg(from_compass - predicted));
                 self.fused = Some(f);
                 f
             }
@@ -401,12 +402,16 @@ mod tests {
         std::fs::write(&p, "{\"kind\": \"something else\"}").unwrap();
         assert!(CompassCalibration::load(&p).is_err());
         std::fs::write(&p, "not json").unwrap();
-        assert!(matches!(CompassCalibration::load(&p), Err(CalibrationError::Bad { .. })));
+        assert!(matches!(
+            CompassCalibration::load(&p),
+            Err(CalibrationError::Bad { .. })
+        ));
     }
 
     #[test]
     fn heading_sources() {
-        let mut odo = HeadingEstimator::new(HeadingSource::Odometry, CompassCalibration::identity());
+        let mut odo =
+            HeadingEstimator::new(HeadingSource::Odometry, CompassCalibration::identity());
         assert_eq!(odo.heading(12.0, 40), 12.0);
         // An ideal compass: raw 2×b clockwise. Aligned at the first reading, then it follows.
         let mut c = HeadingEstimator::new(HeadingSource::Compass, CompassCalibration::identity());
@@ -421,7 +426,8 @@ mod tests {
         }
         assert!(fix_angle_deg(h).abs() < 3.0, "{h}");
         // No compass at all (always 0): the compass sources fall back to odometry.
-        let mut none = HeadingEstimator::new(HeadingSource::Compass, CompassCalibration::identity());
+        let mut none =
+            HeadingEstimator::new(HeadingSource::Compass, CompassCalibration::identity());
         assert_eq!(none.heading(33.0, 0), 33.0);
     }
 }

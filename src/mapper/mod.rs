@@ -9,6 +9,7 @@ pub mod builder;
 pub mod calibrate;
 pub mod compass;
 pub mod output;
+pub mod scoring;
 pub mod tap;
 
 pub use builder::{BuildStats, MapBuildConfig, MapBuilder, PathPoint};

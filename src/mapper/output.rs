@@ -57,7 +57,10 @@ pub fn write_outputs(dir: &Path, b: &MapBuilder) -> Result<OutputFiles, MapIoErr
     let aria = dir.join("map.map");
     let mut text = crate::mapping::output::encode_aria_map(map, &thresholds);
     if let Some(i) = text.find("\nDATA") {
-        text.insert_str(i + 1, "Cairn: RobotHome 0 0 0 \"\" ICON \"Start of the run\"\n");
+        text.insert_str(
+            i + 1,
+            "Cairn: RobotHome 0 0 0 \"\" ICON \"Start of the run\"\n",
+        );
     }
     crate::mapping::write_atomic(&aria, text.as_bytes())?;
     let trajectory = dir.join("trajectory.csv");

@@ -52,3 +52,17 @@ impl Write for TapWriter {
         }
     }
 }
+
+/// Feeds every record from `rx` into `builder` until the sender side is gone (the session
+/// ended and the recorder was dropped), then returns the builder.
+pub async fn feed_until_closed(
+    mut rx: tokio::sync::mpsc::UnboundedReceiver<Record>,
+    mut builder: super::MapBuilder,
+) -> super::MapBuilder {
+    while let Some(r) = rx.recv().await {
+        if let Record::Data(d) = r {
+            builder.on_record(&d);
+        }
+    }
+    builder
+}

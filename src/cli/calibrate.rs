@@ -1,0 +1,82 @@
+//! `p3d calibrate-compass TARGET`: turn in place, fit the compass, save the calibration.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::connect::{runtime, LinkArgs};
+use super::CliError;
+use crate::mapper::calibrate::{calibrate, CalibrateOptions};
+
+/// Arguments of `p3d calibrate-compass`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    #[command(flatten)]
+    pub link: LinkArgs,
+    /// Sectors of the piecewise-linear fit (the thesis used 4).
+    #[arg(long, default_value_t = 4)]
+    pub sectors: usize,
+    /// Turning speed, deg/s.
+    #[arg(long, default_value_t = 20.0)]
+    pub rot_vel: f64,
+    /// Where to save the calibration.
+    #[arg(long, default_value = "compass-calibration.json")]
+    pub out: PathBuf,
+}
+
+/// Runs `p3d calibrate-compass`.
+pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
+    if !(1..=36).contains(&a.sectors) {
+        return Err(CliError::Other(format!(
+            "--sectors must be between 1 and 36, got {}",
+            a.sectors
+        )));
+    }
+    if !(a.rot_vel.is_finite() && a.rot_vel > 0.0 && a.rot_vel <= 90.0) {
+        return Err(CliError::Other(
+            "--rot-vel must be between 0 and 90 deg/s".into(),
+        ));
+    }
+    let (target, cfg) = a.link.config()?;
+    runtime()?.block_on(async move {
+        let mut interrupts = super::signals::Interrupts::new()?;
+        let robot = a.link.connect(cfg, &target).await?;
+        eprintln!(
+            "p3d: turning in place at {} deg/s through a full circle; keep 1 m clear around the robot",
+            a.rot_vel
+        );
+        let opts = CalibrateOptions {
+            sectors: a.sectors,
+            rot_vel_deg_s: a.rot_vel,
+            ..CalibrateOptions::default()
+        };
+        let result = tokio::select! {
+            r = calibrate(&robot, opts) => Some(r),
+            _ = interrupts.recv() => None,
+        };
+        // Stop first, whatever happened.
+        let _ = robot.stop().await;
+        let _ = robot.disable_motors().await;
+        let _ = robot.disconnect().await;
+        let (cal, samples) = match result {
+            Some(r) => r.map_err(|e| CliError::Other(e.to_string()))?,
+            None => return Err(CliError::Other("interrupted; nothing saved".into())),
+        };
+        cal.save(&a.out).map_err(|source| CliError::Write {
+            what: a.out.display().to_string(),
+            source,
+        })?;
+        println!(
+            "compass calibration: {} sectors from {} readings, fit residual max {:.1}° mean {:.1}° -> {}",
+            cal.sectors,
+            samples.len(),
+            cal.residual_max_deg,
+            cal.residual_mean_deg,
+            a.out.display()
+        );
+        for k in &cal.knots {
+            println!("  raw {:6.1}° -> {:6.1}°", k.raw_deg.rem_euclid(360.0), k.calibrated_deg.rem_euclid(360.0));
+        }
+        Ok(())
+    })
+}

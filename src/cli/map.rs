@@ -1,0 +1,226 @@
+//! `p3d map RECORDING --method M --out DIR`: build a map from a recorded session, and
+//! `p3d map-score`: compare a map with a world's walls.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use nalgebra::Point2;
+use p3d_protocol::capture::Record;
+
+use super::replay::{load_capture, RawDir};
+use super::CliError;
+use crate::mapper::output::write_outputs;
+use crate::mapper::scoring::{pose_deg, score_against_world};
+use crate::mapper::{CompassCalibration, HeadingSource, MapBuildConfig, MapBuilder};
+use crate::mapping::Method;
+
+/// A method name, or `all`.
+#[derive(Debug, Clone, Copy)]
+pub enum MethodArg {
+    /// One method.
+    One(Method),
+    /// Every method, one folder each.
+    All,
+}
+
+/// Parses `--method`.
+pub fn parse_method(s: &str) -> Result<MethodArg, String> {
+    if s.eq_ignore_ascii_case("all") {
+        return Ok(MethodArg::All);
+    }
+    s.parse::<Method>().map(MethodArg::One).map_err(|_| {
+        format!("unknown method {s:?}: use log-odds, bayes, dempster-shafer, himm, thesis or all")
+    })
+}
+
+/// Options shared by every command that builds maps.
+#[derive(Debug, Args, Clone)]
+pub struct MapOptions {
+    /// Update rule: log-odds, bayes, dempster-shafer, himm, thesis (or all, for `p3d map`).
+    #[arg(long, default_value = "log-odds", value_parser = parse_method)]
+    pub method: MethodArg,
+    /// Cell size, mm.
+    #[arg(long, default_value_t = 50.0)]
+    pub resolution: f64,
+    /// Heading source.
+    #[arg(long, value_enum, default_value_t = HeadingSource::Odometry)]
+    pub heading: HeadingSource,
+    /// Compass calibration from `p3d calibrate-compass`.
+    #[arg(long, value_name = "FILE")]
+    pub calibration: Option<PathBuf>,
+    /// The thesis method's acceptance threshold on P (the thesis text: 0.5; its code: 0.95).
+    #[arg(long, default_value_t = 0.5)]
+    pub thesis_threshold: f64,
+}
+
+impl MapOptions {
+    /// The build configuration for one method.
+    pub fn build_config(&self, method: Method) -> Result<MapBuildConfig, CliError> {
+        if !(self.resolution.is_finite() && self.resolution >= 5.0 && self.resolution <= 1000.0) {
+            return Err(CliError::Other(format!(
+                "--resolution must be between 5 and 1000 mm, got {}",
+                self.resolution
+            )));
+        }
+        let calibration = match &self.calibration {
+            Some(p) => CompassCalibration::load(p).map_err(|e| CliError::Other(e.to_string()))?,
+            None => CompassCalibration::identity(),
+        };
+        Ok(MapBuildConfig {
+            method,
+            resolution_mm: self.resolution,
+            heading: self.heading,
+            calibration,
+            thesis_accept_above: self.thesis_threshold,
+            ..MapBuildConfig::default()
+        })
+    }
+
+    /// The methods asked for.
+    pub fn methods(&self) -> Vec<Method> {
+        match self.method {
+            MethodArg::One(m) => vec![m],
+            MethodArg::All => Method::ALL.to_vec(),
+        }
+    }
+}
+
+/// Arguments of `p3d map`.
+#[derive(Debug, Args)]
+pub struct MapArgs {
+    /// A recording (`p3d connect --record`, or any capture in the shared JSON-lines format).
+    pub recording: PathBuf,
+    #[command(flatten)]
+    pub map: MapOptions,
+    /// Output folder (with `--method all`, one subfolder per method).
+    #[arg(long, default_value = "p3d-out/map")]
+    pub out: PathBuf,
+    /// Also score the map against this world (bundled name or .map file).
+    #[arg(long)]
+    pub world: Option<String>,
+    /// Where the recording started in the world: X,Y,TH (mm, mm, degrees); default the
+    /// world's RobotHome.
+    #[arg(long, value_parser = super::sim::parse_pose, allow_hyphen_values = true)]
+    pub start: Option<(f64, f64, f64)>,
+}
+
+/// Runs `p3d map`.
+pub fn run(a: MapArgs) -> Result<(), CliError> {
+    let cap = load_capture(&a.recording, RawDir::S2c)?;
+    let methods = a.map.methods();
+    let world = match &a.world {
+        Some(w) => Some(super::sim::load_world(w)?),
+        None => None,
+    };
+    for method in &methods {
+        let mut b = MapBuilder::new(a.map.build_config(*method)?)
+            .map_err(|e| CliError::Other(e.to_string()))?;
+        for r in &cap.records {
+            if let Record::Data(d) = r {
+                b.on_record(d);
+            }
+        }
+        let dir = if methods.len() > 1 {
+            a.out.join(method.to_string())
+        } else {
+            a.out.clone()
+        };
+        let files = write_outputs(&dir, &b).map_err(|e| CliError::Other(e.to_string()))?;
+        let st = b.stats();
+        println!(
+            "{method}: {} SIPs, {} sonar readings -> {}",
+            st.sips,
+            st.readings,
+            files.png.display()
+        );
+        if let Some(world) = &world {
+            let start = match a.start {
+                Some((x, y, th)) => pose_deg(x, y, th),
+                None => world.start_pose(),
+            };
+            let path: Vec<Point2<f64>> = b
+                .path()
+                .iter()
+                .map(|p| Point2::new(p.x_mm, p.y_mm))
+                .collect();
+            let score = score_against_world(b.map(), world, &start, &path);
+            println!("  {score}");
+        }
+    }
+    Ok(())
+}
+
+/// Arguments of `p3d map-score`.
+#[derive(Debug, Args)]
+pub struct MapScoreArgs {
+    /// The map's ROS YAML file (as `p3d map` / `p3d demo` write it).
+    #[arg(long)]
+    pub map: PathBuf,
+    /// The world: a bundled world's name or an ARIA .map file.
+    #[arg(long)]
+    pub world: String,
+    /// The map's origin in the world: X,Y,TH (mm, mm, degrees); default the world's RobotHome.
+    #[arg(long, value_parser = super::sim::parse_pose, allow_hyphen_values = true)]
+    pub start: Option<(f64, f64, f64)>,
+    /// The robot's path for recall's "within reach" (default: trajectory.csv beside the map,
+    /// if present; without one every wall counts as within reach).
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Print the score as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn read_trajectory(path: &Path) -> Result<Vec<Point2<f64>>, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CliError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let v: Vec<&str> = line.split(',').collect();
+        let num = |k: usize| v.get(k).and_then(|s| s.trim().parse::<f64>().ok());
+        match (num(1), num(2)) {
+            (Some(x), Some(y)) if x.is_finite() && y.is_finite() => out.push(Point2::new(x, y)),
+            _ => {
+                return Err(CliError::BadFile {
+                    path: path.to_path_buf(),
+                    reason: format!("line {}: expected t,x_mm,y_mm,...", i + 1),
+                })
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Runs `p3d map-score`.
+pub fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
+    let map = crate::mapping::output::read_ros_map(&a.map).map_err(|e| CliError::BadFile {
+        path: a.map.clone(),
+        reason: e.to_string(),
+    })?;
+    let world = super::sim::load_world(&a.world)?;
+    let start = match a.start {
+        Some((x, y, th)) => pose_deg(x, y, th),
+        None => world.start_pose(),
+    };
+    let traj_path = a.trajectory.clone().or_else(|| {
+        let p = a.map.with_file_name("trajectory.csv");
+        p.exists().then_some(p)
+    });
+    let traj = match &traj_path {
+        Some(p) => read_trajectory(p)?,
+        None => Vec::new(),
+    };
+    let score = score_against_world(&map, &world, &start, &traj);
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(&score).map_err(|e| CliError::Other(e.to_string()))?
+        );
+    } else {
+        println!("map {} against world {}:", a.map.display(), a.world);
+        println!("{score}");
+    }
+    Ok(())
+}
