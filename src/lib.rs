@@ -6,6 +6,7 @@
 
 pub mod cli;
 pub mod client;
+pub mod controller;
 pub mod fsutil;
 pub mod mapping;
 pub mod replay;

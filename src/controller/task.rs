@@ -1,0 +1,177 @@
+//! The async controller loop: one cycle per SIP against a connected [`Robot`].
+//!
+//! It enables the motors, then waits for each new SIP on the state watch (SIPs are samples:
+//! when two arrive before a cycle has run, only the latest counts, and the skipped one is
+//! counted), builds the [`Perception`], runs [`Controller::cycle`], sends the orders, and
+//! writes the trace line. However it ends — the `stop` future (Ctrl-C, a duration, a test),
+//! the link lost, a command refused — it stops the robot first (`VEL 0`, `RVEL 0`, sent at
+//! once) and then disables the motors, before anything else. Closing the connection is the
+//! caller's (`Robot::disconnect`).
+
+use std::collections::BTreeMap;
+use std::future::Future;
+
+use p3d_protocol::Command;
+
+use super::perception::Perception;
+use super::trace::TraceWriter;
+use super::{Controller, Order};
+use crate::client::session::{limits, Request};
+use crate::client::{ClientError, Robot, RobotState};
+
+/// Why the controller could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerError {
+    /// The motors could not be enabled (the link is not up).
+    #[error("cannot start the controller: {0}")]
+    Start(#[source] ClientError),
+    /// The trace file could not be written.
+    #[error("cannot write the trace: {0}")]
+    Trace(#[source] std::io::Error),
+}
+
+/// Why the loop ended.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub enum EndReason {
+    /// The `stop` future completed.
+    Stopped,
+    /// The link went down or the client refused a command.
+    LinkLost(String),
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RunStats {
+    /// Cycles run (one per SIP seen).
+    pub cycles: u64,
+    /// SIPs that arrived while a cycle was still running and were not acted on.
+    pub skipped_sips: u64,
+    /// Orders sent.
+    pub orders: u64,
+    /// Per behaviour: cycles in which it asked for something.
+    pub fired: BTreeMap<String, u64>,
+    /// Per behaviour: cycles in which it set the resolved speed or rotation.
+    pub won: BTreeMap<String, u64>,
+    /// How the loop ended.
+    pub ended: EndReason,
+    /// The final stop (and motors off) reached the robot.
+    pub stopped_cleanly: bool,
+}
+
+/// Runs `controller` on `robot` until `stop` completes or the link is lost; `hook` sees
+/// every state the controller acts on (before the cycle), e.g. to feed a mapper.
+pub async fn run(
+    robot: &Robot,
+    controller: &mut Controller,
+    mut trace: Option<&mut TraceWriter>,
+    hook: &mut dyn FnMut(&RobotState),
+    stop: impl Future<Output = ()>,
+) -> Result<RunStats, ControllerError> {
+    let info = robot.info();
+    controller.set_defaults(limits(&info.params, info.config.as_ref()).desired);
+    let radius = info.params.robot_radius;
+    let mut rx = robot.state();
+    let mut last_sip = rx.borrow_and_update().link.sips;
+    let mut stats = RunStats {
+        cycles: 0,
+        skipped_sips: 0,
+        orders: 0,
+        fired: BTreeMap::new(),
+        won: BTreeMap::new(),
+        ended: EndReason::Stopped,
+        stopped_cleanly: false,
+    };
+    robot.enable_motors().await.map_err(ControllerError::Start)?;
+    tokio::pin!(stop);
+    let outcome: Result<EndReason, ControllerError> = loop {
+        tokio::select! {
+            biased;
+            _ = &mut stop => break Ok(EndReason::Stopped),
+            changed = rx.changed() => {
+                if changed.is_err() {
+                    break Ok(EndReason::LinkLost("the connection ended".into()));
+                }
+                let st = rx.borrow_and_update().clone();
+                if st.link.stale {
+                    break Ok(EndReason::LinkLost("the link to the robot is down".into()));
+                }
+                if st.link.sips == last_sip {
+                    continue;
+                }
+                if st.link.sips > last_sip {
+                    stats.skipped_sips += st.link.sips - last_sip - 1;
+                } else {
+                    // A new session (reconnected): send everything again.
+                    controller.resend();
+                }
+                last_sip = st.link.sips;
+                hook(&st);
+                let cycle = controller.cycle(&Perception::from_state(&st, radius));
+                stats.cycles += 1;
+                for f in &cycle.fired {
+                    *stats.fired.entry(f.name.to_string()).or_default() += 1;
+                }
+                let mut movers: Vec<&str> = cycle
+                    .resolved
+                    .iter()
+                    .filter(|w| {
+                        use super::ChannelKind::*;
+                        matches!(w.channel, Vel | DeltaHeading | RotVel)
+                    })
+                    .flat_map(|w| w.by.iter().copied())
+                    .collect();
+                movers.sort_unstable();
+                movers.dedup();
+                for m in movers {
+                    *stats.won.entry(m.to_string()).or_default() += 1;
+                }
+                let mut refused = None;
+                for o in &cycle.orders {
+                    if let Err(e) = apply(robot, o).await {
+                        refused = Some(e);
+                        break;
+                    }
+                    stats.orders += 1;
+                }
+                if let Some(e) = refused {
+                    break Ok(EndReason::LinkLost(format!("the robot did not take a command: {e}")));
+                }
+                if let Some(t) = trace.as_deref_mut() {
+                    if let Err(e) = t.write(&cycle) {
+                        break Err(ControllerError::Trace(e));
+                    }
+                }
+            }
+        }
+    };
+    // Stop first, then motors off, whatever ended the loop.
+    let stopped = robot.stop().await;
+    let off = robot.disable_motors().await;
+    stats.stopped_cleanly = stopped.is_ok() && off.is_ok();
+    if let Some(t) = trace {
+        if let Err(e) = t.flush() {
+            tracing::warn!(error = %e, "trace not flushed");
+        }
+    }
+    stats.ended = outcome?;
+    Ok(stats)
+}
+
+/// Sends one order through the client (its state reflector sends it at the next cycle and
+/// refreshes it).
+async fn apply(robot: &Robot, o: &Order) -> Result<(), ClientError> {
+    match *o {
+        Order::Vel(v) => robot.set_vel(f64::from(v)).await,
+        Order::RotVel(w) => robot.set_rot_vel(f64::from(w)).await,
+        Order::Head { global_deg, .. } => robot.set_heading(global_deg).await,
+        Order::Limit { limit, value } => {
+            robot
+                .request(Request::SetLimit(limit, f64::from(value)))
+                .await
+        }
+        Order::RotVelDir { pos, neg } => {
+            robot.send_raw(Command::SetRvDir(pos)).await?;
+            robot.send_raw(Command::SetRvDir(neg.saturating_neg())).await
+        }
+    }
+}
