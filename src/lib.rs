@@ -10,4 +10,5 @@ pub mod controller;
 pub mod fsutil;
 pub mod mapping;
 pub mod replay;
+pub mod scenario;
 pub mod transport;

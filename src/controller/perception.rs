@@ -100,10 +100,12 @@ impl Perception {
         self.sonar.iter().find(|s| s.number == n)
     }
 
-    /// The world point of transducer `n`'s last reading, if it is at most `max_age_s` old.
+    /// The world point of transducer `n`'s last reading, if it is at most `max_age_s` old
+    /// and an echo (a maximum-range reading means nothing was heard: its "point" is only
+    /// where the beam gave up).
     pub fn sonar_point(&self, n: u8, max_age_s: f64) -> Option<(f64, f64)> {
         let s = self.sonar_state(n)?;
-        if self.t_s - s.t_s > max_age_s {
+        if self.t_s - s.t_s > max_age_s || s.range_mm.is_none_or(|r| r >= SONAR_MAX_MM) {
             return None;
         }
         s.world_mm
@@ -264,6 +266,9 @@ mod tests {
         let mut q = p.clone();
         q.t_s = 5.0;
         assert_eq!(q.sonar_point(7, 1.0), None);
+        // No echo: no point.
+        let p = Scripted::at(0.0, 0.0, 0.0, 0.0).sonar(7, SONAR_MAX_MM).build();
+        assert_eq!(p.sonar_point(7, 1.0), None);
     }
 
     #[test]
