@@ -21,7 +21,9 @@
 //!   realistic sonar rarely hears a corner: its edges are seen obliquely and reflect the
 //!   pulse away): the rotational velocity is the circle's `v/r`, plus `heading_gain` × the
 //!   error from the heading that keeps the corner on the right, steered in or out by
-//!   `orbit_gain` × (r − `arc_radius_mm`).
+//!   `orbit_gain` × (r − `arc_radius_mm`), where r is the distance to the corner point or
+//!   to the nearest echo in `orbit_sector_deg`, whichever is closer (the sonar does hear the
+//!   faces either side of the corner once it is round them).
 //! * The orbit ends when the side pair sees a wall again within `reacquire_yaw_deg` of the
 //!   heading (after at least `min_turn_deg`), when the front gets blocked, after
 //!   `max_turn_deg` or `timeout_s`.
@@ -73,6 +75,8 @@ pub struct TurnCornerParams {
     pub heading_gain_per_s: f64,
     /// Arc: how far the last echo of the wall is taken to overshoot its end, mm.
     pub corner_lead_mm: f64,
+    /// Arc: echoes in this sector closer than the corner point steer the orbit out, deg.
+    pub orbit_sector_deg: [f64; 2],
     /// Arc: the largest rotational speed, deg/s.
     pub max_rot_vel_deg_s: f64,
     /// Arc: hand back to wall following when the side pair sees a wall this close to the
@@ -111,6 +115,7 @@ impl TurnCornerParams {
             orbit_gain_deg_per_mm: 0.1,
             heading_gain_per_s: 1.5,
             corner_lead_mm: 70.0,
+            orbit_sector_deg: [-150.0, -30.0],
             max_rot_vel_deg_s: 40.0,
             reacquire_yaw_deg: 15.0,
             min_turn_deg: 30.0,
@@ -239,8 +244,11 @@ impl TurnCorner {
         self.arc = Some(a);
         let (dx, dy) = (a.centre.0 - input.pose.x_mm, a.centre.1 - input.pose.y_mm);
         let r = dx.hypot(dy).max(1.0);
+        // Anything heard closer on the right than the corner is thought to be wins.
+        let heard = input.sector_body(p.orbit_sector_deg) + input.radius_mm;
         let lim = 30.0;
-        let correction = (p.orbit_gain_deg_per_mm * (r - p.arc_radius_mm)).clamp(-lim, lim);
+        let correction =
+            (p.orbit_gain_deg_per_mm * (r.min(heard) - p.arc_radius_mm)).clamp(-lim, lim);
         // The corner on the right: heading = direction to it + 90°, less the correction.
         let want = dy.atan2(dx).to_degrees() + 90.0 - correction;
         let rate = -(p.arc_speed_mm_s / r).to_degrees()
