@@ -128,6 +128,9 @@ pub struct Metrics {
     pub lost_share: f64,
     /// Mean band distance while following (where defined), mm.
     pub band_mean_mm: Option<f64>,
+    /// Median band distance while following (where defined), mm: where the robot usually
+    /// is, unmoved by the excursions at corners.
+    pub band_median_mm: Option<f64>,
     /// Smallest body clearance, mm, and when (s).
     pub min_clearance_mm: f64,
     /// When the smallest clearance happened, s.
@@ -222,9 +225,11 @@ pub fn score(
         .iter()
         .filter(|s| s.band_mm.is_none_or(|b| b > cfg.lost_mm))
         .count() as f64;
-    let defined: Vec<f64> = following.iter().filter_map(|s| s.band_mm).collect();
+    let mut defined: Vec<f64> = following.iter().filter_map(|s| s.band_mm).collect();
     let band_mean_mm =
         (!defined.is_empty()).then(|| defined.iter().sum::<f64>() / defined.len() as f64);
+    defined.sort_by(f64::total_cmp);
+    let band_median_mm = defined.get(defined.len() / 2).copied();
     let following_s = match (following.first(), following.last()) {
         (Some(a), Some(b)) => b.t - a.t,
         _ => 0.0,
@@ -245,6 +250,7 @@ pub fn score(
         band_share: if following.is_empty() { 0.0 } else { in_band / n },
         lost_share: if following.is_empty() { 0.0 } else { lost / n },
         band_mean_mm,
+        band_median_mm,
         min_clearance_mm: if min_clear.0.is_finite() { min_clear.0 } else { 0.0 },
         min_clearance_t_s: min_clear.1,
         collisions,

@@ -220,7 +220,7 @@ impl ScenarioReport {
             .collect();
         format!(
             "{} {} {}: acquired {} s, first circuit {} s ({} circuits), band {:.1}% \
-             (mean {} mm, lost {:.1}%), min clearance {:.0} mm, collisions {} \
+             (median {} mm, lost {:.1}%), min clearance {:.0} mm, collisions {} \
              (client stalls {}, bumps {}), corners [{}], {:.0} m",
             self.world,
             self.sonar.name(),
@@ -229,7 +229,7 @@ impl ScenarioReport {
             opt(m.circuits_s.first().copied()),
             m.circuits_s.len(),
             100.0 * m.band_share,
-            opt(m.band_mean_mm),
+            opt(m.band_median_mm),
             100.0 * m.lost_share,
             m.min_clearance_mm,
             m.collisions,
