@@ -6,8 +6,9 @@ use std::time::Duration;
 
 use crate::client::config::{ReconnectPolicy, SerialHandshake};
 use crate::client::{ClientConfig, Recorder, Robot, RobotState};
+use crate::controller::{task, Controller, EndReason, Params, Preset, TraceWriter};
 use crate::transport::{Target, DEFAULT_BAUD};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use p3d_protocol::params::RobotParams;
 
 use super::CliError;
@@ -58,6 +59,81 @@ pub struct ConnectArgs {
     /// Request encoder packets.
     #[arg(long)]
     pub encoders: bool,
+    #[command(flatten)]
+    pub behave: BehaveArgs,
+}
+
+/// What to run on the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Behave {
+    /// Only monitor; the motors stay as they are.
+    None,
+    /// Right-wall following: the thesis's behaviours through ARIA's priority arbiter.
+    Wallfollow,
+}
+
+/// Parameter preset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PresetArg {
+    /// The thesis program as written.
+    Thesis,
+    /// Its mistakes corrected, tuned for the realistic sonar.
+    Fixed,
+}
+
+/// Behaviour options of `p3d connect`.
+#[derive(Debug, Args, Clone)]
+pub struct BehaveArgs {
+    /// Run a behaviour (motors enabled only while it runs; Ctrl-C stops the robot first).
+    #[arg(long, value_enum, default_value_t = Behave::None)]
+    pub behave: Behave,
+    /// Behaviour parameters to start from [default: fixed, or the --param-file's preset].
+    #[arg(long, value_enum)]
+    pub preset: Option<PresetArg>,
+    /// A TOML file of behaviour parameters (`preset = "…"`, then `[behaviour] name = value`).
+    #[arg(long, value_name = "FILE")]
+    pub param_file: Option<PathBuf>,
+    /// Override one behaviour parameter, e.g. `parallel.target_mm=420` (repeatable).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub param: Vec<String>,
+    /// Write one JSON line per controller cycle (who fired, what won, what was sent).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+    /// Print the behaviour parameters as TOML and exit (no connection).
+    #[arg(long)]
+    pub print_params: bool,
+}
+
+impl BehaveArgs {
+    /// The behaviour parameters these options describe.
+    pub fn params(&self) -> Result<Params, CliError> {
+        let preset = self.preset.map(|p| match p {
+            PresetArg::Thesis => Preset::Thesis,
+            PresetArg::Fixed => Preset::Fixed,
+        });
+        let mut p = match &self.param_file {
+            Some(path) => Params::from_file(path, preset.unwrap_or_default(), preset.is_some())
+                .map_err(|e| CliError::Other(e.to_string()))?,
+            None => Params::preset(preset.unwrap_or_default()),
+        };
+        for a in &self.param {
+            p.set(a).map_err(|e| CliError::Other(e.to_string()))?;
+        }
+        Ok(p)
+    }
+
+    fn check(&self) -> Result<(), CliError> {
+        let extras = self.preset.is_some()
+            || self.param_file.is_some()
+            || !self.param.is_empty()
+            || self.trace.is_some();
+        if self.behave == Behave::None && extras && !self.print_params {
+            return Err(CliError::Other(
+                "--preset, --param, --param-file and --trace need --behave wallfollow".into(),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl LinkArgs {
@@ -124,6 +200,16 @@ pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
 
 /// Runs `p3d connect`.
 pub fn run(a: ConnectArgs) -> Result<(), CliError> {
+    a.behave.check()?;
+    let params = match a.behave.behave {
+        Behave::Wallfollow => Some(a.behave.params()?),
+        Behave::None if a.behave.print_params => Some(a.behave.params()?),
+        Behave::None => None,
+    };
+    if a.behave.print_params {
+        print!("{}", params.map(|p| p.to_toml()).unwrap_or_default());
+        return Ok(());
+    }
     let (target, mut cfg) = a.link.config()?;
     cfg.laser = a.laser;
     cfg.true_pose = a.true_pose;
@@ -135,10 +221,23 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
             ));
         }
     }
-    runtime()?.block_on(session(a, target, cfg))
+    let trace = match &a.behave.trace {
+        Some(path) => Some(TraceWriter::create(path).map_err(|source| CliError::Write {
+            what: path.display().to_string(),
+            source,
+        })?),
+        None => None,
+    };
+    runtime()?.block_on(session(a, target, cfg, params, trace))
 }
 
-async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<(), CliError> {
+async fn session(
+    a: ConnectArgs,
+    target: Target,
+    cfg: ClientConfig,
+    params: Option<Params>,
+    trace: Option<TraceWriter>,
+) -> Result<(), CliError> {
     let mut interrupts = super::signals::Interrupts::new()?;
     let mut robot = tokio::select! {
         r = a.link.connect(cfg, &target) => r?,
@@ -155,7 +254,7 @@ async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<()
         info.baud.map(|b| format!(", {b} baud")).unwrap_or_default(),
         info.elapsed.as_secs_f64(),
     );
-    let mut out = std::io::stdout();
+    let mut monitor = Monitor::new(a.json);
     if a.json {
         // The identification and CONFIG once; then one state object per SIP.
         let head = serde_json::json!({
@@ -168,9 +267,8 @@ async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<()
                 "params": info.params.subclass,
             }
         });
-        writeln!(out, "{head}").map_err(write_err)?;
+        monitor.line(&head.to_string())?;
     }
-    let mut rx = robot.state();
     let deadline = a.duration.map(Duration::from_secs_f64);
     let sleep = async {
         match deadline {
@@ -178,73 +276,185 @@ async fn session(a: ConnectArgs, target: Target, cfg: ClientConfig) -> Result<()
             None => std::future::pending().await,
         }
     };
+    let ended = match params {
+        Some(p) => behave(&robot, p, trace, &mut monitor, &mut interrupts, sleep).await,
+        None => watch(&mut robot, &mut monitor, &mut interrupts, sleep).await,
+    };
+    monitor.finish();
+    match ended {
+        Err(CliError::Write { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
+            robot
+                .disconnect()
+                .await
+                .map_err(|e| CliError::Other(e.to_string()))
+        }
+        Err(e) => {
+            let _ = robot.disconnect().await;
+            Err(e)
+        }
+        Ok(Some(e)) => Err(e),
+        Ok(None) => {
+            robot
+                .disconnect()
+                .await
+                .map_err(|e| CliError::Other(e.to_string()))?;
+            eprintln!("p3d: disconnected (motors disabled, robot closed)");
+            Ok(())
+        }
+    }
+}
+
+/// Monitor only: print the state until Ctrl-C, the duration, or the link ends. `Ok(Some)`
+/// is how the connection ended by itself.
+async fn watch(
+    robot: &mut Robot,
+    monitor: &mut Monitor,
+    interrupts: &mut super::signals::Interrupts,
+    sleep: impl std::future::Future<Output = ()>,
+) -> Result<Option<CliError>, CliError> {
+    let mut rx = robot.state();
     tokio::pin!(sleep);
-    let tty = std::io::stdout().is_terminal();
-    let mut last_sips = 0;
-    let mut last_line = tokio::time::Instant::now();
-    let mut ended: Option<Result<(), CliError>> = None;
     loop {
         tokio::select! {
-            _ = interrupts.recv() => break,
-            _ = &mut sleep => break,
+            _ = interrupts.recv() => return Ok(None),
+            _ = &mut sleep => return Ok(None),
             r = rx.changed() => {
                 if r.is_err() {
-                    break;
+                    return Ok(None);
                 }
                 let st = rx.borrow_and_update().clone();
-                let new_sip = st.link.sips != last_sips;
-                last_sips = st.link.sips;
-                let w = if a.json && !new_sip {
-                    Ok(())
-                } else if a.json {
-                    serde_json::to_string(&st)
-                        .map_err(|e| CliError::Other(e.to_string()))
-                        .and_then(|l| writeln!(out, "{l}").map_err(write_err))
-                } else if tty {
-                    write!(out, "\r\x1b[2K{}", status_line(&st)).and_then(|_| out.flush()).map_err(write_err)
-                } else if last_line.elapsed() >= Duration::from_secs(1) {
-                    last_line = tokio::time::Instant::now();
-                    writeln!(out, "{}", status_line(&st)).map_err(write_err)
-                } else {
-                    Ok(())
-                };
-                if let Err(e) = w {
-                    ended = Some(Err(e));
-                    break;
-                }
+                monitor.state(&st)?;
             }
             r = robot.wait() => {
-                ended = Some(r.map_err(|e| CliError::Other(e.to_string())));
-                break;
+                return Ok(r.err().map(|e| CliError::Other(e.to_string())));
             }
         }
     }
-    if tty && !a.json {
-        let _ = writeln!(out);
-    }
-    if let Some(r) = ended {
-        return match r {
-            Err(CliError::Write { source, .. })
-                if source.kind() == std::io::ErrorKind::BrokenPipe =>
-            {
-                robot
-                    .disconnect()
-                    .await
-                    .map_err(|e| CliError::Other(e.to_string()))
+}
+
+/// Run the behaviours until Ctrl-C, the duration, the link lost, or output failing; the
+/// controller stops the robot (VEL 0, RVEL 0) and disables the motors before it returns.
+async fn behave(
+    robot: &Robot,
+    params: Params,
+    mut trace: Option<TraceWriter>,
+    monitor: &mut Monitor,
+    interrupts: &mut super::signals::Interrupts,
+    sleep: impl std::future::Future<Output = ()>,
+) -> Result<Option<CliError>, CliError> {
+    let mut controller = Controller::from_params(&params);
+    eprintln!(
+        "p3d: running wallfollow ({} preset): {}",
+        params.preset,
+        controller.names().join(", ")
+    );
+    let failed = std::cell::Cell::new(false);
+    let mut out_err = None;
+    let mut hook = |st: &RobotState| {
+        if out_err.is_none() {
+            if let Err(e) = monitor.state(st) {
+                out_err = Some(e);
+                failed.set(true);
             }
-            Err(e) => {
-                let _ = robot.disconnect().await;
-                Err(e)
+        }
+    };
+    let stop = async {
+        tokio::pin!(sleep);
+        let broken = async {
+            while !failed.get() {
+                tokio::time::sleep(Duration::from_millis(50)).await;
             }
-            Ok(()) => Ok(()),
         };
-    }
-    robot
-        .disconnect()
+        tokio::select! {
+            _ = interrupts.recv() => {}
+            _ = &mut sleep => {}
+            _ = broken => {}
+        }
+    };
+    let stats = task::run(robot, &mut controller, trace.as_mut(), &mut hook, stop)
         .await
         .map_err(|e| CliError::Other(e.to_string()))?;
-    eprintln!("p3d: disconnected (motors disabled, robot closed)");
-    Ok(())
+    if let Some(e) = out_err {
+        return Err(e);
+    }
+    let fired: Vec<String> = stats.won.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    eprintln!(
+        "p3d: robot stopped{} after {} cycles (moved the robot: {})",
+        if stats.stopped_cleanly {
+            ", motors disabled"
+        } else {
+            " (the stop may not have reached it)"
+        },
+        stats.cycles,
+        if fired.is_empty() {
+            "nobody".to_string()
+        } else {
+            fired.join(", ")
+        }
+    );
+    Ok(match stats.ended {
+        EndReason::Stopped => None,
+        EndReason::LinkLost(why) => Some(CliError::Other(why)),
+    })
+}
+
+/// The state output: a status line (a terminal: redrawn in place; otherwise once a
+/// second) or one JSON object per SIP.
+struct Monitor {
+    out: std::io::Stdout,
+    json: bool,
+    tty: bool,
+    last_sips: u64,
+    last_line: Option<tokio::time::Instant>,
+}
+
+impl Monitor {
+    fn new(json: bool) -> Self {
+        let out = std::io::stdout();
+        let tty = out.is_terminal();
+        Self {
+            out,
+            json,
+            tty,
+            last_sips: 0,
+            last_line: None,
+        }
+    }
+
+    fn line(&mut self, l: &str) -> Result<(), CliError> {
+        writeln!(self.out, "{l}").map_err(write_err)
+    }
+
+    fn state(&mut self, st: &RobotState) -> Result<(), CliError> {
+        let new_sip = st.link.sips != self.last_sips;
+        self.last_sips = st.link.sips;
+        if self.json {
+            if !new_sip {
+                return Ok(());
+            }
+            let l = serde_json::to_string(st).map_err(|e| CliError::Other(e.to_string()))?;
+            return self.line(&l);
+        }
+        if self.tty {
+            return write!(self.out, "\r\x1b[2K{}", status_line(st))
+                .and_then(|_| self.out.flush())
+                .map_err(write_err);
+        }
+        let due = self
+            .last_line
+            .is_none_or(|t| t.elapsed() >= Duration::from_secs(1));
+        if due {
+            self.last_line = Some(tokio::time::Instant::now());
+            return self.line(&status_line(st));
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self) {
+        if self.tty && !self.json {
+            let _ = writeln!(self.out);
+        }
+    }
 }
 
 fn write_err(source: std::io::Error) -> CliError {

@@ -27,6 +27,8 @@
 //! | `avoid_front.obstacle_mm` | 400 | 430 | the turn starts one sonar update and a stop later than the reading: start it early enough to end 400 mm from the new wall |
 //! | `turn_corner.mode` | `thesis` (−178° each cycle) | `arc` | a −178° HEAD every cycle spins in place and the corner condition flickers; an arc orbiting the corner point at the following distance keeps the wall |
 //! | `find_wall.equal_tolerance_mm` | 0 | 30 | with sonar noise "front ≤ nearest" must allow a few cm |
+//! | `find_wall.settle_s` | 0 | 1 | the thesis decides whether to search on the first SIP, before any echo has arrived |
+//! | `turn_corner.wall_memory_s` etc. | – | see [`TurnCornerParams`] | the arc's own parameters; the thesis mode ignores them |
 //!
 //! Stall recovery and bumpers are ARIA's stock actions with ARIA's defaults in both presets.
 
@@ -183,6 +185,7 @@ impl Params {
         p.avoid_front.obstacle_mm = 430.0;
         p.turn_corner.mode = CornerMode::Arc;
         p.find_wall.equal_tolerance_mm = 30.0;
+        p.find_wall.settle_s = 1.0;
         p
     }
 
@@ -241,13 +244,14 @@ impl Params {
         toml::to_string(self).unwrap_or_default()
     }
 
-    /// Reads a parameter file: its `preset` (else `base`) overlaid with its other keys.
-    pub fn from_file(path: &Path, base: Preset) -> Result<Self, ParamsError> {
+    /// Reads a parameter file: its `preset` (else `base`; always `base` when `base_wins`,
+    /// for an explicit `--preset`) overlaid with its other keys.
+    pub fn from_file(path: &Path, base: Preset, base_wins: bool) -> Result<Self, ParamsError> {
         let body = std::fs::read_to_string(path).map_err(|source| ParamsError::Read {
             path: path.display().to_string(),
             source,
         })?;
-        Self::from_toml(&body, base).map_err(|e| match e {
+        Self::from_toml(&body, base, base_wins).map_err(|e| match e {
             ParamsError::BadFile { reason, .. } => ParamsError::BadFile {
                 path: path.display().to_string(),
                 reason,
@@ -257,13 +261,20 @@ impl Params {
     }
 
     /// [`Params::from_file`] on text.
-    pub fn from_toml(text: &str, base: Preset) -> Result<Self, ParamsError> {
+    pub fn from_toml(text: &str, base: Preset, base_wins: bool) -> Result<Self, ParamsError> {
         let file: toml::Table = text.parse().map_err(|e: toml::de::Error| ParamsError::BadFile {
             path: "parameters".into(),
             reason: e.to_string(),
         })?;
         let preset = match file.get("preset") {
-            Some(toml::Value::String(s)) => Preset::parse(s)?,
+            Some(toml::Value::String(s)) => {
+                let p = Preset::parse(s)?;
+                if base_wins {
+                    base
+                } else {
+                    p
+                }
+            }
             Some(other) => {
                 return Err(ParamsError::BadValue {
                     name: "preset".into(),
@@ -371,29 +382,33 @@ mod tests {
         let p = Params::from_toml(
             "preset = \"thesis\"\n[parallel]\ntarget_mm = 420\nmeasure = \"body\"\n",
             Preset::Fixed,
+            false,
         )
         .unwrap();
         assert_eq!(p.preset, Preset::Thesis);
         assert_eq!(p.parallel.target_mm, 420.0);
+        // An explicit preset wins over the file's.
+        let q = Params::from_toml("preset = \"thesis\"\n", Preset::Fixed, true).unwrap();
+        assert_eq!(q, Params::fixed());
         assert_eq!(p.parallel.measure, Measure::Body);
         assert_eq!(p.parallel.steering, Steering::Thesis);
         // No preset key: the base.
-        let p = Params::from_toml("[find_wall]\nstop_mm = 500\n", Preset::Fixed).unwrap();
+        let p = Params::from_toml("[find_wall]\nstop_mm = 500\n", Preset::Fixed, false).unwrap();
         assert_eq!(p.preset, Preset::Fixed);
         assert_eq!(p.find_wall.stop_mm, 500.0);
     }
 
     #[test]
     fn unknown_names_and_bad_values_are_clear_errors() {
-        let e = Params::from_toml("[parallel]\ntraget_mm = 1\n", Preset::Fixed).unwrap_err();
+        let e = Params::from_toml("[parallel]\ntraget_mm = 1\n", Preset::Fixed, false).unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("unknown parameter \"parallel.traget_mm\""), "{msg}");
         assert!(msg.contains("parallel.target_mm"), "{msg}");
-        let e = Params::from_toml("[nope]\nx = 1\n", Preset::Fixed).unwrap_err();
+        let e = Params::from_toml("[nope]\nx = 1\n", Preset::Fixed, false).unwrap_err();
         assert!(e.to_string().contains("\"nope.x\""));
-        let e = Params::from_toml("preset = \"best\"\n", Preset::Fixed).unwrap_err();
+        let e = Params::from_toml("preset = \"best\"\n", Preset::Fixed, false).unwrap_err();
         assert!(e.to_string().contains("unknown preset \"best\""));
-        let e = Params::from_toml("[parallel\n", Preset::Fixed).unwrap_err();
+        let e = Params::from_toml("[parallel\n", Preset::Fixed, false).unwrap_err();
         assert!(matches!(e, ParamsError::BadFile { .. }));
         let mut p = Params::fixed();
         let e = p.set("parallel.target_mm=far").unwrap_err();
@@ -422,7 +437,7 @@ mod tests {
     #[test]
     fn the_toml_form_round_trips_and_lists_every_name() {
         let p = Params::fixed();
-        let back = Params::from_toml(&p.to_toml(), Preset::Thesis).unwrap();
+        let back = Params::from_toml(&p.to_toml(), Preset::Thesis, false).unwrap();
         assert_eq!(back, p);
         let names = p.names();
         assert!(names.contains(&"parallel.approach_gain_deg_per_mm".to_string()));

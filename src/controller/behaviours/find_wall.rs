@@ -17,6 +17,8 @@
 //!
 //! "Is the nearest" is `range ≤ nearest + equal_tolerance_mm` (thesis: `<=`, tolerance 0).
 //! The robot starts in search only when there is no wall on its right; otherwise it cruises.
+//! That is decided after `settle_s` of holding still (thesis: 0, deciding on the very first
+//! SIP, when the sonar buffer is still empty and every direction looks open).
 
 use serde::{Deserialize, Serialize};
 
@@ -50,6 +52,8 @@ pub struct FindWallParams {
     pub right_sector_deg: [f64; 2],
     /// "Anywhere", degrees (thesis: 1..0, ARIA's all-around idiom).
     pub all_sector_deg: [f64; 2],
+    /// Hold still this long before deciding whether to search, s (thesis: 0).
+    pub settle_s: f64,
 }
 
 impl FindWallParams {
@@ -67,6 +71,7 @@ impl FindWallParams {
             front_sector_deg: [-10.0, 10.0],
             right_sector_deg: [-100.0, -80.0],
             all_sector_deg: [1.0, 0.0],
+            settle_s: 0.0,
         }
     }
 }
@@ -91,6 +96,7 @@ pub enum Phase {
 pub struct FindWall {
     p: FindWallParams,
     state: Phase,
+    since: Option<f64>,
 }
 
 impl FindWall {
@@ -99,6 +105,7 @@ impl FindWall {
         Self {
             p,
             state: Phase::Start,
+            since: None,
         }
     }
 
@@ -123,17 +130,22 @@ impl Behaviour for FindWall {
         })
     }
 
-    fn fire(&mut self, input: &Perception, _current: &Desired, _now: f64) -> Desired {
+    fn fire(&mut self, input: &Perception, _current: &Desired, now: f64) -> Desired {
         let mut d = Desired::new();
         if !self.p.enabled {
             return d;
         }
+        let since = *self.since.get_or_insert(now);
         let p = &self.p;
         let nearest = input.sector_body(p.all_sector_deg) + p.equal_tolerance_mm;
         let front = input.sector_body(p.front_sector_deg);
         let right = input.sector_body(p.right_sector_deg);
         let speed = (front * p.speed_gain).min(p.max_speed_mm_s);
         if self.state == Phase::Start {
+            if now - since < p.settle_s {
+                d.set_vel(0.0).set_delta_heading(0.0);
+                return d;
+            }
             self.state = if right < p.wall_range_mm {
                 Phase::Cruise
             } else {
@@ -204,6 +216,26 @@ mod tests {
             .point(-2.0, 3000.0)
             .build();
         assert_eq!(step(&mut b, &aligned), (Phase::Cruise, Some(200.0), Some(0.0)));
+    }
+
+    #[test]
+    fn settling_holds_still_before_deciding() {
+        let mut b = FindWall::new(FindWallParams {
+            settle_s: 1.0,
+            ..FindWallParams::thesis()
+        });
+        let empty = |t: f64| Scripted::at(0.0, 0.0, 0.0, t).build();
+        let d = b.fire(&empty(0.0), &Desired::new(), 0.0);
+        assert_eq!(b.state(), Phase::Start);
+        assert_eq!(d.value(ChannelKind::Vel), Some(0.0));
+        b.fire(&empty(0.9), &Desired::new(), 0.9);
+        assert_eq!(b.state(), Phase::Start);
+        let p = Scripted::at(0.0, 0.0, 0.0, 1.0)
+            .point(-90.0, 650.0)
+            .point(-2.0, 3000.0)
+            .build();
+        b.fire(&p, &Desired::new(), 1.0);
+        assert_eq!(b.state(), Phase::Cruise);
     }
 
     #[test]
