@@ -91,7 +91,10 @@ fn wallfollow_for_five_seconds_writes_one_trace_line_per_cycle() {
     // The simulator runs ten times faster than the client's clock: about 100 SIPs a second.
     assert!(lines.len() > 100, "{} cycles", lines.len());
     let sips: Vec<u64> = lines.iter().map(|l| l["sip"].as_u64().unwrap()).collect();
-    assert!(sips.windows(2).all(|w| w[1] > w[0]), "one cycle per new SIP");
+    assert!(
+        sips.windows(2).all(|w| w[1] > w[0]),
+        "one cycle per new SIP"
+    );
     let fired = |name: &str| {
         lines.iter().any(|l| {
             l["fired"]
@@ -139,7 +142,10 @@ fn ctrl_c_stops_the_robot_then_disables_the_motors_then_closes() {
     let mut line = String::new();
     while !line.contains("running wallfollow") {
         line.clear();
-        assert!(err.read_line(&mut line).unwrap() > 0, "p3d connect ended early");
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "p3d connect ended early"
+        );
     }
     std::thread::sleep(Duration::from_millis(1500));
     let ok = Proc::new("kill")
@@ -171,7 +177,10 @@ fn ctrl_c_stops_the_robot_then_disables_the_motors_then_closes() {
         .iter()
         .position(|c| *c == Command::Enable(false))
         .expect("ENABLE 0");
-    let close = tail.iter().position(|c| *c == Command::Close).expect("CLOSE");
+    let close = tail
+        .iter()
+        .position(|c| *c == Command::Close)
+        .expect("CLOSE");
     assert!(stop < off && off < close, "{tail:?}");
     let _ = std::fs::remove_file(&rec);
 }
@@ -185,9 +194,7 @@ fn monitor_only_never_enables_the_motors() {
     let cmds = sent(&rec);
     assert!(!cmds.contains(&Command::Enable(true)), "{cmds:?}");
     assert!(
-        !cmds
-            .iter()
-            .any(|c| matches!(c, Command::Vel(v) if *v != 0)),
+        !cmds.iter().any(|c| matches!(c, Command::Vel(v) if *v != 0)),
         "{cmds:?}"
     );
     let _ = std::fs::remove_file(&rec);
@@ -208,7 +215,10 @@ fn behaviour_options_are_checked_before_connecting() {
     ]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));
-    assert!(err.contains("unknown parameter \"parallel.speed\""), "{err}");
+    assert!(
+        err.contains("unknown parameter \"parallel.speed\""),
+        "{err}"
+    );
     assert!(err.contains("parallel.max_speed_mm_s"), "{err}");
     let out = connect(&["127.0.0.1:9", "--behave", "wallfollow", "--preset", "best"]);
     assert_eq!(out.status.code(), Some(2), "clap rejects the value");
@@ -236,10 +246,14 @@ fn print_params_gives_a_file_that_reads_back() {
         "--param",
         "parallel.target_mm=420",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
-    let p = p3d::controller::Params::from_toml(&text, p3d::controller::Preset::Fixed, false)
-        .unwrap();
+    let p =
+        p3d::controller::Params::from_toml(&text, p3d::controller::Preset::Fixed, false).unwrap();
     assert_eq!(p.preset, p3d::controller::Preset::Thesis);
     assert_eq!(p.parallel.target_mm, 420.0);
 }

@@ -68,7 +68,10 @@ fn assert_world2(r: &ScenarioReport) {
     assert_follows_without_collision(r);
     let found = r.metrics.acquired_s.unwrap();
     assert!(found <= 60.0, "wall found after {found:.1} s");
-    assert!(!r.metrics.circuits_s.is_empty(), "then follows it round the room");
+    assert!(
+        !r.metrics.circuits_s.is_empty(),
+        "then follows it round the room"
+    );
 }
 
 fn assert_world3(r: &ScenarioReport) {
@@ -84,7 +87,12 @@ fn assert_world3(r: &ScenarioReport) {
         .collect();
     assert_eq!((partition.len(), boxes.len()), (1, 2), "{corners:?}");
     for c in partition.iter().chain(&boxes) {
-        assert!(c.passes >= 3, "{:?} passed {} times", c.corner.centre, c.passes);
+        assert!(
+            c.passes >= 3,
+            "{:?} passed {} times",
+            c.corner.centre,
+            c.passes
+        );
     }
 }
 

@@ -183,10 +183,13 @@ impl Commands {
             (Some(d), _) if round_aria(d) != 0 => {
                 let raw = round_short(fix_angle_deg(encoder_th_deg + d));
                 let global = fix_angle_deg(th_deg + d);
-                (Rot::Head(raw), Order::Head {
-                    global_deg: global,
-                    raw_deg: raw,
-                })
+                (
+                    Rot::Head(raw),
+                    Order::Head {
+                        global_deg: global,
+                        raw_deg: raw,
+                    },
+                )
             }
             (Some(_), _) => (Rot::RVel(0), Order::RotVel(0)),
             (None, Some(mut w)) => {
@@ -243,7 +246,10 @@ mod tests {
         );
         // Wraps into (−180, 180].
         let o = c.convert(&desired(&[(ChannelKind::DeltaHeading, 30.0)]), 170.0, 170.0);
-        assert!(matches!(o.as_slice(), [Order::Head { raw_deg: -160, .. }]), "{o:?}");
+        assert!(
+            matches!(o.as_slice(), [Order::Head { raw_deg: -160, .. }]),
+            "{o:?}"
+        );
     }
 
     #[test]
@@ -253,7 +259,10 @@ mod tests {
         assert_eq!(o, vec![Order::Vel(0), Order::RotVel(0)]);
         // ARIA's rounding: −0.5 rounds to −1 (add 0.49, floor), so that is a HEAD.
         let o = c.convert(&desired(&[(ChannelKind::DeltaHeading, -0.52)]), 0.0, 0.0);
-        assert!(matches!(o.as_slice(), [Order::Head { raw_deg: -1, .. }]), "{o:?}");
+        assert!(
+            matches!(o.as_slice(), [Order::Head { raw_deg: -1, .. }]),
+            "{o:?}"
+        );
     }
 
     #[test]
@@ -318,16 +327,28 @@ mod tests {
             limit: Limit::RotVelMax,
             value: 60
         }));
-        let d = desired(&[(ChannelKind::RotVel, -80.0), (ChannelKind::MaxRotVelNeg, 20.0)]);
+        let d = desired(&[
+            (ChannelKind::RotVel, -80.0),
+            (ChannelKind::MaxRotVelNeg, 20.0),
+        ]);
         let o = c.convert(&d, 0.0, 0.0);
         assert!(o.contains(&Order::RotVelDir { pos: 150, neg: 20 }), "{o:?}");
         assert!(o.contains(&Order::RotVel(-20)), "{o:?}");
         // Unset again: both directions back to the maximum.
         let o = c.convert(&Desired::new(), 0.0, 0.0);
-        assert!(o.contains(&Order::RotVelDir { pos: 150, neg: 150 }), "{o:?}");
+        assert!(
+            o.contains(&Order::RotVelDir { pos: 150, neg: 150 }),
+            "{o:?}"
+        );
         // Delta heading wins over rotVel when both are set.
-        let d = desired(&[(ChannelKind::RotVel, 30.0), (ChannelKind::DeltaHeading, 20.0)]);
+        let d = desired(&[
+            (ChannelKind::RotVel, 30.0),
+            (ChannelKind::DeltaHeading, 20.0),
+        ]);
         let o = c.convert(&d, 0.0, 0.0);
-        assert!(matches!(o.last(), Some(Order::Head { raw_deg: 20, .. })), "{o:?}");
+        assert!(
+            matches!(o.last(), Some(Order::Head { raw_deg: 20, .. })),
+            "{o:?}"
+        );
     }
 }

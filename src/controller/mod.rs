@@ -250,7 +250,10 @@ mod tests {
             .unwrap();
         assert_eq!((dh.value, dh.by.clone()), (5.0, vec!["find_wall"]));
         assert!(cy.orders.contains(&Order::Vel(0)));
-        assert!(matches!(cy.orders.last(), Some(Order::Head { raw_deg: 5, .. })));
+        assert!(matches!(
+            cy.orders.last(),
+            Some(Order::Head { raw_deg: 5, .. })
+        ));
         // Wall following masks find-wall's heading and speed.
         let p = Scripted::at(0.0, 0.0, 0.0, 1.1)
             .sonar(7, 400.0)
@@ -267,6 +270,9 @@ mod tests {
             .unwrap();
         assert_eq!(vel.by, vec!["parallel"]);
         let line = serde_json::to_string(&cy).unwrap();
-        assert!(line.contains(r#""name":"parallel","priority":85,"phase":"band""#), "{line}");
+        assert!(
+            line.contains(r#""name":"parallel","priority":85,"phase":"band""#),
+            "{line}"
+        );
     }
 }

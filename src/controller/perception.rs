@@ -254,7 +254,10 @@ mod tests {
         // (+x) and 69 mm ahead.
         let p = Scripted::at(1000.0, 0.0, 90.0, 3.0).sonar(7, 400.0).build();
         let (x, y) = p.sonar_point(7, 1.0).unwrap();
-        assert!((x - 1536.0).abs() < 1e-9 && (y - 69.0).abs() < 1e-9, "{x} {y}");
+        assert!(
+            (x - 1536.0).abs() < 1e-9 && (y - 69.0).abs() < 1e-9,
+            "{x} {y}"
+        );
         assert_eq!(p.sonar(7), 400.0);
         assert_eq!(p.sonar(8), SONAR_MAX_MM, "no reading yet");
         let c = p.polar(-100.0, -80.0);
@@ -267,13 +270,17 @@ mod tests {
         q.t_s = 5.0;
         assert_eq!(q.sonar_point(7, 1.0), None);
         // No echo: no point.
-        let p = Scripted::at(0.0, 0.0, 0.0, 0.0).sonar(7, SONAR_MAX_MM).build();
+        let p = Scripted::at(0.0, 0.0, 0.0, 0.0)
+            .sonar(7, SONAR_MAX_MM)
+            .build();
         assert_eq!(p.sonar_point(7, 1.0), None);
     }
 
     #[test]
     fn scripted_points_are_at_their_bearing() {
-        let p = Scripted::at(0.0, 0.0, 45.0, 0.0).point(-30.0, 800.0).build();
+        let p = Scripted::at(0.0, 0.0, 45.0, 0.0)
+            .point(-30.0, 800.0)
+            .build();
         let c = p.polar(-31.0, -29.0);
         assert!((c.range_mm - 800.0).abs() < 1e-9);
         assert!((c.angle_deg.unwrap() + 30.0).abs() < 1e-9);

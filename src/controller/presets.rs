@@ -262,10 +262,12 @@ impl Params {
 
     /// [`Params::from_file`] on text.
     pub fn from_toml(text: &str, base: Preset, base_wins: bool) -> Result<Self, ParamsError> {
-        let file: toml::Table = text.parse().map_err(|e: toml::de::Error| ParamsError::BadFile {
-            path: "parameters".into(),
-            reason: e.to_string(),
-        })?;
+        let file: toml::Table =
+            text.parse()
+                .map_err(|e: toml::de::Error| ParamsError::BadFile {
+                    path: "parameters".into(),
+                    reason: e.to_string(),
+                })?;
         let preset = match file.get("preset") {
             Some(toml::Value::String(s)) => {
                 let p = Preset::parse(s)?;
@@ -344,10 +346,12 @@ impl Params {
             (_, v) => v,
         };
         *slot = value;
-        *self = doc.try_into().map_err(|e: toml::de::Error| ParamsError::BadValue {
-            name: name.to_string(),
-            reason: e.message().to_string(),
-        })?;
+        *self = doc
+            .try_into()
+            .map_err(|e: toml::de::Error| ParamsError::BadValue {
+                name: name.to_string(),
+                reason: e.message().to_string(),
+            })?;
         Ok(())
     }
 }
@@ -402,7 +406,10 @@ mod tests {
     fn unknown_names_and_bad_values_are_clear_errors() {
         let e = Params::from_toml("[parallel]\ntraget_mm = 1\n", Preset::Fixed, false).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("unknown parameter \"parallel.traget_mm\""), "{msg}");
+        assert!(
+            msg.contains("unknown parameter \"parallel.traget_mm\""),
+            "{msg}"
+        );
         assert!(msg.contains("parallel.target_mm"), "{msg}");
         let e = Params::from_toml("[nope]\nx = 1\n", Preset::Fixed, false).unwrap_err();
         assert!(e.to_string().contains("\"nope.x\""));
@@ -412,11 +419,17 @@ mod tests {
         assert!(matches!(e, ParamsError::BadFile { .. }));
         let mut p = Params::fixed();
         let e = p.set("parallel.target_mm=far").unwrap_err();
-        assert!(e.to_string().starts_with("parameter parallel.target_mm:"), "{e}");
+        assert!(
+            e.to_string().starts_with("parameter parallel.target_mm:"),
+            "{e}"
+        );
         let e = p.set("parallel").unwrap_err();
         assert!(matches!(e, ParamsError::NotAssignment(_)));
         let e = p.set("parallel=1").unwrap_err();
-        assert!(matches!(e, ParamsError::UnknownName { .. }), "a table is not a parameter");
+        assert!(
+            matches!(e, ParamsError::UnknownName { .. }),
+            "a table is not a parameter"
+        );
     }
 
     #[test]

@@ -18,7 +18,9 @@
 //! (its share of its group times what the group got in), which is what the trace reports as
 //! "what won".
 
-use super::desired::{Channel, ChannelKind, Combine, Desired, CHANNELS, MAX_STRENGTH, MIN_STRENGTH};
+use super::desired::{
+    Channel, ChannelKind, Combine, Desired, CHANNELS, MAX_STRENGTH, MIN_STRENGTH,
+};
 
 /// What one behaviour contributed to each channel of the total, as strength.
 pub type Contribution = [f64; CHANNELS];
@@ -74,7 +76,8 @@ pub fn resolve(
         for (m, share) in members.iter().zip(&shares) {
             if let Some(c) = contributions.get_mut(*m) {
                 for (k, slot) in c.iter_mut().enumerate() {
-                    *slot = got.get(k).copied().unwrap_or(0.0) * share.get(k).copied().unwrap_or(0.0);
+                    *slot =
+                        got.get(k).copied().unwrap_or(0.0) * share.get(k).copied().unwrap_or(0.0);
                 }
             }
         }
@@ -121,7 +124,10 @@ pub fn average(group: &[Desired], total: &Desired) -> (Desired, Vec<Contribution
             Combine::Average => {
                 set.iter().map(|(_, c)| c.value * c.strength).sum::<f64>() / strength
             }
-            Combine::Min => set.iter().map(|(_, c)| c.value).fold(f64::INFINITY, f64::min),
+            Combine::Min => set
+                .iter()
+                .map(|(_, c)| c.value)
+                .fold(f64::INFINITY, f64::min),
             Combine::Max => set
                 .iter()
                 .map(|(_, c)| c.value)

@@ -45,7 +45,10 @@ fn partial_strength_leaves_room_for_lower_priorities() {
     // Below full strength, a priority with weak wishes leaves the value partly set.
     let r = run(&[(90, d(&[(Vel, 100.0, 0.2)])), (80, d(&[(Vel, 300.0, 0.3)]))]);
     let c = r.total.get(Vel);
-    assert!(close(c.strength, 0.5) && close(c.value, (20.0 + 90.0) / 0.5), "{c:?}");
+    assert!(
+        close(c.strength, 0.5) && close(c.value, (20.0 + 90.0) / 0.5),
+        "{c:?}"
+    );
 }
 
 #[test]
@@ -146,7 +149,11 @@ fn each_fire_sees_what_higher_priorities_accumulated() {
         list[i].1
     });
     let order: Vec<usize> = seen.iter().map(|s| s.0).collect();
-    assert_eq!(order, vec![1, 2, 3, 0], "highest first, equal ones in input order");
+    assert_eq!(
+        order,
+        vec![1, 2, 3, 0],
+        "highest first, equal ones in input order"
+    );
     assert!(!seen[0].1.is_set());
     // Both members of priority 50 see only priority 90's total.
     assert_eq!(seen[1].1, Channel::new(100.0, 0.5));

@@ -81,7 +81,10 @@ pub async fn run(
         ended: EndReason::Stopped,
         stopped_cleanly: false,
     };
-    robot.enable_motors().await.map_err(ControllerError::Start)?;
+    robot
+        .enable_motors()
+        .await
+        .map_err(ControllerError::Start)?;
     tokio::pin!(stop);
     let outcome: Result<EndReason, ControllerError> = loop {
         tokio::select! {
@@ -171,7 +174,9 @@ async fn apply(robot: &Robot, o: &Order) -> Result<(), ClientError> {
         }
         Order::RotVelDir { pos, neg } => {
             robot.send_raw(Command::SetRvDir(pos)).await?;
-            robot.send_raw(Command::SetRvDir(neg.saturating_neg())).await
+            robot
+                .send_raw(Command::SetRvDir(neg.saturating_neg()))
+                .await
         }
     }
 }

@@ -47,10 +47,7 @@ impl Clearance {
         if world.intersects_polygon(body) {
             return 0.0;
         }
-        let reach = body
-            .iter()
-            .map(|v| (v - centre).norm())
-            .fold(0.0, f64::max);
+        let reach = body.iter().map(|v| (v - centre).norm()).fold(0.0, f64::max);
         let mut best = f64::INFINITY;
         for v in body {
             if let Some(h) = world.nearest_surface(*v, 5000.0) {
@@ -250,7 +247,10 @@ mod tests {
         };
         let d = c.of(&w, &body(0.0, -1500.0), Point2::new(0.0, -1500.0));
         assert!((d - 400.0).abs() < 1e-9, "{d}");
-        assert_eq!(c.of(&w, &body(0.0, -1950.0), Point2::new(0.0, -1950.0)), 0.0);
+        assert_eq!(
+            c.of(&w, &body(0.0, -1950.0), Point2::new(0.0, -1950.0)),
+            0.0
+        );
         // A wall vertex closest to the middle of a body edge: the partition's corner at
         // (3950, 3500) under a diamond's slanted edge, 70.7 mm away (every vertex of the
         // diamond is 100 mm or more from any wall).

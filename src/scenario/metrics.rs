@@ -247,11 +247,19 @@ pub fn score(
     Metrics {
         acquired_s,
         following_s,
-        band_share: if following.is_empty() { 0.0 } else { in_band / n },
+        band_share: if following.is_empty() {
+            0.0
+        } else {
+            in_band / n
+        },
         lost_share: if following.is_empty() { 0.0 } else { lost / n },
         band_mean_mm,
         band_median_mm,
-        min_clearance_mm: if min_clear.0.is_finite() { min_clear.0 } else { 0.0 },
+        min_clearance_mm: if min_clear.0.is_finite() {
+            min_clear.0
+        } else {
+            0.0
+        },
         min_clearance_t_s: min_clear.1,
         collisions,
         contact_samples,
@@ -266,9 +274,9 @@ pub fn score(
 fn circuits(samples: &[Sample], world: &World, cfg: &MetricsConfig) -> (Vec<f64>, f64) {
     let b = world.bounds();
     let inset = 2.0 * (cfg.radius_mm + (cfg.band_low_mm + cfg.band_high_mm) / 2.0);
-    let min_travel =
-        (2.0 * ((b.max.x - b.min.x - inset).max(0.0) + (b.max.y - b.min.y - inset).max(0.0)))
-            .max(cfg.circuit_radius_mm * 4.0);
+    let min_travel = (2.0
+        * ((b.max.x - b.min.x - inset).max(0.0) + (b.max.y - b.min.y - inset).max(0.0)))
+    .max(cfg.circuit_radius_mm * 4.0);
     let mut out = Vec::new();
     let mut total = 0.0;
     let Some(first) = samples.first() else {
@@ -433,21 +441,40 @@ mod tests {
     fn band_distance_is_from_the_body_on_the_right() {
         let w = world("world1");
         // 400 mm from the wall centre-to-wall on the right (y = −2000): 150 from the body.
-        let m = score(&[pt(0.0, 0.0, -1600.0, 0.0)], 0.0, &w, &body(), &MetricsConfig::default());
+        let m = score(
+            &[pt(0.0, 0.0, -1600.0, 0.0)],
+            0.0,
+            &w,
+            &body(),
+            &MetricsConfig::default(),
+        );
         assert!((m.samples[0].band_mm.unwrap() - 150.0).abs() < 1e-9);
         assert_eq!(m.acquired_s, None, "not in band yet");
         // Facing the other way that wall is on the left: the right sees the far one.
-        let m = score(&[pt(0.0, 0.0, 500.0, 180.0)], 0.0, &w, &body(), &MetricsConfig::default());
+        let m = score(
+            &[pt(0.0, 0.0, 500.0, 180.0)],
+            0.0,
+            &w,
+            &body(),
+            &MetricsConfig::default(),
+        );
         assert!((m.samples[0].band_mm.unwrap() - (1500.0 - 250.0)).abs() < 1e-6);
         // Nothing within the sector's range: no band distance.
-        let m = score(&[pt(0.0, 0.0, -1600.0, 180.0)], 0.0, &w, &body(), &MetricsConfig::default());
+        let m = score(
+            &[pt(0.0, 0.0, -1600.0, 180.0)],
+            0.0,
+            &w,
+            &body(),
+            &MetricsConfig::default(),
+        );
         assert_eq!(m.samples[0].band_mm, None);
     }
 
     #[test]
     fn contacts_count_as_collisions_once_per_episode() {
         let w = world("world1");
-        let mut t: Vec<TrajectoryPoint> = (0..10).map(|i| pt(f64::from(i), 0.0, 0.0, 0.0)).collect();
+        let mut t: Vec<TrajectoryPoint> =
+            (0..10).map(|i| pt(f64::from(i), 0.0, 0.0, 0.0)).collect();
         t[3].stalled = true;
         t[4].bumped = true;
         t[7].stalled = true;
@@ -468,7 +495,12 @@ mod tests {
         }
         for k in 0..=45 {
             let a = (-90.0 - f64::from(k) * 2.0f64).to_radians();
-            traj.push(pt(t, 8000.0 + 650.0 * a.cos(), 3000.0 + 650.0 * a.sin(), 180.0 - f64::from(k) * 2.0));
+            traj.push(pt(
+                t,
+                8000.0 + 650.0 * a.cos(),
+                3000.0 + 650.0 * a.sin(),
+                180.0 - f64::from(k) * 2.0,
+            ));
             t += 0.1;
         }
         for k in 0..40 {
@@ -482,10 +514,19 @@ mod tests {
             .find(|c| c.corner.centre == Point2::new(8000.0, 3000.0))
             .unwrap();
         assert_eq!(c.passes, 1, "{c:?}");
-        let partition = m.corners.iter().find(|c| c.corner.exterior_deg == 180.0).unwrap();
+        let partition = m
+            .corners
+            .iter()
+            .find(|c| c.corner.exterior_deg == 180.0)
+            .unwrap();
         assert_eq!(partition.passes, 0);
         // Turning back before the end is no pass.
-        let back: Vec<TrajectoryPoint> = traj.iter().take(40 + 20).cloned().chain(traj.iter().take(40 + 20).rev().cloned()).collect();
+        let back: Vec<TrajectoryPoint> = traj
+            .iter()
+            .take(40 + 20)
+            .cloned()
+            .chain(traj.iter().take(40 + 20).rev().cloned())
+            .collect();
         let m = score(&back, 0.0, &w, &body(), &MetricsConfig::default());
         let c = m
             .corners

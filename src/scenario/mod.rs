@@ -130,9 +130,9 @@ impl ScenarioConfig {
             },
             seed: self.seed,
             keep_trajectory: true,
-            start: self.start.map(|[x, y, th]| {
-                Isometry2::new(Vector2::new(x, y), th.to_radians())
-            }),
+            start: self
+                .start
+                .map(|[x, y, th]| Isometry2::new(Vector2::new(x, y), th.to_radians())),
             ..SimConfig::default()
         }
     }
@@ -326,10 +326,12 @@ where
     let mut robot = Robot::connect_with(connector, client, None).await?;
     let mut events = robot.take_events();
     let mut trace = match &cfg.trace {
-        Some(path) => Some(TraceWriter::create(path).map_err(|source| ScenarioError::Trace {
-            path: path.clone(),
-            source,
-        })?),
+        Some(path) => Some(
+            TraceWriter::create(path).map_err(|source| ScenarioError::Trace {
+                path: path.clone(),
+                source,
+            })?,
+        ),
         None => None,
     };
     let mut controller = Controller::from_params(&cfg.params);

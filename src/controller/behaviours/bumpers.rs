@@ -196,7 +196,11 @@ mod tests {
     fn turn_amount_follows_the_aria_formula() {
         // Five segments at −54, −27, 0, 27, 54 (segment 0 is the left-most: ArBumpers places
         // front segment i at −(angle)).
-        assert_eq!(turn_amount(0b00100, 5, 135.0), 67.5, "centre hit: the full turn");
+        assert_eq!(
+            turn_amount(0b00100, 5, 135.0),
+            67.5,
+            "centre hit: the full turn"
+        );
         assert!((turn_amount(0b00001, 5, 135.0) + 13.5).abs() < 1e-9);
         assert!((turn_amount(0b10000, 5, 135.0) - 13.5).abs() < 1e-9);
         assert!((turn_amount(0b00010, 5, 135.0) + 40.5).abs() < 1e-9);

@@ -201,21 +201,31 @@ mod tests {
             .build();
         assert_eq!(step(&mut b, &left), (Phase::Search, Some(0.0), Some(5.0)));
         // Now facing it: approach at 0.22 × 1750, capped at 200.
-        let facing = Scripted::at(0.0, 0.0, 90.0, 1.0).point(-2.0, 2000.0).build();
-        assert_eq!(step(&mut b, &facing), (Phase::Approach, Some(200.0), Some(0.0)));
+        let facing = Scripted::at(0.0, 0.0, 90.0, 1.0)
+            .point(-2.0, 2000.0)
+            .build();
+        assert_eq!(
+            step(&mut b, &facing),
+            (Phase::Approach, Some(200.0), Some(0.0))
+        );
         let near = Scripted::at(0.0, 0.0, 90.0, 2.0).point(-2.0, 900.0).build();
         let (_, v, _) = step(&mut b, &near);
         assert!((v.unwrap() - 0.22 * 650.0).abs() < 1e-9);
         // 400 from the body: stop and rotate until the wall is on the right.
         let stop = Scripted::at(0.0, 0.0, 90.0, 3.0).point(-2.0, 640.0).build();
         assert_eq!(step(&mut b, &stop), (Phase::Align, Some(0.0), Some(5.0)));
-        let half = Scripted::at(0.0, 0.0, 135.0, 4.0).point(-45.0, 640.0).build();
+        let half = Scripted::at(0.0, 0.0, 135.0, 4.0)
+            .point(-45.0, 640.0)
+            .build();
         assert_eq!(step(&mut b, &half).0, Phase::Align);
         let aligned = Scripted::at(0.0, 0.0, 180.0, 5.0)
             .point(-90.0, 640.0)
             .point(-2.0, 3000.0)
             .build();
-        assert_eq!(step(&mut b, &aligned), (Phase::Cruise, Some(200.0), Some(0.0)));
+        assert_eq!(
+            step(&mut b, &aligned),
+            (Phase::Cruise, Some(200.0), Some(0.0))
+        );
     }
 
     #[test]

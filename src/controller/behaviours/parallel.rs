@@ -276,7 +276,12 @@ mod tests {
         let rr = 69f64.hypot(436.0) - 250.0;
         assert!((d.value(ChannelKind::DeltaHeading).unwrap() - (400.0 - rr) / 100.0).abs() < 1e-9);
         // Too far (mean 600): toward the wall.
-        assert!(fire(&mut b, &at(600.0, 600.0)).value(ChannelKind::DeltaHeading).unwrap() < 0.0);
+        assert!(
+            fire(&mut b, &at(600.0, 600.0))
+                .value(ChannelKind::DeltaHeading)
+                .unwrap()
+                < 0.0
+        );
         // Exactly 450, and beyond 1000: the thesis code does nothing.
         assert!(fire(&mut b, &at(450.0, 450.0)).is_empty());
         assert!(fire(&mut b, &at(1000.0, 1100.0)).is_empty());

@@ -278,14 +278,18 @@ mod tests {
     fn a_stall_starts_the_first_manoeuvre_back_and_turn_away_from_the_stalled_side() {
         let mut b = sr();
         // Left motor stalled: back off turning right (−45°).
-        let p = Scripted::at(0.0, 0.0, 10.0, 1.0).stalled(true, false).build();
+        let p = Scripted::at(0.0, 0.0, 10.0, 1.0)
+            .stalled(true, false)
+            .build();
         let d = run(&mut b, &p, 1.0);
         assert_eq!(b.doing(), Some(BACK | TURN));
         assert_eq!(d.value(ChannelKind::Vel), Some(-150.0));
         assert!((d.value(ChannelKind::DeltaHeading).unwrap() + 45.0).abs() < 1e-9);
         // Right stalled: turn left.
         let mut b = sr();
-        let p = Scripted::at(0.0, 0.0, 10.0, 1.0).stalled(false, true).build();
+        let p = Scripted::at(0.0, 0.0, 10.0, 1.0)
+            .stalled(false, true)
+            .build();
         let d = run(&mut b, &p, 1.0);
         assert!((d.value(ChannelKind::DeltaHeading).unwrap() - 45.0).abs() < 1e-9);
     }
@@ -312,7 +316,9 @@ mod tests {
     #[test]
     fn the_target_heading_is_kept_while_the_robot_turns_and_the_turn_ends_within_3_degrees() {
         let mut b = sr();
-        let p = Scripted::at(0.0, 0.0, 0.0, 1.0).stalled(true, false).build();
+        let p = Scripted::at(0.0, 0.0, 0.0, 1.0)
+            .stalled(true, false)
+            .build();
         run(&mut b, &p, 1.0);
         // Half-way round: still −45 absolute, so −25 relative.
         let p = Scripted::at(0.0, 0.0, -20.0, 1.1).build();
@@ -328,7 +334,9 @@ mod tests {
     #[test]
     fn translation_runs_the_whole_manoeuvre_unless_an_obstacle_is_near_after_half() {
         let mut b = sr();
-        let p0 = Scripted::at(0.0, 0.0, 0.0, 0.0).stalled(false, true).build();
+        let p0 = Scripted::at(0.0, 0.0, 0.0, 0.0)
+            .stalled(false, true)
+            .build();
         run(&mut b, &p0, 0.0);
         // Something 100 mm behind the body from the start: ignored for the first 25 cycles.
         let behind = |t: f64| Scripted::at(0.0, 0.0, 45.0, t).point(180.0, 350.0).build();
@@ -346,7 +354,9 @@ mod tests {
     #[test]
     fn the_manoeuvre_expires_after_50_cycles() {
         let mut b = sr();
-        let p = Scripted::at(0.0, 0.0, 0.0, 0.0).stalled(false, true).build();
+        let p = Scripted::at(0.0, 0.0, 0.0, 0.0)
+            .stalled(false, true)
+            .build();
         run(&mut b, &p, 0.0);
         // Never reaching the heading (it stays 0), nothing around: 50 cycles of back-off.
         let mut active = 1;
@@ -415,6 +425,9 @@ mod tests {
         assert_eq!(b.doing(), None);
         let mut weak = Desired::new();
         weak.set(ChannelKind::Vel, 10.0, 0.5);
-        assert!(!b.fire(&p, &weak, 0.2).is_empty(), "half strength does not stop it");
+        assert!(
+            !b.fire(&p, &weak, 0.2).is_empty(),
+            "half strength does not stop it"
+        );
     }
 }

@@ -251,10 +251,11 @@ impl TurnCorner {
             (p.orbit_gain_deg_per_mm * (r.min(heard) - p.arc_radius_mm)).clamp(-lim, lim);
         // The corner on the right: heading = direction to it + 90°, less the correction.
         let want = dy.atan2(dx).to_degrees() + 90.0 - correction;
-        let rate = -(p.arc_speed_mm_s / r).to_degrees()
-            + p.heading_gain_per_s * fix_angle_deg(want - th);
+        let rate =
+            -(p.arc_speed_mm_s / r).to_degrees() + p.heading_gain_per_s * fix_angle_deg(want - th);
         let top = p.max_rot_vel_deg_s.abs();
-        d.set_vel(p.arc_speed_mm_s).set_rot_vel(rate.clamp(-top, top));
+        d.set_vel(p.arc_speed_mm_s)
+            .set_rot_vel(rate.clamp(-top, top));
     }
 }
 
@@ -344,11 +345,19 @@ mod tests {
     #[test]
     fn arc_needs_a_wall_followed_just_before() {
         let mut b = TurnCorner::new(arc_params());
-        assert!(b.fire(&wall_ended(0.0, 0.0), &Desired::new(), 0.0).is_empty());
+        assert!(b
+            .fire(&wall_ended(0.0, 0.0), &Desired::new(), 0.0)
+            .is_empty());
         let mut b = following();
-        assert!(b.fire(&wall_ended(0.0, 3.0), &Desired::new(), 3.0).is_empty(), "too long ago");
+        assert!(
+            b.fire(&wall_ended(0.0, 3.0), &Desired::new(), 3.0)
+                .is_empty(),
+            "too long ago"
+        );
         let mut b = following();
-        assert!(!b.fire(&wall_ended(0.0, 0.0), &Desired::new(), 0.0).is_empty());
+        assert!(!b
+            .fire(&wall_ended(0.0, 0.0), &Desired::new(), 0.0)
+            .is_empty());
     }
 
     #[test]
@@ -358,17 +367,29 @@ mod tests {
         // The wall's last front echo was at (69, −650); less the 70 mm lead: (−1, −650),
         // right beside the robot, 650 mm away: the plain circle, v/r clockwise.
         let (cx, cy) = b.corner_point().unwrap();
-        assert!((cx + 1.0).abs() < 1e-9 && (cy + 650.0).abs() < 1e-9, "{cx} {cy}");
+        assert!(
+            (cx + 1.0).abs() < 1e-9 && (cy + 650.0).abs() < 1e-9,
+            "{cx} {cy}"
+        );
         assert_eq!(d.value(ChannelKind::Vel), Some(150.0));
         let circle = (150.0f64 / 650.0).to_degrees();
-        assert!((d.value(ChannelKind::RotVel).unwrap() + circle).abs() < 0.2, "{d:?}");
+        assert!(
+            (d.value(ChannelKind::RotVel).unwrap() + circle).abs() < 0.2,
+            "{d:?}"
+        );
         // Drifted 100 mm out, still heading along: aim 10° in, so turn harder.
         let p = Scripted::at(0.0, 100.0, 0.0, 0.1).build();
-        let w = b.fire(&p, &Desired::new(), 0.1).value(ChannelKind::RotVel).unwrap();
+        let w = b
+            .fire(&p, &Desired::new(), 0.1)
+            .value(ChannelKind::RotVel)
+            .unwrap();
         assert!(w < -circle - 10.0, "{w}");
         // Too close: turn less, or even the other way.
         let p = Scripted::at(0.0, -100.0, 0.0, 0.2).build();
-        let w = b.fire(&p, &Desired::new(), 0.2).value(ChannelKind::RotVel).unwrap();
+        let w = b
+            .fire(&p, &Desired::new(), 0.2)
+            .value(ChannelKind::RotVel)
+            .unwrap();
         assert!(w > -circle + 10.0, "{w}");
     }
 
