@@ -286,7 +286,7 @@ fn circuits(samples: &[Sample], world: &World, cfg: &MetricsConfig) -> (Vec<f64>
     let mut turned = 0.0;
     let mut travelled = 0.0;
     for w in samples.windows(2) {
-        let (a, b) = (&w[0], &w[1]);
+        let [a, b] = w else { continue };
         let step = (b.pose[0] - a.pose[0]).hypot(b.pose[1] - a.pose[1]);
         travelled += step;
         total += step;

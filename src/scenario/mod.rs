@@ -21,6 +21,11 @@
 //! println!("{}", report.summary());
 //! ```
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 pub mod geometry;
 pub mod metrics;
 

@@ -1,0 +1,100 @@
+//! The async controller loop against the in-process simulator under paused time: it
+//! enables the motors of a robot that starts with them off, drives, and when its stop
+//! future fires stops the wheels and disables the motors; when the link goes it ends at once.
+
+use std::time::Duration;
+
+use p3d::client::{ClientConfig, Robot};
+use p3d::controller::{task, Controller, EndReason, Params};
+use p3d::transport::FnConnector;
+use p3d_sim::session::SessionKind;
+use p3d_sim::world::{bundled, MapFile, World};
+use p3d_sim::{SimConfig, Simulator};
+
+async fn setup(kind: SessionKind) -> (Simulator, usize, Robot) {
+    let world = World::from_map(&MapFile::parse(bundled("world1").unwrap()).unwrap());
+    let sim = Simulator::start(
+        SimConfig {
+            keep_trajectory: true,
+            ..SimConfig::default()
+        },
+        world,
+    );
+    let index = sim.add_robot(kind);
+    let link = sim.clone();
+    let connector = FnConnector::new("sim", None, move || {
+        let s = link.clone();
+        async move { Ok(s.connect_in_process(Some(index))) }
+    });
+    let robot = Robot::connect_with(connector, ClientConfig::default(), None)
+        .await
+        .unwrap();
+    (sim, index, robot)
+}
+
+#[tokio::test(start_paused = true)]
+async fn enables_drives_then_stops_and_disables() {
+    let (sim, index, robot) = setup(SessionKind::Firmware).await;
+    assert!(
+        !robot.snapshot().motors_enabled,
+        "a firmware robot starts with motors off"
+    );
+    let mut c = Controller::from_params(&Params::fixed());
+    let mut enabled_seen = false;
+    let stats = task::run(
+        &robot,
+        &mut c,
+        None,
+        &mut |st| enabled_seen |= st.motors_enabled,
+        tokio::time::sleep(Duration::from_secs(10)),
+    )
+    .await
+    .unwrap();
+    assert_eq!(stats.ended, EndReason::Stopped);
+    assert!(stats.stopped_cleanly && enabled_seen);
+    assert!((95..=101).contains(&stats.cycles), "{}", stats.cycles);
+    assert_eq!(stats.skipped_sips, 0);
+    assert!(
+        stats.won.get("parallel").copied().unwrap_or(0) > 50,
+        "{:?}",
+        stats.won
+    );
+    // Let the last commands arrive, then look at the simulated robot.
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let (moved, motors, still) = sim.with_core(|core| {
+        let t = core.trajectory(index);
+        let (a, b) = (t.first().unwrap(), t.last().unwrap());
+        let r = core.robot(index).unwrap();
+        let (v, w) = r.drive.velocities();
+        (
+            (b.x_mm - a.x_mm).hypot(b.y_mm - a.y_mm),
+            r.drive.motors_enabled(),
+            v.abs() < 1.0 && w.abs() < 1.0,
+        )
+    });
+    assert!(moved > 1000.0, "{moved}");
+    assert!(!motors && still);
+    robot.disconnect().await.unwrap();
+    sim.shutdown().await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_lost_link_ends_the_loop() {
+    let (sim, _, robot) = setup(SessionKind::MobileSim).await;
+    let mut c = Controller::from_params(&Params::fixed());
+    let killer = sim.clone();
+    tokio::spawn(async move {
+        tokio::time::sleep(Duration::from_secs(5)).await;
+        killer.shutdown().await;
+    });
+    let stats = task::run(&robot, &mut c, None, &mut |_| {}, std::future::pending())
+        .await
+        .unwrap();
+    assert!(
+        matches!(stats.ended, EndReason::LinkLost(_)),
+        "{:?}",
+        stats.ended
+    );
+    assert!(!stats.stopped_cleanly, "nothing to send the stop to");
+    assert!(stats.cycles > 40, "{}", stats.cycles);
+}
