@@ -1,0 +1,66 @@
+//! Per-cycle controller cost, side by side: building the perception from a client state,
+//! one full cycle of the `fixed` preset (seven behaviours, resolver, command conversion) and
+//! of the `thesis` preset, and writing the cycle's trace line, on a robot following a wall
+//! with all 16 transducers read. The simulator does ~330× real time per robot in debug;
+//! this shows what the controller adds per 100 ms cycle.
+//!
+//! `cargo bench -p p3d --bench controller`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use p3d::controller::{Controller, Params, Perception, Scripted};
+
+fn following() -> Perception {
+    let mut s = Scripted::at(1000.0, 650.0, 0.0, 10.0).moving(200.0, 0.0);
+    for (n, r) in [
+        (0, 3000.0),
+        (1, 3500.0),
+        (2, 4000.0),
+        (3, 2500.0),
+        (4, 2500.0),
+        (5, 5000.0),
+        (6, 5000.0),
+        (7, 514.0),
+        (8, 514.0),
+        (9, 5000.0),
+        (10, 4000.0),
+        (11, 3000.0),
+        (12, 3000.0),
+        (13, 4000.0),
+        (14, 3500.0),
+        (15, 3000.0),
+    ] {
+        s = s.sonar(n, r);
+    }
+    s.build()
+}
+
+fn bench(c: &mut Criterion) {
+    let p = following();
+    let mut g = c.benchmark_group("controller");
+    let defaults = [1500.0, 300.0, 300.0, 150.0, 100.0, 100.0];
+    for (name, params) in [("fixed", Params::fixed()), ("thesis", Params::thesis())] {
+        let mut ctl = Controller::from_params(&params);
+        ctl.set_defaults(defaults);
+        let mut t = 10.0;
+        g.bench_function(format!("cycle {name}"), |b| {
+            b.iter(|| {
+                let mut q = p.clone();
+                t += 0.1;
+                q.t_s = t;
+                std::hint::black_box(ctl.cycle(&q))
+            })
+        });
+    }
+    g.bench_function("perception clone", |b| {
+        b.iter(|| std::hint::black_box(p.clone()))
+    });
+    let mut ctl = Controller::from_params(&Params::fixed());
+    let cycle = ctl.cycle(&p);
+    g.bench_function("trace line", |b| {
+        b.iter(|| std::hint::black_box(serde_json::to_vec(&cycle).map(|v| v.len())))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
