@@ -13,12 +13,15 @@
 //! * the band: its out-of-band steering uses the polar right distance from the *body* (aims
 //!   at 400 mm) while its band test uses the raw transducer ranges (350–450 mm from
 //!   transducers 136 mm right of the centre, i.e. 236–336 mm from the body); between the two
-//!   it keeps nudging by 1–2° a cycle and weaves through the band (18–36 % in band);
+//!   it keeps nudging by 1–2° a cycle and weaves through the band (5–36 % of the following
+//!   time in band; with the `fixed` steering but the thesis's sonar measure the robot holds
+//!   a steady 288 mm from the body, 114 mm inside the band: `parallel.measure = "sonar"`);
 //! * concave corners: +90° asked every cycle while the front is blocked spins the robot at
 //!   its top rotational speed, and it overshoots when the front clears;
 //! * convex corners: −178° asked every cycle spins in place while the corner condition
 //!   flickers; with the realistic sonar it never gets round the partition end in world 3;
-//! * with the realistic sonar in world 2 it once drives into a wall (a stall and a bump).
+//! * with the realistic sonar in world 2 it loses the wall most of the time and once drives
+//!   into one (a stall and a bump).
 //!
 //! Run with `--nocapture` to see each run's figures.
 
