@@ -6,8 +6,10 @@
 
 pub mod cli;
 pub mod client;
+pub mod controller;
 pub mod fsutil;
 pub mod mapper;
 pub mod mapping;
 pub mod replay;
+pub mod scenario;
 pub mod transport;
