@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod client;
 pub mod controller;
+pub mod demo;
 pub mod fsutil;
 pub mod mapper;
 pub mod mapping;

@@ -257,3 +257,54 @@ fn print_params_gives_a_file_that_reads_back() {
     assert_eq!(p.preset, p3d::controller::Preset::Thesis);
     assert_eq!(p.parallel.target_mm, 420.0);
 }
+
+#[test]
+fn live_mapping_writes_snapshots_and_equals_the_recording() {
+    let (_sim, addr) = sim();
+    let dir = tmp("live-map");
+    let rec = tmp("live-map.jsonl");
+    let out = connect(&[
+        &addr,
+        "--behave",
+        "wallfollow",
+        "--duration",
+        "5",
+        "--map-out",
+        dir.to_str().unwrap(),
+        "--map-every",
+        "1",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("map written"));
+    for f in [
+        "map.png",
+        "map.pgm",
+        "map.yaml",
+        "map.map",
+        "trajectory.csv",
+    ] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    // The live map is the map of its own recording.
+    let again = tmp("live-map-again");
+    let o = Proc::new(env!("CARGO_BIN_EXE_p3d"))
+        .args([
+            "map",
+            rec.to_str().unwrap(),
+            "--out",
+            again.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(dir.join("map.pgm")).unwrap(),
+        std::fs::read(again.join("map.pgm")).unwrap()
+    );
+}

@@ -61,6 +61,15 @@ pub struct ConnectArgs {
     pub encoders: bool,
     #[command(flatten)]
     pub behave: BehaveArgs,
+    /// Build a map while connected and write it (map.png, map.pgm/.yaml, map.map,
+    /// trajectory.csv) into DIR, refreshed every --map-every seconds and at the end.
+    #[arg(long, value_name = "DIR")]
+    pub map_out: Option<PathBuf>,
+    /// Seconds between map snapshots.
+    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    pub map_every: f64,
+    #[command(flatten)]
+    pub map: super::map::MapOptions,
 }
 
 /// What to run on the robot.
@@ -173,16 +182,34 @@ impl LinkArgs {
 
     /// Connects, with the recorder if asked for.
     pub async fn connect(&self, cfg: ClientConfig, target: &Target) -> Result<Robot, CliError> {
-        let recorder = match &self.record {
-            Some(path) => Some(
-                Recorder::create(path, tokio::time::Instant::now().into_std()).map_err(
-                    |source| CliError::Write {
-                        what: path.display().to_string(),
-                        source,
-                    },
-                )?,
-            ),
+        self.connect_tapped(cfg, target, None).await
+    }
+
+    /// Connects; every recorded line also goes to `tap` (live mapping), whether or not the
+    /// session is written to a file.
+    pub async fn connect_tapped(
+        &self,
+        cfg: ClientConfig,
+        target: &Target,
+        tap: Option<tokio::sync::mpsc::UnboundedSender<p3d_protocol::capture::Record>>,
+    ) -> Result<Robot, CliError> {
+        let file: Option<Box<dyn Write + Send>> = match &self.record {
+            Some(path) => Some(Box::new(std::fs::File::create(path).map_err(|source| {
+                CliError::Write {
+                    what: path.display().to_string(),
+                    source,
+                }
+            })?)),
             None => None,
+        };
+        let start = tokio::time::Instant::now().into_std();
+        let recorder = match (tap, file) {
+            (Some(tx), file) => Some(Recorder::new(
+                Box::new(crate::mapper::tap::TapWriter::new(tx, file)),
+                start,
+            )),
+            (None, Some(file)) => Some(Recorder::new(file, start)),
+            (None, None) => None,
         };
         Robot::connect(target, self.baud, cfg, recorder)
             .await
@@ -239,8 +266,28 @@ async fn session(
     trace: Option<TraceWriter>,
 ) -> Result<(), CliError> {
     let mut interrupts = super::signals::Interrupts::new()?;
+    let (tap, mapper) = match &a.map_out {
+        Some(dir) => {
+            let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+            let builders = a
+                .map
+                .methods()
+                .into_iter()
+                .map(|m| {
+                    crate::mapper::MapBuilder::new(a.map.build_config(m)?)
+                        .map_err(|e| CliError::Other(e.to_string()))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let every = Duration::from_secs_f64(a.map_every.max(1.0));
+            (
+                Some(tx),
+                Some(tokio::spawn(live_map(rx, builders, dir.clone(), every))),
+            )
+        }
+        None => (None, None),
+    };
     let mut robot = tokio::select! {
-        r = a.link.connect(cfg, &target) => r?,
+        r = a.link.connect_tapped(cfg, &target, tap) => r?,
         _ = interrupts.recv() => return Err(CliError::Other("interrupted while connecting".into())),
     };
     let info = robot.info();
@@ -281,6 +328,7 @@ async fn session(
         None => watch(&mut robot, &mut monitor, &mut interrupts, sleep).await,
     };
     monitor.finish();
+    let ended = finish_map(ended, &mut robot, mapper).await;
     match ended {
         Err(CliError::Write { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
             robot
@@ -516,4 +564,68 @@ pub fn status_line(st: &RobotState) -> String {
         if st.stall_right { 'R' } else { '-' },
         link
     )
+}
+
+/// Maps from the recording tap while the session runs, writing snapshots; the last one when
+/// the session ends (the tap's sender goes away with the recorder).
+async fn live_map(
+    mut rx: tokio::sync::mpsc::UnboundedReceiver<p3d_protocol::capture::Record>,
+    mut builders: Vec<crate::mapper::MapBuilder>,
+    dir: PathBuf,
+    every: Duration,
+) -> Result<(), CliError> {
+    let write = |builders: &[crate::mapper::MapBuilder]| -> Result<(), CliError> {
+        for b in builders {
+            let d = if builders.len() > 1 {
+                dir.join(b.method().to_string())
+            } else {
+                dir.clone()
+            };
+            crate::mapper::output::write_outputs(&d, b)
+                .map_err(|e| CliError::Other(e.to_string()))?;
+        }
+        Ok(())
+    };
+    let mut tick = tokio::time::interval(every);
+    tick.tick().await;
+    loop {
+        tokio::select! {
+            r = rx.recv() => match r {
+                Some(p3d_protocol::capture::Record::Data(d)) => {
+                    for b in &mut builders {
+                        b.on_record(&d);
+                    }
+                }
+                Some(_) => {}
+                None => break,
+            },
+            _ = tick.tick() => write(&builders)?,
+        }
+    }
+    write(&builders)
+}
+
+/// After the session: the map's last snapshot is written once the link is closed.
+async fn finish_map(
+    ended: Result<Option<CliError>, CliError>,
+    robot: &mut Robot,
+    mapper: Option<tokio::task::JoinHandle<Result<(), CliError>>>,
+) -> Result<Option<CliError>, CliError> {
+    let Some(task) = mapper else { return ended };
+    // Closing the link drops the recorder, which ends the tap.
+    let closed = robot.disconnect_in_place().await;
+    let mapped = task
+        .await
+        .map_err(|e| CliError::Other(format!("the mapper failed: {e}")))?;
+    if let Err(e) = &mapped {
+        eprintln!("p3d: {e}");
+    } else {
+        eprintln!("p3d: map written");
+    }
+    match (ended, closed) {
+        (Err(e), _) => Err(e),
+        (Ok(Some(e)), _) => Ok(Some(e)),
+        (Ok(None), Err(e)) => Ok(Some(CliError::Other(e.to_string()))),
+        (Ok(None), Ok(())) => mapped.map(|_| None),
+    }
 }

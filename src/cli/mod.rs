@@ -3,6 +3,7 @@
 
 mod calibrate;
 mod connect;
+mod demo;
 mod map;
 mod replay;
 mod signals;
@@ -60,6 +61,8 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Commands {
+    /// Wall following and mapping on the bundled simulator, in fast simulated time.
+    Demo(demo::DemoArgs),
     /// Decode a recorded session (JSON-lines capture or raw .bin) and summarise it, or
     /// verify the client against it (--verify).
     Replay(replay::ReplayArgs),
@@ -81,6 +84,7 @@ impl Cli {
     /// Runs the chosen command.
     pub fn run(self) -> Result<(), CliError> {
         match self.command {
+            Commands::Demo(a) => demo::run(a),
             Commands::Replay(a) => replay::run(a),
             Commands::Connect(a) => connect::run(a),
             Commands::Teleop(a) => teleop::run(a),

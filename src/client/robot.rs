@@ -235,6 +235,14 @@ impl Robot {
     /// Closes the robot cleanly (VEL 0, RVEL 0, ENABLE 0, CLOSE, flush) and waits for the
     /// connection task to end; returns how the connection ended.
     pub async fn disconnect(mut self) -> Result<(), ClientError> {
+        self.disconnect_in_place().await
+    }
+
+    /// [`Robot::disconnect`] without giving up the handle (later calls return at once).
+    pub async fn disconnect_in_place(&mut self) -> Result<(), ClientError> {
+        if self.task.is_none() {
+            return Ok(());
+        }
         let (tx, rx) = oneshot::channel();
         let sent = self.cmd.send(Cmd::Disconnect(tx)).await.is_ok();
         if sent {

@@ -43,6 +43,11 @@ pub struct MapBuildConfig {
     /// about where the obstacle is, and marking its whole arc occupied costs more precision
     /// than it gains recall. The thesis used only echoes below 1.5 m.
     pub max_trusted_range_mm: f64,
+    /// Use "no echo" readings as evidence of free space. Off by default: a sonar that hears
+    /// nothing has usually met a smooth wall at a glancing angle and had its pulse reflected
+    /// away (specular reflection), so its silence says nothing about the space in its cone,
+    /// and treating it as free erases walls the other readings found.
+    pub use_no_echo: bool,
     /// Time between two firings of one sonar bank, s.
     pub fire_period_s: f64,
     /// The thesis method's acceptance threshold on the fused P. The thesis text says 0.5;
@@ -60,6 +65,7 @@ impl Default for MapBuildConfig {
             calibration: CompassCalibration::identity(),
             sonar_max_range_mm: 5000.0,
             max_trusted_range_mm: 3000.0,
+            use_no_echo: false,
             fire_period_s: 0.040,
             thesis_accept_above: ThesisConfig::as_written().accept_above,
         }
@@ -236,15 +242,18 @@ impl MapBuilder {
             } else {
                 (pairs - 1 - i / 2) as f64 * self.cfg.fire_period_s
             };
+            self.stats.readings += 1;
+            if range >= self.cfg.sonar_max_range_mm {
+                self.stats.no_echo += 1;
+                if !self.cfg.use_no_echo && self.cfg.method != Method::Thesis {
+                    continue;
+                }
+            }
             let at = interpolate(prev, (t, pose), t - age);
             readings.push(ScanReading {
                 sonar: usize::from(r.number),
                 obs: self.observation(&at, &unit, range),
             });
-            self.stats.readings += 1;
-            if range >= self.cfg.sonar_max_range_mm {
-                self.stats.no_echo += 1;
-            }
         }
         let robot_pose = to_isometry(&pose);
         let compass = Some(self.cfg.calibration.apply(2.0 * f64::from(sip.compass_raw)));

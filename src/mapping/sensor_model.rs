@@ -292,7 +292,10 @@ pub fn probability(l: f32) -> f32 {
 pub struct LogOddsModel {
     /// Half opening angle of the cone (15 degrees).
     pub half_beam_rad: f64,
-    /// Thickness of the occupied band centred on the measured range (100 mm).
+    /// Thickness of the occupied band centred on the measured range (50 mm: one default
+    /// cell; the sonar's range noise is a few mm at wall-following distances, and a thicker
+    /// band paints walls behind the real one: 100 mm gave log-odds precision 0.87–0.93 in
+    /// the bundled worlds, 50 mm 0.95–0.99, recall unchanged at ~1.0).
     pub obstacle_thickness_mm: f64,
     /// Readings at or beyond this are treated as no-echo readings (5000 mm).
     pub max_range_mm: f64,
@@ -316,7 +319,7 @@ impl Default for LogOddsModel {
     fn default() -> Self {
         Self {
             half_beam_rad: 15f64.to_radians(),
-            obstacle_thickness_mm: 100.0,
+            obstacle_thickness_mm: 50.0,
             max_range_mm: 5000.0,
             l_occ: log_odds(0.6),
             l_free: log_odds(0.3),
@@ -503,12 +506,21 @@ mod tests {
 
     #[test]
     fn log_odds_model_regions() {
-        let l = LogOddsModel::default();
+        // A 100 mm band, so the edges are far from cell-size rounding.
+        let l = LogOddsModel {
+            obstacle_thickness_mm: 100.0,
+            ..LogOddsModel::default()
+        };
         let o = obs(1000.0);
         assert_eq!(l.inverse(&o, at(&o, 949.0, 0.0)), l.l_free);
         assert_eq!(l.inverse(&o, at(&o, 951.0, 14.0)), l.l_occ);
         assert_eq!(l.inverse(&o, at(&o, 1049.0, -14.0)), l.l_occ);
         assert_eq!(l.inverse(&o, at(&o, 1051.0, 0.0)), l.l0);
+        let thin = LogOddsModel::default();
+        assert_eq!(thin.obstacle_thickness_mm, 50.0);
+        assert_eq!(thin.inverse(&o, at(&o, 974.0, 0.0)), thin.l_free);
+        assert_eq!(thin.inverse(&o, at(&o, 1024.0, 3.0)), thin.l_occ);
+        assert_eq!(thin.inverse(&o, at(&o, 1026.0, 0.0)), thin.l0);
         assert_eq!(l.inverse(&o, at(&o, 500.0, 15.5)), l.l0);
         assert_eq!(l.inverse(&o, at(&o, 500.0, -15.5)), l.l0);
     }

@@ -42,7 +42,7 @@ use p3d_sim::world::{resolve, MapError, World};
 use p3d_sim::{SimConfig, Simulator};
 use serde::Serialize;
 
-use crate::client::{ClientConfig, ConnectError, Robot, RobotEvent, RobotState};
+use crate::client::{ClientConfig, ConnectError, Recorder, Robot, RobotEvent, RobotState};
 use crate::controller::{task, Controller, ControllerError, Params, Preset, RunStats, TraceWriter};
 use crate::transport::FnConnector;
 
@@ -253,12 +253,23 @@ pub fn run_scenario(
     cfg: &ScenarioConfig,
     hook: &mut dyn FnMut(&RobotState),
 ) -> Result<ScenarioReport, ScenarioError> {
+    run_scenario_recorded(cfg, hook, None)
+}
+
+/// [`run_scenario`] with the client's session recorded byte for byte (see
+/// [`crate::client::Recorder`]; with a [`crate::mapper::tap::TapWriter`] behind it the
+/// session can be mapped exactly as a later `p3d map` of the recording would).
+pub fn run_scenario_recorded(
+    cfg: &ScenarioConfig,
+    hook: &mut dyn FnMut(&RobotState),
+    recorder: Option<Recorder>,
+) -> Result<ScenarioReport, ScenarioError> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .start_paused(true)
         .build()
         .map_err(ScenarioError::Runtime)?;
-    rt.block_on(run_scenario_async(cfg, hook))
+    rt.block_on(run_scenario_async_recorded(cfg, hook, recorder))
 }
 
 /// [`run_scenario`] on the caller's runtime. For a deterministic run at CPU speed that
@@ -267,6 +278,15 @@ pub fn run_scenario(
 pub async fn run_scenario_async(
     cfg: &ScenarioConfig,
     hook: &mut dyn FnMut(&RobotState),
+) -> Result<ScenarioReport, ScenarioError> {
+    run_scenario_async_recorded(cfg, hook, None).await
+}
+
+/// [`run_scenario_async`] with a recorder on the client's link.
+pub async fn run_scenario_async_recorded(
+    cfg: &ScenarioConfig,
+    hook: &mut dyn FnMut(&RobotState),
+    recorder: Option<Recorder>,
 ) -> Result<ScenarioReport, ScenarioError> {
     if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
         return Err(ScenarioError::Duration(cfg.duration_s));
@@ -288,7 +308,7 @@ pub async fn run_scenario_async(
         true_pose: cfg.true_pose,
         ..ClientConfig::default()
     };
-    let result = drive(cfg, &sim, connector, client, hook).await;
+    let result = drive(cfg, &sim, connector, client, hook, recorder).await;
     sim.shutdown().await;
     let (run, started_at_s, stalls, bumps) = result?;
     let (traj, world, sim_collisions) = sim.with_core(|c| {
@@ -323,12 +343,13 @@ async fn drive<F, Fut>(
     connector: FnConnector<F>,
     client: ClientConfig,
     hook: &mut dyn FnMut(&RobotState),
+    recorder: Option<Recorder>,
 ) -> Result<Drive, ScenarioError>
 where
     F: FnMut() -> Fut + Send + 'static,
     Fut: std::future::Future<Output = std::io::Result<tokio::io::DuplexStream>> + Send,
 {
-    let mut robot = Robot::connect_with(connector, client, None).await?;
+    let mut robot = Robot::connect_with(connector, client, recorder).await?;
     let mut events = robot.take_events();
     let mut trace = match &cfg.trace {
         Some(path) => Some(

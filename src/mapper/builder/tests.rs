@@ -168,7 +168,11 @@ fn garbage_and_unknown_packets_do_not_disturb_the_map() {
 
 #[test]
 fn far_echoes_are_used_as_free_space_only() {
-    let mut b = MapBuilder::new(MapBuildConfig::default()).unwrap();
+    let mut b = MapBuilder::new(MapBuildConfig {
+        use_no_echo: true,
+        ..MapBuildConfig::default()
+    })
+    .unwrap();
     b.on_bytes(0.0, &robot_id());
     let s = Sip {
         sonar: [SonarReading {
@@ -192,4 +196,24 @@ fn far_echoes_are_used_as_free_space_only() {
     assert!(map
         .known_occupancy()
         .any(|(c, _)| map.classify(c, &th) == CellState::Free));
+}
+
+#[test]
+fn no_echo_readings_are_ignored_by_default() {
+    let mut b = MapBuilder::new(MapBuildConfig::default()).unwrap();
+    b.on_bytes(0.0, &robot_id());
+    let s = Sip {
+        sonar: [SonarReading {
+            number: 3,
+            range_raw: 5000,
+        }]
+        .into_iter()
+        .collect(),
+        ..Sip::default()
+    };
+    let mut bytes = BytesMut::new();
+    s.encode(&mut bytes).unwrap();
+    b.on_bytes(0.1, &bytes);
+    assert_eq!(b.stats().no_echo, 1);
+    assert_eq!(b.map().known_occupancy().count(), 0);
 }

@@ -1,0 +1,175 @@
+//! `p3d demo`: wall following and mapping on the bundled simulator, in fast simulated time.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+
+use super::connect::PresetArg;
+use super::map::{parse_method, MethodArg};
+use super::CliError;
+use crate::controller::{Params, Preset};
+use crate::demo::{run_demo, DemoOptions};
+use crate::mapper::HeadingSource;
+use crate::mapping::Method;
+use crate::scenario::SonarChoice;
+
+/// Arguments of `p3d demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// World: a bundled world (world1, world2, world3, mapping-room, box10m) or an ARIA .map file.
+    #[arg(long, default_value = "mapping-room")]
+    pub world: String,
+    /// Simulated minutes of wall following.
+    #[arg(long, default_value_t = 10.0)]
+    pub minutes: f64,
+    /// Mapping method: log-odds, bayes, dempster-shafer, himm, thesis, or all (one map each).
+    #[arg(long, default_value = "log-odds", value_parser = parse_method)]
+    pub method: MethodArg,
+    /// Output folder.
+    #[arg(long, default_value = "p3d-out/demo")]
+    pub out: PathBuf,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Simulated sonar.
+    #[arg(long, value_enum, default_value_t = SonarArg::Realistic)]
+    pub sonar: SonarArg,
+    /// Behaviour preset.
+    #[arg(long, value_enum, default_value_t = PresetArg::Fixed)]
+    pub preset: PresetArg,
+    /// Simulate odometry error (drift) as MobileSim does.
+    #[arg(long)]
+    pub odometry_error: bool,
+    /// Heading source of the mapper.
+    #[arg(long, value_enum, default_value_t = HeadingSource::Odometry)]
+    pub heading: HeadingSource,
+    /// Simulator seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Cell size, mm.
+    #[arg(long, default_value_t = 50.0)]
+    pub resolution: f64,
+}
+
+/// Sonar model names.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SonarArg {
+    /// Firing timing, 30° cone, specular dropout, range noise.
+    Realistic,
+    /// One ray per transducer (MobileSim).
+    Mobilesim,
+}
+
+/// Runs `p3d demo`.
+pub fn run(a: DemoArgs) -> Result<(), CliError> {
+    let methods = match a.method {
+        MethodArg::One(m) => vec![m],
+        // The reported method first, then the others.
+        MethodArg::All => {
+            let mut v = vec![Method::LogOdds];
+            v.extend(
+                Method::ALL
+                    .iter()
+                    .copied()
+                    .filter(|m| *m != Method::LogOdds),
+            );
+            v
+        }
+    };
+    if !(a.resolution.is_finite() && (5.0..=1000.0).contains(&a.resolution)) {
+        return Err(CliError::Other(format!(
+            "--resolution must be between 5 and 1000 mm, got {}",
+            a.resolution
+        )));
+    }
+    let opts = DemoOptions {
+        world: a.world.clone(),
+        minutes: a.minutes,
+        methods,
+        out: a.out.clone(),
+        sonar: match a.sonar {
+            SonarArg::Realistic => SonarChoice::Realistic,
+            SonarArg::Mobilesim => SonarChoice::MobileSim,
+        },
+        params: Params::preset(match a.preset {
+            PresetArg::Thesis => Preset::Thesis,
+            PresetArg::Fixed => Preset::Fixed,
+        }),
+        seed: a.seed,
+        odometry_error: a.odometry_error,
+        heading: a.heading,
+        resolution_mm: a.resolution,
+    };
+    if !a.json {
+        eprintln!(
+            "p3d demo: {} simulated minutes of right-wall following in {} ({} sonar, {} preset), mapping with {}…",
+            a.minutes,
+            a.world,
+            opts.sonar.name(),
+            opts.params.preset,
+            opts.methods
+                .iter()
+                .map(|m| m.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let r = run_demo(&opts).map_err(|e| CliError::Other(e.to_string()))?;
+    if a.json {
+        let v = serde_json::json!({
+            "world": r.world,
+            "method": r.method,
+            "sim_minutes": r.sim_minutes,
+            "wall_seconds": r.wall_seconds,
+            "collisions": r.collisions,
+            "band_fraction": r.band_fraction,
+            "precision": r.precision,
+            "recall": r.recall,
+            "free_space_error": r.free_space_error,
+            "out": r.out,
+            "sonar": r.sonar,
+            "preset": r.preset,
+            "seed": r.seed,
+            "odometry_error": r.odometry_error,
+            "circuits": r.circuits,
+            "min_clearance_mm": r.min_clearance_mm,
+            "travelled_m": r.travelled_m,
+            "methods": r.methods.iter().map(|m| serde_json::json!({
+                "method": m.method,
+                "precision": m.score.precision,
+                "recall": m.score.recall,
+                "free_space_error": m.score.free_space_error,
+                "png": m.files.png,
+            })).collect::<Vec<_>>(),
+        });
+        println!("{v}");
+        return Ok(());
+    }
+    println!(
+        "ran {:.0} simulated minutes in {:.1} s: {:.1} m travelled, {} circuits, {} collisions, \
+         {:.0}% of wall following in the 350-450 mm band, closest approach {:.0} mm",
+        r.sim_minutes,
+        r.wall_seconds,
+        r.travelled_m,
+        r.circuits,
+        r.collisions,
+        100.0 * r.band_fraction,
+        r.min_clearance_mm
+    );
+    for m in &r.methods {
+        println!(
+            "{:>15}: precision {:.3}, recall {:.3}, free-space error {:.3}  -> {}",
+            m.method.to_string(),
+            m.score.precision,
+            m.score.recall,
+            m.score.free_space_error,
+            m.files.png.display()
+        );
+    }
+    println!(
+        "files in {}: map.png, map.pgm + map.yaml (ROS), map.map (ARIA), trajectory.csv, \
+         true_trajectory.csv, session.jsonl (re-map with `p3d map`), summary.json",
+        r.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,269 @@
+//! `p3d demo`: the bundled simulator in-process on fast deterministic time, right-wall
+//! following, and sonar mapping, with the map scored against the world's walls.
+//!
+//! The robot's session goes through the client exactly as a real robot's would, and is
+//! recorded byte for byte (`session.jsonl`); the maps are built from those very records, so
+//! `p3d map OUT/session.jsonl` rebuilds them.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use nalgebra::Point2;
+use p3d_protocol::capture::Record;
+use serde::Serialize;
+
+use crate::client::Recorder;
+use crate::controller::Params;
+use crate::mapper::output::{write_outputs, OutputFiles};
+use crate::mapper::scoring::{pose_deg, score_against_world};
+use crate::mapper::tap::TapWriter;
+use crate::mapper::{HeadingSource, MapBuildConfig, MapBuilder};
+use crate::mapping::{MapScore, Method};
+use crate::scenario::{run_scenario_recorded, ScenarioConfig, ScenarioError, SonarChoice};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    /// Bundled world name or ARIA .map path.
+    pub world: String,
+    /// Simulated minutes.
+    pub minutes: f64,
+    /// Methods to map with; the first is the one the summary reports.
+    pub methods: Vec<Method>,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Sonar model.
+    pub sonar: SonarChoice,
+    /// Behaviour parameters.
+    pub params: Params,
+    /// Simulator seed.
+    pub seed: u64,
+    /// Simulated odometry error.
+    pub odometry_error: bool,
+    /// Heading source of the mapper.
+    pub heading: HeadingSource,
+    /// Cell size, mm.
+    pub resolution_mm: f64,
+}
+
+impl Default for DemoOptions {
+    fn default() -> Self {
+        Self {
+            world: "mapping-room".into(),
+            minutes: 10.0,
+            methods: vec![Method::LogOdds],
+            out: PathBuf::from("p3d-out/demo"),
+            sonar: SonarChoice::Realistic,
+            params: Params::fixed(),
+            seed: 0,
+            odometry_error: false,
+            heading: HeadingSource::Odometry,
+            resolution_mm: 50.0,
+        }
+    }
+}
+
+/// Why the demo could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    /// Bad options.
+    #[error("{0}")]
+    Options(String),
+    /// The scenario failed.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// Writing output failed.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// Where.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A map could not be written.
+    #[error(transparent)]
+    Map(#[from] crate::mapping::MapIoError),
+}
+
+/// One method's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodResult {
+    /// The method.
+    pub method: Method,
+    /// Its score.
+    pub score: MapScore,
+    /// Its files.
+    pub files: OutputFiles,
+}
+
+/// The demo's summary (`--json` prints it; `summary.json` keeps it).
+#[derive(Debug, Clone, Serialize)]
+pub struct DemoReport {
+    /// World.
+    pub world: String,
+    /// The reported method.
+    pub method: Method,
+    /// Simulated minutes.
+    pub sim_minutes: f64,
+    /// Real seconds the run took.
+    pub wall_seconds: f64,
+    /// Stall or bumper events.
+    pub collisions: u64,
+    /// Share of wall-following time in the 350–450 mm band (distance from the body).
+    pub band_fraction: f64,
+    /// Precision of the reported method's map.
+    pub precision: f64,
+    /// Recall of the reported method's map.
+    pub recall: f64,
+    /// Free-space error of the reported method's map.
+    pub free_space_error: f64,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Sonar model.
+    pub sonar: SonarChoice,
+    /// Behaviour preset.
+    pub preset: String,
+    /// Seed.
+    pub seed: u64,
+    /// Odometry error simulated.
+    pub odometry_error: bool,
+    /// Full circuits of the room.
+    pub circuits: usize,
+    /// Smallest distance between the body and a wall, mm.
+    pub min_clearance_mm: f64,
+    /// Distance travelled, m.
+    pub travelled_m: f64,
+    /// Every method's result.
+    pub methods: Vec<MethodResult>,
+    /// The recorded session.
+    pub session: PathBuf,
+}
+
+/// Runs the demo.
+pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
+    if !(o.minutes.is_finite() && o.minutes > 0.0 && o.minutes <= 24.0 * 60.0) {
+        return Err(DemoError::Options(format!(
+            "--minutes must be between 0 and 1440, got {}",
+            o.minutes
+        )));
+    }
+    let primary = *o
+        .methods
+        .first()
+        .ok_or_else(|| DemoError::Options("no mapping method".into()))?;
+    let werr = |path: &PathBuf| {
+        let path = path.clone();
+        move |source| DemoError::Write { path, source }
+    };
+    std::fs::create_dir_all(&o.out).map_err(werr(&o.out))?;
+    let session = o.out.join("session.jsonl");
+    let file = std::fs::File::create(&session).map_err(werr(&session))?;
+    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+    let recorder = Recorder::new(
+        Box::new(TapWriter::new(tx, Some(Box::new(file)))),
+        Instant::now(),
+    );
+    let mut cfg = ScenarioConfig::new(&o.world, o.sonar, o.params.clone());
+    cfg.duration_s = o.minutes * 60.0;
+    cfg.seed = o.seed;
+    cfg.odometry_error = o.odometry_error;
+    let started = Instant::now();
+    let report = run_scenario_recorded(&cfg, &mut |_| {}, Some(recorder))?;
+    // The session is over and the recorder gone: every record is in the channel.
+    let mut builders = o
+        .methods
+        .iter()
+        .map(|m| {
+            MapBuilder::new(MapBuildConfig {
+                method: *m,
+                resolution_mm: o.resolution_mm,
+                heading: o.heading,
+                ..MapBuildConfig::default()
+            })
+            .map_err(|e| DemoError::Options(e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    while let Ok(r) = rx.try_recv() {
+        if let Record::Data(d) = r {
+            for b in &mut builders {
+                b.on_record(&d);
+            }
+        }
+    }
+    let (map, _) = p3d_sim::world::resolve(&o.world)
+        .map_err(|e| DemoError::Options(format!("{}: {e}", o.world)))?;
+    let world = p3d_sim::world::World::from_map(&map);
+    let start = report
+        .trajectory
+        .first()
+        .map(|p| pose_deg(p.x_mm, p.y_mm, p.th_rad.to_degrees()))
+        .unwrap_or_else(|| world.start_pose());
+    let mut methods = Vec::new();
+    for b in &builders {
+        let dir = if o.methods.len() > 1 {
+            o.out.join(b.method().to_string())
+        } else {
+            o.out.clone()
+        };
+        let files = write_outputs(&dir, b)?;
+        let path: Vec<Point2<f64>> = b
+            .path()
+            .iter()
+            .map(|p| Point2::new(p.x_mm, p.y_mm))
+            .collect();
+        let score = score_against_world(b.map(), &world, &start, &path);
+        methods.push(MethodResult {
+            method: b.method(),
+            score,
+            files,
+        });
+    }
+    // The simulator's true path, in world coordinates, for comparison with the map's.
+    let mut truth = String::from("t_s,x_mm,y_mm,th_deg,stalled,bumped\n");
+    for p in &report.trajectory {
+        truth.push_str(&format!(
+            "{:.3},{:.1},{:.1},{:.2},{},{}\n",
+            p.t - report.started_at_s,
+            p.x_mm,
+            p.y_mm,
+            p.th_rad.to_degrees(),
+            u8::from(p.stalled),
+            u8::from(p.bumped)
+        ));
+    }
+    let truth_path = o.out.join("true_trajectory.csv");
+    crate::fsutil::write_atomic(&truth_path, truth.as_bytes()).map_err(werr(&truth_path))?;
+    let main = methods
+        .first()
+        .map(|m| m.score)
+        .ok_or_else(|| DemoError::Options("no mapping method".into()))?;
+    let m = &report.metrics;
+    let collisions = (m.collisions as u64)
+        .max(u64::from(report.client_stalls) + u64::from(report.client_bumps))
+        .max(report.sim_collisions);
+    let out = DemoReport {
+        world: o.world.clone(),
+        method: primary,
+        sim_minutes: o.minutes,
+        wall_seconds: started.elapsed().as_secs_f64(),
+        collisions,
+        band_fraction: m.band_share,
+        precision: main.precision,
+        recall: main.recall,
+        free_space_error: main.free_space_error,
+        out: o.out.clone(),
+        sonar: o.sonar,
+        preset: report.preset.to_string(),
+        seed: o.seed,
+        odometry_error: o.odometry_error,
+        circuits: m.circuits_s.len(),
+        min_clearance_mm: m.min_clearance_mm,
+        travelled_m: m.travelled_mm / 1000.0,
+        methods,
+        session,
+    };
+    let summary = o.out.join("summary.json");
+    let text = serde_json::to_string_pretty(&out).map_err(|e| DemoError::Options(e.to_string()))?;
+    crate::fsutil::write_atomic(&summary, text.as_bytes()).map_err(werr(&summary))?;
+    Ok(out)
+}

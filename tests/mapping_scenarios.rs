@@ -1,0 +1,104 @@
+//! Mapping the thesis worlds while the robot follows their walls, in the bundled simulator
+//! with the realistic sonar, scored against the worlds' walls (`p3d demo` underneath).
+//!
+//! Without odometry error, log-odds and Bayes reach precision ≥ 0.9 and recall ≥ 0.8 in
+//! every world; every method's figures are printed, and the same with odometry error on.
+//! `cargo test --test mapping_scenarios -- --nocapture` shows the table.
+
+use p3d::demo::{run_demo, DemoOptions, DemoReport};
+use p3d::mapping::Method;
+
+fn run(world: &str, odometry_error: bool) -> DemoReport {
+    let out = std::env::temp_dir().join(format!(
+        "p3d-mapscen-{}-{world}-{odometry_error}",
+        std::process::id()
+    ));
+    let report = run_demo(&DemoOptions {
+        world: world.into(),
+        minutes: 10.0,
+        methods: Method::ALL.to_vec(),
+        out: out.clone(),
+        odometry_error,
+        ..DemoOptions::default()
+    })
+    .unwrap_or_else(|e| panic!("{world}: {e}"));
+    let _ = std::fs::remove_dir_all(&out);
+    report
+}
+
+fn table(r: &DemoReport) {
+    let cells: Vec<String> = r
+        .methods
+        .iter()
+        .map(|m| {
+            format!(
+                "{} {:.3}/{:.3}",
+                m.method, m.score.precision, m.score.recall
+            )
+        })
+        .collect();
+    eprintln!(
+        "{:13} odometry error {:5}: band {:.2}, collisions {} | precision/recall: {}",
+        r.world,
+        r.odometry_error,
+        r.band_fraction,
+        r.collisions,
+        cells.join(", ")
+    );
+}
+
+fn score(r: &DemoReport, m: Method) -> (f64, f64) {
+    let s = r
+        .methods
+        .iter()
+        .find(|x| x.method == m)
+        .map(|x| x.score)
+        .unwrap();
+    (s.precision, s.recall)
+}
+
+fn check(world: &str) {
+    let r = run(world, false);
+    table(&r);
+    assert_eq!(r.collisions, 0, "{world}: collisions");
+    for m in [Method::LogOdds, Method::Bayes] {
+        let (p, rc) = score(&r, m);
+        assert!(p >= 0.9, "{world} {m}: precision {p:.3}");
+        assert!(rc >= 0.8, "{world} {m}: recall {rc:.3}");
+    }
+    // Every other method still draws the room (no collapsed or empty map).
+    for m in [Method::DempsterShafer, Method::Himm, Method::Thesis] {
+        let (p, rc) = score(&r, m);
+        assert!(p >= 0.8 && rc >= 0.7, "{world} {m}: {p:.3}/{rc:.3}");
+    }
+    // With odometry drifting the maps degrade a little; log-odds and Bayes stay usable.
+    let d = run(world, true);
+    table(&d);
+    for m in [Method::LogOdds, Method::Bayes] {
+        let (p, rc) = score(&d, m);
+        assert!(
+            p >= 0.85 && rc >= 0.8,
+            "{world} {m} with odometry error: {p:.3}/{rc:.3}"
+        );
+    }
+}
+
+#[test]
+fn world1() {
+    check("world1");
+}
+
+#[test]
+fn world2() {
+    check("world2");
+}
+
+#[test]
+fn world3() {
+    check("world3");
+}
+
+#[test]
+fn mapping_room() {
+    check("mapping-room");
+}
