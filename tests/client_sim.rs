@@ -96,3 +96,35 @@ async fn pty_serial_sweep_finds_38400_and_killed_client_reconnects_first_try() {
     sim.shutdown().await;
     let _ = std::fs::remove_file(&path);
 }
+
+/// 1000 connect / disconnect cycles against the bundled simulator (in-process, paused time):
+/// every one connects on the first attempt and closes cleanly, and the simulator ends each
+/// session (no robot left open).
+#[tokio::test(start_paused = true)]
+async fn a_thousand_connect_disconnect_cycles_against_the_simulator() {
+    use p3d_sim::session::SessionKind;
+    let sim = Simulator::start(SimConfig::default(), world());
+    let idx = sim.add_robot(SessionKind::MobileSim);
+    for cycle in 0..1000 {
+        let s = sim.clone();
+        let connector = p3d::transport::FnConnector::new("in-process simulator", None, move || {
+            let link = s.connect_in_process(Some(idx));
+            async move { Ok(link) }
+        });
+        let robot = Robot::connect_with(connector, ClientConfig::default(), None)
+            .await
+            .unwrap_or_else(|e| panic!("cycle {cycle}: {e}"));
+        assert!(robot.info().simulator, "cycle {cycle}");
+        robot
+            .disconnect()
+            .await
+            .unwrap_or_else(|e| panic!("cycle {cycle}: {e}"));
+        // Let the simulator notice the CLOSE before the next client.
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        assert!(
+            !sim.with_core(|c| c.sending(idx)),
+            "cycle {cycle}: robot left open"
+        );
+    }
+    sim.shutdown().await;
+}

@@ -255,7 +255,6 @@ impl SimCore {
 
     fn process(&mut self, i: RobotIndex, bytes: &[u8]) {
         let now = self.time;
-        let world = Arc::clone(&self.world);
         let mut actions = Vec::new();
         let Some(slot) = self.slots.get_mut(i).and_then(Option::as_mut) else {
             return;
@@ -279,14 +278,8 @@ impl SimCore {
                 conn.closing = Some("client flooded commands");
                 break;
             }
-            conn.session.on_frame(
-                now,
-                frame,
-                &mut slot.robot,
-                &world,
-                &mut conn.outbox,
-                &mut actions,
-            );
+            conn.session
+                .on_frame(now, frame, &mut slot.robot, &mut conn.outbox, &mut actions);
         }
         self.apply(i, actions);
     }

@@ -177,7 +177,6 @@ impl Session {
         now: f64,
         frame: FrameRef<'_>,
         robot: &mut SimRobot,
-        world: &World,
         out: &mut BytesMut,
         actions: &mut Vec<Action>,
     ) {
@@ -191,7 +190,7 @@ impl Session {
             Phase::Handshake { seq, packets } => {
                 self.on_handshake(now, frame, seq, packets + 1, robot, out, actions)
             }
-            Phase::Open => self.on_command(now, frame, robot, world, out, actions),
+            Phase::Open => self.on_command(now, frame, robot, out, actions),
         }
     }
 
@@ -251,7 +250,6 @@ impl Session {
         now: f64,
         frame: FrameRef<'_>,
         robot: &mut SimRobot,
-        world: &World,
         out: &mut BytesMut,
         actions: &mut Vec<Action>,
     ) {
@@ -392,7 +390,6 @@ impl Session {
                 tracing::debug!(id = other.id(), name = other.name(), "command ignored");
             }
         }
-        let _ = world;
     }
 
     fn simstat_of(&self, robot: &SimRobot) -> p3d_protocol::packet::SimStat {
