@@ -25,25 +25,14 @@ use p3d::mapping::{
     SonarObservation, SonarScan, ThesisConfig, ThesisUpdater,
 };
 
-/// ARIA p3dx.p sonar geometry: x, y (mm), heading (deg).
-const SONARS: [(f64, f64, f64); 16] = [
-    (69.0, 136.0, 90.0),
-    (114.0, 119.0, 50.0),
-    (148.0, 78.0, 30.0),
-    (166.0, 27.0, 10.0),
-    (166.0, -27.0, -10.0),
-    (148.0, -78.0, -30.0),
-    (114.0, -119.0, -50.0),
-    (69.0, -136.0, -90.0),
-    (-157.0, -136.0, -90.0),
-    (-203.0, -119.0, -130.0),
-    (-237.0, -78.0, -150.0),
-    (-255.0, -27.0, -170.0),
-    (-255.0, 27.0, 170.0),
-    (-237.0, 78.0, 150.0),
-    (-203.0, 119.0, 130.0),
-    (-157.0, 136.0, 90.0),
-];
+/// The P3-DX sonar ring (x mm, y mm, heading deg), from the embedded parameter file.
+fn sonars() -> Vec<(f64, f64, f64)> {
+    p3d_protocol::params::RobotParams::p3dx()
+        .sonar
+        .iter()
+        .map(|u| (u.x_mm, u.y_mm, u.heading_deg))
+        .collect()
+}
 const MAX_RANGE: f64 = 5000.0;
 const SWEEPS: usize = 256;
 
@@ -111,6 +100,7 @@ impl Rng {
 
 /// Robot poses and their 16 readings each.
 fn sweeps() -> Vec<(Isometry2<f64>, Vec<ScanReading>)> {
+    let ring = sonars();
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
     (0..SWEEPS)
@@ -119,7 +109,7 @@ fn sweeps() -> Vec<(Isometry2<f64>, Vec<ScanReading>)> {
             x = (x + 80.0 * th.cos()).clamp(-10_000.0, 10_000.0);
             y = (y + 80.0 * th.sin()).clamp(-10_000.0, 10_000.0);
             let pose = Isometry2::new(Vector2::new(x, y), th);
-            let readings = SONARS
+            let readings = ring
                 .iter()
                 .enumerate()
                 .map(|(i, &(sx, sy, sth))| {

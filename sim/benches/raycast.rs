@@ -13,26 +13,14 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
 use p3d_sim::world::{bundled, bundled_names, generate, Beam, MapFile, World};
 use rand::{Rng, SeedableRng};
-
-/// P3-DX sonar ring (protocol.md 5.2): x mm, y mm, heading deg.
-const SONARS: [(f64, f64, f64); 16] = [
-    (69.0, 136.0, 90.0),
-    (114.0, 119.0, 50.0),
-    (148.0, 78.0, 30.0),
-    (166.0, 27.0, 10.0),
-    (166.0, -27.0, -10.0),
-    (148.0, -78.0, -30.0),
-    (114.0, -119.0, -50.0),
-    (69.0, -136.0, -90.0),
-    (-157.0, -136.0, -90.0),
-    (-203.0, -119.0, -130.0),
-    (-237.0, -78.0, -150.0),
-    (-255.0, -27.0, -170.0),
-    (-255.0, 27.0, 170.0),
-    (-237.0, 78.0, 150.0),
-    (-203.0, 119.0, 130.0),
-    (-157.0, 136.0, 90.0),
-];
+/// The P3-DX sonar ring (x mm, y mm, heading deg), from the embedded parameter file.
+fn sonars() -> Vec<(f64, f64, f64)> {
+    p3d_protocol::params::RobotParams::p3dx()
+        .sonar
+        .iter()
+        .map(|u| (u.x_mm, u.y_mm, u.heading_deg))
+        .collect()
+}
 
 const BODY: [(f64, f64); 8] = [
     (210.0, -130.0),
@@ -153,7 +141,7 @@ impl Rig {
     fn p3dx() -> Rig {
         Rig {
             beam: Beam::new(SONAR_HALF_WIDTH, SONAR_RANGE),
-            sonars: SONARS
+            sonars: sonars()
                 .iter()
                 .map(|&(x, y, h)| Isometry2::new(Vector2::new(x, y), h.to_radians()))
                 .collect(),
