@@ -381,6 +381,7 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
     /// part). `f` gets the column of the slice's first cell, the slice, and the index range
     /// `active` of the cells that belong to `x0..=x1`; it must leave the others (padding:
     /// neighbours in the row, or the next/previous row of the tile) unchanged.
+    #[inline(always)]
     pub(crate) fn update_row_padded(
         &mut self,
         y: i32,

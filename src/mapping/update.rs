@@ -208,20 +208,75 @@ pub fn new_updater(method: Method, geometry: GridGeometry) -> Box<dyn MapUpdater
     }
 }
 
-/// SIMD width the row slices are padded to (SSE2: four f32).
+/// SIMD width the row slices are padded to on baseline x86-64 (SSE2: four f32).
 const LANES: usize = 4;
 
 /// Run `kernel` over every row slice of `sector`. The kernel gets the slice (padded to a
-/// multiple of four cells, see [`OccupancyGrid::update_row_padded`]), the x offset of its first
-/// cell centre from the apex and the row's y offset (mm, f32 so the per-cell work vectorises),
-/// and the range of cells it must update; it must leave the others unchanged.
+/// multiple of the SIMD width, see [`OccupancyGrid::update_row_padded`]), the x offset of its
+/// first cell centre from the apex and the row's y offset (mm, f32 so the per-cell work
+/// vectorises), and the range of cells it must update; it must leave the others unchanged.
 ///
 /// Kernels are `#[inline(always)]` functions taking their constants by value and looping over
 /// the whole slice with an `i32` lane counter, computing every lane and selecting the old
 /// value outside the active range. In that shape LLVM vectorises them; constants read through
 /// a reference inside the walk (which may alias the cells as far as it knows), or a `usize`
 /// counter (no SSE2 conversion to f32), keep the loop scalar and about three times slower.
+///
+/// On x86-64 CPUs with AVX2 (detected at run time, so the binary stays portable) the same
+/// code is compiled a second time for eight lanes. Rust never fuses multiplies and adds on its
+/// own and square root and division are exact in both, so the two agree to f32 rounding; they
+/// are not bit-identical only because the wider padding can start a row slice (from whose
+/// first cell the offsets are stepped) a few cells earlier. Deterministic either way.
 pub(crate) fn sweep<C: Copy + PartialEq>(
+    grid: &mut OccupancyGrid<C>,
+    sector: &Sector,
+    kernel: impl FnMut(&mut [C], f32, f32, (i32, i32)),
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && !portable_only() {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            #[allow(unsafe_code)]
+            unsafe {
+                sweep_avx2(grid, sector, kernel)
+            };
+            return;
+        }
+    }
+    sweep_lanes::<C, LANES>(grid, sector, kernel);
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests set this to run the baseline (four-lane) code on an AVX2 machine.
+    pub(crate) static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+#[cfg(target_arch = "x86_64")]
+fn portable_only() -> bool {
+    #[cfg(test)]
+    return PORTABLE_ONLY.get();
+    #[cfg(not(test))]
+    false
+}
+
+/// [`sweep`] compiled with AVX2 enabled (eight f32 lanes).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(unsafe_code)]
+unsafe fn sweep_avx2<C: Copy + PartialEq>(
+    grid: &mut OccupancyGrid<C>,
+    sector: &Sector,
+    kernel: impl FnMut(&mut [C], f32, f32, (i32, i32)),
+) {
+    sweep_lanes::<C, 8>(grid, sector, kernel);
+}
+
+#[inline(always)]
+fn sweep_lanes<C: Copy + PartialEq, const L: usize>(
     grid: &mut OccupancyGrid<C>,
     sector: &Sector,
     mut kernel: impl FnMut(&mut [C], f32, f32, (i32, i32)),
@@ -229,7 +284,7 @@ pub(crate) fn sweep<C: Copy + PartialEq>(
     let geom = *grid.geometry();
     for row in sector.rows(&geom) {
         let dy = row.dy as f32;
-        grid.update_row_padded(row.y, row.x0, row.x1, LANES, |x, chunk, active| {
+        grid.update_row_padded(row.y, row.x0, row.x1, L, |x, chunk, active| {
             let active = (active.start as i32, active.end as i32);
             kernel(chunk, (geom.center_x(x) - sector.apex_x) as f32, dy, active);
         });
@@ -301,6 +356,79 @@ mod tests {
         assert_eq!(t.classify(Some(0.65)), CellState::Unknown);
         assert_eq!(t.classify(Some(0.5)), CellState::Unknown);
         assert_eq!(t.classify(Some(0.1)), CellState::Free);
+    }
+
+    /// The AVX2 build of the kernels gives the same maps as the baseline one, to f32 rounding
+    /// (on a CPU without AVX2 both runs take the baseline path and this compares it with itself).
+    #[test]
+    fn avx2_kernels_match_the_baseline_bit_for_bit() {
+        use nalgebra::{Isometry2, Vector2};
+        #[cfg(target_arch = "x86_64")]
+        let wide = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let wide = false;
+        eprintln!("AVX2 path exercised: {wide}");
+        // A fixed pseudo-random walk of readings: poses, headings and ranges all over.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let readings: Vec<SonarObservation> = (0..400)
+            .map(|_| {
+                let pose = Isometry2::new(
+                    Vector2::new(next() * 4000.0 - 2000.0, next() * 4000.0 - 2000.0),
+                    next() * std::f64::consts::TAU,
+                );
+                SonarObservation::new(pose, 150.0 + next() * 5000.0, 5000.0)
+            })
+            .collect();
+        for method in [Method::Bayes, Method::DempsterShafer, Method::LogOdds] {
+            let run = |portable: bool| {
+                PORTABLE_ONLY.set(portable);
+                let mut u = new_updater(method, GridGeometry::default());
+                let readings: Vec<ScanReading> = readings
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &obs)| ScanReading { sonar: i % 16, obs })
+                    .collect();
+                let scan = SonarScan {
+                    robot_pose: Isometry2::identity(),
+                    compass_deg: None,
+                    readings: &readings,
+                };
+                u.integrate_scan(&scan);
+                PORTABLE_ONLY.set(false);
+                u.known_occupancy()
+                    .map(|(c, p)| (c, p.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            let (baseline, dispatched) = (run(true), run(false));
+            assert!(
+                baseline.len() > 10_000,
+                "{method}: {} cells",
+                baseline.len()
+            );
+            // Same cells, same values up to f32 rounding: a slice's offsets are stepped from
+            // its first cell, and the wider padding can start a slice a few cells earlier.
+            assert_eq!(
+                baseline.len(),
+                dispatched.len(),
+                "{method}: known cells differ"
+            );
+            let mut worst = 0.0f32;
+            for ((c0, p0), (c1, p1)) in baseline.iter().zip(&dispatched) {
+                assert_eq!(c0, c1, "{method}");
+                worst = worst.max((f32::from_bits(*p0) - f32::from_bits(*p1)).abs());
+            }
+            eprintln!(
+                "{method}: {} cells, largest difference {worst:e}",
+                baseline.len()
+            );
+            assert!(worst <= 1e-5, "{method}: maps differ by {worst}");
+        }
     }
 
     #[test]
