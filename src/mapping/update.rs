@@ -361,7 +361,7 @@ mod tests {
     /// The AVX2 build of the kernels gives the same maps as the baseline one, to f32 rounding
     /// (on a CPU without AVX2 both runs take the baseline path and this compares it with itself).
     #[test]
-    fn avx2_kernels_match_the_baseline_bit_for_bit() {
+    fn avx2_kernels_match_the_baseline() {
         use nalgebra::{Isometry2, Vector2};
         #[cfg(target_arch = "x86_64")]
         let wide = std::arch::is_x86_feature_detected!("avx2");
