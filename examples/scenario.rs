@@ -15,7 +15,7 @@ fn main() -> ExitCode {
         eprintln!("{usage}");
         return ExitCode::FAILURE;
     };
-    let Some(sonar) = SonarChoice::parse(sonar) else {
+    let Ok(sonar) = <SonarChoice as clap::ValueEnum>::from_str(sonar, false) else {
         eprintln!("{usage}");
         return ExitCode::FAILURE;
     };

@@ -5,7 +5,7 @@ mod client_support;
 
 use std::time::Duration;
 
-use client_support::{duplex_connector, model, serve, FakeConfig};
+use client_support::{connect_fake, model, serve, FakeConfig};
 use p3d::client::{ClientConfig, ConnectError, HandshakeError, Robot, RobotEvent};
 use p3d_protocol::Command;
 
@@ -17,13 +17,7 @@ async fn wait_sips(robot: &Robot, n: u64) {
 #[tokio::test(start_paused = true)]
 async fn connect_drive_read_sonar_disconnect() {
     let m = model();
-    let robot = Robot::connect_with(
-        duplex_connector(FakeConfig::default(), m.clone()),
-        ClientConfig::default(),
-        None,
-    )
-    .await
-    .unwrap();
+    let robot = connect_fake(FakeConfig::default(), &m).await.unwrap();
     assert!(robot.info().simulator);
     assert_eq!(robot.info().robot.name, "MobileSim");
     robot.enable_motors().await.unwrap();
@@ -62,13 +56,9 @@ async fn connect_drive_read_sonar_disconnect() {
 async fn thousand_connect_disconnect_cycles() {
     let m = model();
     for i in 0..1000 {
-        let robot = Robot::connect_with(
-            duplex_connector(FakeConfig::default(), m.clone()),
-            ClientConfig::default(),
-            None,
-        )
-        .await
-        .unwrap_or_else(|e| panic!("cycle {i}: {e}"));
+        let robot = connect_fake(FakeConfig::default(), &m)
+            .await
+            .unwrap_or_else(|e| panic!("cycle {i}: {e}"));
         wait_sips(&robot, 1).await;
         robot
             .disconnect()
@@ -93,24 +83,12 @@ async fn killed_client_then_new_connect_succeeds_first_try() {
         stay_open: true,
         ..FakeConfig::default()
     };
-    let robot = Robot::connect_with(
-        duplex_connector(cfg.clone(), m.clone()),
-        ClientConfig::default(),
-        None,
-    )
-    .await
-    .unwrap();
+    let robot = connect_fake(cfg.clone(), &m).await.unwrap();
     wait_sips(&robot, 3).await;
     robot.kill();
     tokio::time::sleep(Duration::from_millis(300)).await;
     assert!(m.lock().unwrap().open, "no CLOSE: the robot is left open");
-    let robot = Robot::connect_with(
-        duplex_connector(cfg, m.clone()),
-        ClientConfig::default(),
-        None,
-    )
-    .await
-    .unwrap();
+    let robot = connect_fake(cfg, &m).await.unwrap();
     // The SIPs of the open robot were met with CLOSE, then the handshake went through in
     // the same connect call.
     let cmds = m.lock().unwrap().commands[1].clone();
@@ -128,13 +106,7 @@ async fn never_answering_server_fails_within_aria_limits() {
         ..FakeConfig::default()
     };
     let t0 = tokio::time::Instant::now();
-    let err = Robot::connect_with(
-        duplex_connector(cfg, m.clone()),
-        ClientConfig::default(),
-        None,
-    )
-    .await
-    .unwrap_err();
+    let err = connect_fake(cfg, &m).await.unwrap_err();
     let took = t0.elapsed();
     assert!(
         took >= Duration::from_millis(6400) && took <= Duration::from_millis(6500),
@@ -167,13 +139,7 @@ async fn garbage_and_corrupt_checksums_are_survived_and_counted() {
         corrupt_every: 3,
         ..FakeConfig::default()
     };
-    let robot = Robot::connect_with(
-        duplex_connector(cfg, m.clone()),
-        ClientConfig::default(),
-        None,
-    )
-    .await
-    .unwrap();
+    let robot = connect_fake(cfg, &m).await.unwrap();
     robot.set_vel(200.0).await.unwrap();
     wait_sips(&robot, 40).await;
     let s = robot.snapshot();
@@ -193,13 +159,7 @@ async fn odometry_above_one_metre_per_second_through_the_wrap() {
         forced_speed: Some(1800.0),
         ..FakeConfig::default()
     };
-    let robot = Robot::connect_with(
-        duplex_connector(cfg, m.clone()),
-        ClientConfig::default(),
-        None,
-    )
-    .await
-    .unwrap();
+    let robot = connect_fake(cfg, &m).await.unwrap();
     let mut rx = robot.state();
     rx.wait_for(|s| s.link.sips >= 2).await.unwrap();
     let x0 = rx.borrow().pose.x_mm;

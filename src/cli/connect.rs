@@ -81,15 +81,6 @@ pub enum Behave {
     Wallfollow,
 }
 
-/// Parameter preset.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum PresetArg {
-    /// The thesis program as written.
-    Thesis,
-    /// Its mistakes corrected, tuned for the realistic sonar.
-    Fixed,
-}
-
 /// Behaviour options of `p3d connect`.
 #[derive(Debug, Args, Clone)]
 pub struct BehaveArgs {
@@ -98,7 +89,7 @@ pub struct BehaveArgs {
     pub behave: Behave,
     /// Behaviour parameters to start from [default: fixed, or the --param-file's preset].
     #[arg(long, value_enum)]
-    pub preset: Option<PresetArg>,
+    pub preset: Option<Preset>,
     /// A TOML file of behaviour parameters (`preset = "…"`, then `[behaviour] name = value`).
     #[arg(long, value_name = "FILE")]
     pub param_file: Option<PathBuf>,
@@ -116,10 +107,7 @@ pub struct BehaveArgs {
 impl BehaveArgs {
     /// The behaviour parameters these options describe.
     pub fn params(&self) -> Result<Params, CliError> {
-        let preset = self.preset.map(|p| match p {
-            PresetArg::Thesis => Preset::Thesis,
-            PresetArg::Fixed => Preset::Fixed,
-        });
+        let preset = self.preset;
         let mut p = match &self.param_file {
             Some(path) => Params::from_file(path, preset.unwrap_or_default(), preset.is_some())
                 .map_err(|e| CliError::Other(e.to_string()))?,

@@ -2,9 +2,8 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 
-use super::connect::PresetArg;
 use super::map::{parse_method, MethodArg};
 use super::CliError;
 use crate::controller::{Params, Preset};
@@ -32,11 +31,11 @@ pub struct DemoArgs {
     #[arg(long)]
     pub json: bool,
     /// Simulated sonar.
-    #[arg(long, value_enum, default_value_t = SonarArg::Realistic)]
-    pub sonar: SonarArg,
+    #[arg(long, value_enum, default_value_t = SonarChoice::Realistic)]
+    pub sonar: SonarChoice,
     /// Behaviour preset.
-    #[arg(long, value_enum, default_value_t = PresetArg::Fixed)]
-    pub preset: PresetArg,
+    #[arg(long, value_enum, default_value_t = Preset::Fixed)]
+    pub preset: Preset,
     /// Simulate odometry error (drift) as MobileSim does.
     #[arg(long)]
     pub odometry_error: bool,
@@ -49,15 +48,6 @@ pub struct DemoArgs {
     /// Cell size, mm.
     #[arg(long, default_value_t = 50.0)]
     pub resolution: f64,
-}
-
-/// Sonar model names.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum SonarArg {
-    /// Firing timing, 30° cone, specular dropout, range noise.
-    Realistic,
-    /// One ray per transducer (MobileSim).
-    Mobilesim,
 }
 
 /// Runs `p3d demo`.
@@ -87,14 +77,8 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
         minutes: a.minutes,
         methods,
         out: a.out.clone(),
-        sonar: match a.sonar {
-            SonarArg::Realistic => SonarChoice::Realistic,
-            SonarArg::Mobilesim => SonarChoice::MobileSim,
-        },
-        params: Params::preset(match a.preset {
-            PresetArg::Thesis => Preset::Thesis,
-            PresetArg::Fixed => Preset::Fixed,
-        }),
+        sonar: a.sonar,
+        params: Params::preset(a.preset),
         seed: a.seed,
         odometry_error: a.odometry_error,
         heading: a.heading,

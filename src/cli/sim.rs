@@ -7,12 +7,13 @@ use clap::{Args, ValueEnum};
 use nalgebra::{Isometry2, Vector2};
 use p3d_sim::compass::{Compass, CompassModel};
 use p3d_sim::odometry_error::OdometryErrorMode;
-use p3d_sim::sonar::{RealisticSonar, SonarModel};
+
 use p3d_sim::world::{resolve, World};
 use p3d_sim::{Listeners, SimConfig};
 use tokio::net::TcpListener;
 
 use super::CliError;
+use crate::scenario::SonarChoice;
 
 /// Arguments of `p3d sim`.
 #[derive(Debug, Args)]
@@ -39,8 +40,8 @@ pub struct SimArgs {
     #[arg(long, default_value = "MobileSim")]
     pub name: String,
     /// Sonar model.
-    #[arg(long, value_enum, default_value_t = SonarArg::Realistic)]
-    pub sonar: SonarArg,
+    #[arg(long, value_enum, default_value_t = SonarChoice::Realistic)]
+    pub sonar: SonarChoice,
     /// Compass model.
     #[arg(long, value_enum, default_value_t = CompassArg::Ideal)]
     pub compass: CompassArg,
@@ -87,15 +88,6 @@ pub struct SimArgs {
     /// Write each robot's true trajectory (JSON lines) here at exit.
     #[arg(long)]
     pub trajectory: Option<PathBuf>,
-}
-
-/// Sonar model names.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum SonarArg {
-    /// Firing timing, 30° cone, specular dropout, range noise.
-    Realistic,
-    /// One ray per transducer, all 16 every SIP (MobileSim parity).
-    Mobilesim,
 }
 
 /// Compass model names.
@@ -166,10 +158,7 @@ impl SimArgs {
             Some(CompatArg::Mobilesim) => SimConfig::mobilesim(),
             None => SimConfig {
                 step: f64::from(self.step_ms) / 1000.0,
-                sonar: match self.sonar {
-                    SonarArg::Realistic => SonarModel::Realistic(RealisticSonar::default()),
-                    SonarArg::Mobilesim => SonarModel::MobileSim,
-                },
+                sonar: self.sonar.model(),
                 compass: Compass {
                     model: match self.compass {
                         CompassArg::Ideal => CompassModel::Ideal,

@@ -121,16 +121,7 @@ impl Controller {
     /// [`Controller::set_defaults`].
     pub fn from_params(p: &Params) -> Self {
         let mut c = Self::new([0.0; 6]);
-        let enabled = [
-            p.stall_recover.enabled,
-            p.bumpers.enabled,
-            p.avoid_front.enabled,
-            p.turn_corner.enabled,
-            p.avoid_side.enabled,
-            p.parallel.enabled,
-            p.find_wall.enabled,
-        ];
-        for ((prio, b), on) in p.behaviours().into_iter().zip(enabled) {
+        for (prio, on, b) in p.behaviours() {
             if on {
                 c.add(prio, b);
             }

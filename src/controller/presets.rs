@@ -47,7 +47,7 @@ use super::behaviours::turn_corner::{CornerMode, TurnCorner, TurnCornerParams};
 use super::behaviours::Behaviour;
 
 /// A named parameter set.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum Preset {
     /// The thesis program's parameters and logic, mistakes included.
@@ -189,36 +189,52 @@ impl Params {
         p
     }
 
-    /// The behaviours these parameters describe (enabled or not), with their priorities.
-    pub fn behaviours(&self) -> Vec<(i32, Box<dyn Behaviour>)> {
+    /// The behaviours these parameters describe, each with its priority and whether it is
+    /// enabled.
+    pub fn behaviours(&self) -> Vec<(i32, bool, Box<dyn Behaviour>)> {
+        fn entry(
+            priority: i32,
+            enabled: bool,
+            b: impl Behaviour + 'static,
+        ) -> (i32, bool, Box<dyn Behaviour>) {
+            (priority, enabled, Box::new(b))
+        }
+        let p = self;
         vec![
-            (
-                self.stall_recover.priority,
-                Box::new(StallRecover::new(self.stall_recover.clone())) as Box<dyn Behaviour>,
+            entry(
+                p.stall_recover.priority,
+                p.stall_recover.enabled,
+                StallRecover::new(p.stall_recover.clone()),
             ),
-            (
-                self.bumpers.priority,
-                Box::new(Bumpers::new(self.bumpers.clone())),
+            entry(
+                p.bumpers.priority,
+                p.bumpers.enabled,
+                Bumpers::new(p.bumpers.clone()),
             ),
-            (
-                self.avoid_front.priority,
-                Box::new(AvoidFront::new(self.avoid_front.clone())),
+            entry(
+                p.avoid_front.priority,
+                p.avoid_front.enabled,
+                AvoidFront::new(p.avoid_front.clone()),
             ),
-            (
-                self.turn_corner.priority,
-                Box::new(TurnCorner::new(self.turn_corner.clone())),
+            entry(
+                p.turn_corner.priority,
+                p.turn_corner.enabled,
+                TurnCorner::new(p.turn_corner.clone()),
             ),
-            (
-                self.avoid_side.priority,
-                Box::new(AvoidSide::new(self.avoid_side.clone())),
+            entry(
+                p.avoid_side.priority,
+                p.avoid_side.enabled,
+                AvoidSide::new(p.avoid_side.clone()),
             ),
-            (
-                self.parallel.priority,
-                Box::new(Parallel::new(self.parallel.clone())),
+            entry(
+                p.parallel.priority,
+                p.parallel.enabled,
+                Parallel::new(p.parallel.clone()),
             ),
-            (
-                self.find_wall.priority,
-                Box::new(FindWall::new(self.find_wall.clone())),
+            entry(
+                p.find_wall.priority,
+                p.find_wall.enabled,
+                FindWall::new(p.find_wall.clone()),
             ),
         ]
     }
@@ -340,6 +356,14 @@ impl Params {
         if slot.is_table() {
             return Err(unknown());
         }
+        // NaN or infinity would reach `clamp` bounds and comparisons inside the behaviours
+        // (a NaN bound panics, a NaN threshold never fires).
+        if !all_finite(&value) {
+            return Err(ParamsError::BadValue {
+                name: name.to_string(),
+                reason: format!("{value} is not a finite number"),
+            });
+        }
         // An integer where a float is expected is fine ("target_mm = 420").
         let value = match (&*slot, value) {
             (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
@@ -353,6 +377,16 @@ impl Params {
                 reason: e.message().to_string(),
             })?;
         Ok(())
+    }
+}
+
+/// Whether every float in `v` (and in any array inside it) is finite.
+fn all_finite(v: &toml::Value) -> bool {
+    match v {
+        toml::Value::Float(f) => f.is_finite(),
+        toml::Value::Array(a) => a.iter().all(all_finite),
+        toml::Value::Table(t) => t.values().all(all_finite),
+        _ => true,
     }
 }
 
@@ -377,7 +411,7 @@ mod tests {
         assert_eq!(t.parallel.priority, 85);
         assert_eq!(f.parallel.measure, Measure::Body);
         assert!(!t.avoid_front.signed_wall_angle && f.avoid_front.signed_wall_angle);
-        let prio: Vec<i32> = t.behaviours().iter().map(|(p, _)| *p).collect();
+        let prio: Vec<i32> = t.behaviours().iter().map(|(p, _, _)| *p).collect();
         assert_eq!(prio, vec![100, 99, 98, 95, 88, 85, 70]);
     }
 
@@ -425,6 +459,16 @@ mod tests {
         );
         let e = p.set("parallel").unwrap_err();
         assert!(matches!(e, ParamsError::NotAssignment(_)));
+        for bad in ["nan", "inf", "-inf"] {
+            let e = p
+                .set(&format!("parallel.max_approach_deg={bad}"))
+                .unwrap_err();
+            assert!(e.to_string().contains("not a finite number"), "{e}");
+        }
+        let e = Params::from_toml("[parallel]\nmax_approach_deg = nan\n", Preset::Fixed, false)
+            .unwrap_err();
+        assert!(matches!(e, ParamsError::BadValue { .. }), "{e}");
+        assert!(p.parallel.max_approach_deg.is_finite());
         let e = p.set("parallel=1").unwrap_err();
         assert!(
             matches!(e, ParamsError::UnknownName { .. }),

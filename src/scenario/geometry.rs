@@ -3,16 +3,7 @@
 use nalgebra::{Point2, Vector2};
 use p3d_sim::world::World;
 
-/// Distance from `p` to the segment `a`–`b`.
-pub fn point_segment(p: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    if len2 == 0.0 {
-        return (p - a).norm();
-    }
-    let t = ((p - a).dot(&ab) / len2).clamp(0.0, 1.0);
-    (p - (a + ab * t)).norm()
-}
+use crate::mapping::score::distance_to_segment;
 
 fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
     a.x * b.y - a.y * b.x
@@ -61,7 +52,7 @@ impl Clearance {
             }
             for i in 0..edges {
                 if let (Some(a), Some(b)) = (body.get(i), body.get((i + 1) % edges)) {
-                    best = best.min(point_segment(*e, *a, *b));
+                    best = best.min(distance_to_segment(*e, *a, *b));
                 }
             }
         }
@@ -104,7 +95,7 @@ pub fn same_region(world: &World, a: Point2<f64>, b: Point2<f64>) -> bool {
     let nudges = [(0.0, 0.0), (37.1, 11.3), (-23.7, 41.9), (13.3, -29.9)];
     let clear = |b: Point2<f64>| {
         segs.iter()
-            .all(|s| point_segment(s.a, a, b) > 1.0 && point_segment(s.b, a, b) > 1.0)
+            .all(|s| distance_to_segment(s.a, a, b) > 1.0 && distance_to_segment(s.b, a, b) > 1.0)
     };
     let b = nudges
         .iter()

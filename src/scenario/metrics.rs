@@ -235,8 +235,8 @@ pub fn score(
         _ => 0.0,
     };
     let from = acquired_s.map_or(0, |a| samples.iter().take_while(|s| s.t < a).count());
-    let (circuits_s, _) = circuits(samples.get(from..).unwrap_or_default(), world, cfg);
-    let (_, travelled_mm) = circuits(&samples, world, cfg);
+    let circuits_s = circuits(samples.get(from..).unwrap_or_default(), world, cfg);
+    let travelled_mm = path_length(&samples);
     let free = samples
         .first()
         .map_or(Point2::origin(), |s| Point2::new(s.pose[0], s.pose[1]));
@@ -271,25 +271,37 @@ pub fn score(
 }
 
 /// Circuit completion times and the path length.
-fn circuits(samples: &[Sample], world: &World, cfg: &MetricsConfig) -> (Vec<f64>, f64) {
+/// Length of the path through the samples' positions, mm.
+fn path_length(samples: &[Sample]) -> f64 {
+    samples
+        .windows(2)
+        .map(|w| match w {
+            [a, b] => step_mm(a, b),
+            _ => 0.0,
+        })
+        .fold(0.0, |t, s| t + s)
+}
+
+fn step_mm(a: &Sample, b: &Sample) -> f64 {
+    (b.pose[0] - a.pose[0]).hypot(b.pose[1] - a.pose[1])
+}
+
+fn circuits(samples: &[Sample], world: &World, cfg: &MetricsConfig) -> Vec<f64> {
     let b = world.bounds();
     let inset = 2.0 * (cfg.radius_mm + (cfg.band_low_mm + cfg.band_high_mm) / 2.0);
     let min_travel = (2.0
         * ((b.max.x - b.min.x - inset).max(0.0) + (b.max.y - b.min.y - inset).max(0.0)))
     .max(cfg.circuit_radius_mm * 4.0);
     let mut out = Vec::new();
-    let mut total = 0.0;
     let Some(first) = samples.first() else {
-        return (out, total);
+        return out;
     };
     let mut origin = (first.pose[0], first.pose[1]);
     let mut turned = 0.0;
     let mut travelled = 0.0;
     for w in samples.windows(2) {
         let [a, b] = w else { continue };
-        let step = (b.pose[0] - a.pose[0]).hypot(b.pose[1] - a.pose[1]);
-        travelled += step;
-        total += step;
+        travelled += step_mm(a, b);
         turned += fix_angle_deg(b.pose[2] - a.pose[2]);
         let home = (b.pose[0] - origin.0).hypot(b.pose[1] - origin.1) <= cfg.circuit_radius_mm;
         if home && turned.abs() >= cfg.circuit_turn_deg && travelled >= min_travel {
@@ -299,7 +311,7 @@ fn circuits(samples: &[Sample], world: &World, cfg: &MetricsConfig) -> (Vec<f64>
             travelled = 0.0;
         }
     }
-    (out, total)
+    out
 }
 
 /// Whether the nearest wall point to `centre` belongs to `corner`.

@@ -48,23 +48,23 @@ use crate::transport::FnConnector;
 
 pub use metrics::{Metrics, MetricsConfig, Sample};
 
-/// Which simulated sonar.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// Which simulated sonar (also the `--sonar` values of `p3d sim` and `p3d demo`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum SonarChoice {
     /// p3d's realistic model: 30° cones, specular walls, firing timing, noise.
     Realistic,
     /// MobileSim's: one noiseless ray per transducer, all of them every SIP.
+    #[value(name = "mobilesim")]
     MobileSim,
 }
 
 impl SonarChoice {
-    /// By name (`realistic`, `mobilesim`).
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "realistic" => Some(Self::Realistic),
-            "mobilesim" => Some(Self::MobileSim),
-            _ => None,
+    /// The simulator's model for this choice.
+    pub fn model(self) -> SonarModel {
+        match self {
+            Self::Realistic => SonarModel::Realistic(RealisticSonar::default()),
+            Self::MobileSim => SonarModel::MobileSim,
         }
     }
 
@@ -124,10 +124,7 @@ impl ScenarioConfig {
     /// The simulator configuration this describes.
     pub fn sim_config(&self) -> SimConfig {
         SimConfig {
-            sonar: match self.sonar {
-                SonarChoice::Realistic => SonarModel::Realistic(RealisticSonar::default()),
-                SonarChoice::MobileSim => SonarModel::MobileSim,
-            },
+            sonar: self.sonar.model(),
             odometry_error: if self.odometry_error {
                 OdometryErrorMode::RandomEachUpdate
             } else {
@@ -288,9 +285,10 @@ pub async fn run_scenario_async_recorded(
     hook: &mut dyn FnMut(&RobotState),
     recorder: Option<Recorder>,
 ) -> Result<ScenarioReport, ScenarioError> {
-    if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
-        return Err(ScenarioError::Duration(cfg.duration_s));
-    }
+    let duration = Duration::try_from_secs_f64(cfg.duration_s)
+        .ok()
+        .filter(|d| !d.is_zero())
+        .ok_or(ScenarioError::Duration(cfg.duration_s))?;
     let (map, _) = resolve(&cfg.world).map_err(|source| ScenarioError::World {
         world: cfg.world.clone(),
         source,
@@ -308,7 +306,7 @@ pub async fn run_scenario_async_recorded(
         true_pose: cfg.true_pose,
         ..ClientConfig::default()
     };
-    let result = drive(cfg, &sim, connector, client, hook, recorder).await;
+    let result = drive(cfg, duration, &sim, connector, client, hook, recorder).await;
     sim.shutdown().await;
     let (run, started_at_s, stalls, bumps) = result?;
     let (traj, world, sim_collisions) = sim.with_core(|c| {
@@ -339,6 +337,7 @@ type Drive = (RunStats, f64, u32, u32);
 
 async fn drive<F, Fut>(
     cfg: &ScenarioConfig,
+    duration: Duration,
     sim: &Simulator,
     connector: FnConnector<F>,
     client: ClientConfig,
@@ -349,8 +348,7 @@ where
     F: FnMut() -> Fut + Send + 'static,
     Fut: std::future::Future<Output = std::io::Result<tokio::io::DuplexStream>> + Send,
 {
-    let mut robot = Robot::connect_with(connector, client, recorder).await?;
-    let mut events = robot.take_events();
+    // The trace file first: failing to create it must not leave a connected robot behind.
     let mut trace = match &cfg.trace {
         Some(path) => Some(
             TraceWriter::create(path).map_err(|source| ScenarioError::Trace {
@@ -360,6 +358,8 @@ where
         ),
         None => None,
     };
+    let mut robot = Robot::connect_with(connector, client, recorder).await?;
+    let mut events = robot.take_events();
     let mut controller = Controller::from_params(&cfg.params);
     let started = sim.with_core(|c| c.time());
     let (mut stalls, mut bumps) = (0u32, 0u32);
@@ -376,7 +376,7 @@ where
         }
         hook(st);
     };
-    let stop = tokio::time::sleep(Duration::from_secs_f64(cfg.duration_s));
+    let stop = tokio::time::sleep(duration);
     let run = task::run(&robot, &mut controller, trace.as_mut(), &mut watch, stop).await;
     if let Some(rx) = events.as_mut() {
         while let Ok(e) = rx.try_recv() {
@@ -387,4 +387,19 @@ where
         tracing::warn!(error = %e, "closing the simulated robot");
     }
     Ok((run?, started, stalls, bumps))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations_out_of_range_are_errors_not_panics() {
+        for d in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e30] {
+            let mut cfg = ScenarioConfig::new("world1", SonarChoice::Realistic, Params::fixed());
+            cfg.duration_s = d;
+            let e = run_scenario(&cfg, &mut |_| {}).unwrap_err();
+            assert!(matches!(e, ScenarioError::Duration(_)), "{d}: {e}");
+        }
+    }
 }

@@ -279,3 +279,16 @@ pub fn duplex_connector(
         std::future::ready(Ok(client))
     })
 }
+
+/// Connect a client with the default configuration to a fresh fake robot.
+pub async fn connect_fake(
+    cfg: FakeConfig,
+    m: &Shared,
+) -> Result<p3d::client::Robot, p3d::client::ConnectError> {
+    p3d::client::Robot::connect_with(
+        duplex_connector(cfg, m.clone()),
+        p3d::client::ClientConfig::default(),
+        None,
+    )
+    .await
+}

@@ -41,6 +41,15 @@ pub struct WallEstimate {
     pub centre_mm: f64,
     /// Robot heading minus wall direction, degrees: + = pointing away from a right wall.
     pub yaw_deg: f64,
+    /// The two echoes the line goes through, global mm.
+    pub front: (f64, f64),
+    pub rear: (f64, f64),
+}
+
+/// How far `q` lies along the line from `origin` in direction `dir_deg` (global mm, degrees).
+pub fn along(origin: (f64, f64), dir_deg: f64, q: (f64, f64)) -> f64 {
+    let (s, c) = dir_deg.to_radians().sin_cos();
+    (q.0 - origin.0) * c + (q.1 - origin.1) * s
 }
 
 /// The wall on the right through the echoes of `front` and `rear` (each at most
@@ -71,6 +80,8 @@ pub fn right_wall(p: &Perception, front: u8, rear: u8, max_age_s: f64) -> Option
         dir_deg: dir,
         centre_mm: side,
         yaw_deg: fix_angle_deg(p.pose.th_deg - dir),
+        front: (fx, fy),
+        rear: (rx, ry),
     })
 }
 

@@ -30,7 +30,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{right_wall, Behaviour};
+use super::{along, right_wall, Behaviour};
 use crate::controller::desired::Desired;
 use crate::controller::perception::Perception;
 use p3d_protocol::units::fix_angle_deg;
@@ -186,17 +186,13 @@ impl TurnCorner {
         if wall.yaw_deg.abs() > 45.0 || wall.centre_mm - input.radius_mm >= p.wall_range_mm {
             return None;
         }
-        let (Some(front), Some(rear)) = (
-            input.sonar_point(f, p.reading_max_age_s),
-            input.sonar_point(r, p.reading_max_age_s),
-        ) else {
-            return None;
-        };
-        let (s, c) = wall.dir_deg.to_radians().sin_cos();
-        let along = |q: (f64, f64)| (q.0 - rear.0) * c + (q.1 - rear.1) * s;
+        let (front, rear) = (wall.front, wall.rear);
+        let along_wall = |q: (f64, f64)| along(rear, wall.dir_deg, q);
         // Keep the farthest echo along this wall (it only grows while the robot drives on).
         let end = match self.seen {
-            Some(old) if now - old.at <= p.wall_memory_s && along(old.end) > along(front) => {
+            Some(old)
+                if now - old.at <= p.wall_memory_s && along_wall(old.end) > along_wall(front) =>
+            {
                 old.end
             }
             _ => front,
@@ -218,8 +214,7 @@ impl TurnCorner {
             if let Some(seen) = self.seen.filter(|s| now - s.at <= p.wall_memory_s) {
                 let (s, c) = seen.dir_deg.to_radians().sin_cos();
                 // The end echo projected on the wall line, moved back by the lead.
-                let t = (seen.end.0 - seen.point.0) * c + (seen.end.1 - seen.point.1) * s
-                    - p.corner_lead_mm;
+                let t = along(seen.point, seen.dir_deg, seen.end) - p.corner_lead_mm;
                 self.arc = Some(Arc {
                     since: now,
                     last_th: th,
