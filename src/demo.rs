@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use crate::client::Recorder;
 use crate::controller::Params;
+use crate::mapper::builder::{PoseSource, SonarModelChoice};
 use crate::mapper::output::{write_outputs, OutputFiles};
 use crate::mapper::scoring::{pose_deg, score_against_world};
 use crate::mapper::tap::TapWriter;
@@ -44,6 +45,12 @@ pub struct DemoOptions {
     pub heading: HeadingSource,
     /// Cell size, mm.
     pub resolution_mm: f64,
+    /// Sensor model of the mapper.
+    pub sonar_model: SonarModelChoice,
+    /// Pose source of the mapper.
+    pub pose: PoseSource,
+    /// The simulated robot has its rear sonar array.
+    pub rear_sonar: bool,
 }
 
 impl Default for DemoOptions {
@@ -59,6 +66,9 @@ impl Default for DemoOptions {
             odometry_error: false,
             heading: HeadingSource::Odometry,
             resolution_mm: 50.0,
+            sonar_model: SonarModelChoice::Auto,
+            pose: PoseSource::Odometry,
+            rear_sonar: true,
         }
     }
 }
@@ -167,6 +177,8 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     cfg.duration_s = o.minutes * 60.0;
     cfg.seed = o.seed;
     cfg.odometry_error = o.odometry_error;
+    cfg.true_pose = o.pose == PoseSource::True;
+    cfg.rear_sonar = o.rear_sonar;
     let started = Instant::now();
     let report = run_scenario_recorded(&cfg, &mut |_| {}, Some(recorder))?;
     // The session is over and the recorder gone: every record is in the channel.
@@ -178,6 +190,8 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
                 method: *m,
                 resolution_mm: o.resolution_mm,
                 heading: o.heading,
+                sonar_model: o.sonar_model,
+                pose: o.pose,
                 ..MapBuildConfig::default()
             })
             .map_err(|e| DemoError::Options(e.to_string()))
@@ -199,7 +213,13 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
         .map(|p| pose_deg(p.x_mm, p.y_mm, p.th_rad.to_degrees()))
         .unwrap_or_else(|| world.start_pose());
     let mut methods = Vec::new();
-    for b in &builders {
+    for b in &mut builders {
+        // A method the run cannot serve (the thesis method without sonar 8) is said and left
+        // out; the summary reports the first one that could be made.
+        if let Err(e) = b.finish() {
+            eprintln!("p3d demo: {}: no map written: {e}", b.method());
+            continue;
+        }
         let dir = if o.methods.len() > 1 {
             o.out.join(b.method().to_string())
         } else {
@@ -236,14 +256,14 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     let main = methods
         .first()
         .map(|m| m.score)
-        .ok_or_else(|| DemoError::Options("no mapping method".into()))?;
+        .ok_or_else(|| DemoError::Options("no map could be made (see above)".into()))?;
     let m = &report.metrics;
     let collisions = (m.collisions as u64)
         .max(u64::from(report.client_stalls) + u64::from(report.client_bumps))
         .max(report.sim_collisions);
     let out = DemoReport {
         world: o.world.clone(),
-        method: primary,
+        method: methods.first().map_or(primary, |m| m.method),
         sim_minutes: o.minutes,
         wall_seconds: started.elapsed().as_secs_f64(),
         collisions,

@@ -41,6 +41,9 @@ pub struct SimConfig {
     pub battery_dv: u16,
     /// MobileSim's timing quirks, for parity runs (see [`SimConfig::mobilesim`]).
     pub mobilesim_timing: bool,
+    /// The robot has its rear sonar array (transducers 8-15). Many P3-DX robots have the
+    /// front array only: then CONFIG says REAR_SONAR 0 and one transducer fires every 40 ms.
+    pub rear_sonar: bool,
 }
 
 impl Default for SimConfig {
@@ -64,6 +67,7 @@ impl Default for SimConfig {
             keep_trajectory: false,
             battery_dv: 130,
             mobilesim_timing: false,
+            rear_sonar: true,
         }
     }
 }
@@ -90,7 +94,14 @@ impl SimConfig {
     /// The per-robot part.
     pub fn robot_config(&self) -> RobotConfig {
         RobotConfig {
-            model: RobotModel::for_subclass(&self.model),
+            model: {
+                let m = RobotModel::for_subclass(&self.model);
+                if self.rear_sonar {
+                    m
+                } else {
+                    m.without_rear_sonar()
+                }
+            },
             sonar: self.sonar,
             compass: self.compass,
             odometry_error: self.odometry_error,

@@ -44,6 +44,8 @@ pub struct RobotModel {
     pub ticks_per_mm: f64,
     /// Distance between the wheels, mm (for encoder ticks and VEL2).
     pub track_mm: f64,
+    /// The rear sonar array (8-15) is fitted.
+    pub rear_sonar: bool,
 }
 
 impl RobotModel {
@@ -95,8 +97,16 @@ impl RobotModel {
             },
             ticks_per_mm: 128.0,
             track_mm: if at { 400.0 } else { 330.0 },
+            rear_sonar: params.sonar.iter().any(|u| u.number >= 8),
             params,
         }
+    }
+
+    /// The same robot with its front sonar array only.
+    pub fn without_rear_sonar(mut self) -> Self {
+        self.params.sonar.retain(|u| u.number < 8);
+        self.rear_sonar = false;
+        self
     }
 
     /// Unit conversions.
@@ -126,6 +136,7 @@ impl RobotModel {
             c.front_bumps = 5;
             c.rear_bumps = 5;
         }
+        c.rear_sonar = u8::from(self.rear_sonar);
         c
     }
 }
@@ -150,5 +161,9 @@ mod tests {
         assert_eq!((c.front_bumps, c.rear_bumps, c.watchdog_ms), (5, 5, 2000));
         assert_eq!(c.serial_number, "SIM");
         assert_eq!(c.autobaud, 2);
+        assert_eq!((c.front_sonar, c.rear_sonar), (1, 1));
+        let f = RobotModel::for_subclass("p3dx").without_rear_sonar();
+        assert_eq!(f.params.sonar.len(), 8);
+        assert_eq!(f.config_packet("MobileSim", true, 2000).rear_sonar, 0);
     }
 }

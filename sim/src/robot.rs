@@ -121,6 +121,11 @@ pub struct SimRobot {
 }
 
 impl SimRobot {
+    /// The sonar model this robot runs.
+    pub fn sonar_model(&self) -> SonarModel {
+        self.sonar.model()
+    }
+
     /// A robot at `pose`.
     pub fn new(config: RobotConfig, pose: Isometry2<f64>) -> Self {
         let m = &config.model;

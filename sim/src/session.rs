@@ -16,6 +16,7 @@
 
 use bytes::BytesMut;
 use nalgebra::{Isometry2, Vector2};
+use p3d_protocol::packet::simulator::{SONAR_BEAM_DEVICE, SONAR_RAY_DEVICE};
 use p3d_protocol::packet::{RobotId, ServerPacket, SimDevice, SimInfo, Tcm2Packet};
 use p3d_protocol::{Command, FrameRef, SimCtrl};
 
@@ -406,9 +407,15 @@ impl Session {
             version: concat!("p3d-sim ", env!("CARGO_PKG_VERSION")).into(),
             flags: 0,
             devices: vec![
+                // The type says which sonar model runs, so a client can pick the matching
+                // sensor model (ARIA does not read SIMINFO's devices).
                 SimDevice {
                     name: "sonar_1".into(),
-                    kind: "sonar".into(),
+                    kind: match robot.sonar_model() {
+                        crate::sonar::SonarModel::MobileSim => SONAR_RAY_DEVICE,
+                        crate::sonar::SonarModel::Realistic(_) => SONAR_BEAM_DEVICE,
+                    }
+                    .into(),
                     index: 0,
                     status: u32::from(robot.sonar_on),
                 },

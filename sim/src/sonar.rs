@@ -13,7 +13,19 @@
 //!     normal reflects the pulse away and there is no echo (the reading is max range);
 //!   - range noise growing with range: Gaussian with σ = `noise_base` + `noise_per_mm` × r;
 //!   - a minimum range (`min_range`, 100 mm): closer surfaces read as the minimum (the
-//!     transducer is still ringing).
+//!     transducer is still ringing);
+//!   - multipath: a pulse that met a smooth surface at a glancing angle (no direct echo) may
+//!     travel on, mirrored, to another surface and come back along the same way, so the
+//!     reading is the length of that path, longer than the distance to the wall it faced
+//!     (`multipath_probability` of those readings, 0.5);
+//!   - a fixed-range artefact: `artefact_probability` (5%) of firings read exactly
+//!     `artefact_range` (2,465 mm) whatever is in front. A real P3-DX recording (RosAria, a
+//!     2.3 m corridor and back) had 12% of its echoes under 3 m at exactly 2,465 mm, from
+//!     every transducer and pose; at 5% per firing the bundled worlds' wall following gives
+//!     about that share (`realistic_phenomena_have_their_measured_shares`).
+//!
+//! Which arrays fire comes from the robot model: with the front array only (REAR_SONAR 0,
+//! `p3d sim --no-rear-sonar`) one transducer fires every 40 ms, as on such a robot.
 
 use nalgebra::{Isometry2, Point2, UnitComplex};
 use rand::Rng;
@@ -40,6 +52,12 @@ pub struct RealisticSonar {
     pub noise_per_mm: f64,
     /// Time between two firings of one bank, s.
     pub fire_period: f64,
+    /// Share of glancing smooth-surface hits whose pulse comes back by a mirrored path.
+    pub multipath_probability: f64,
+    /// Share of firings that read [`Self::artefact_range`].
+    pub artefact_probability: f64,
+    /// The artefact's fixed range, mm.
+    pub artefact_range: f64,
 }
 
 impl Default for RealisticSonar {
@@ -52,6 +70,21 @@ impl Default for RealisticSonar {
             noise_base: 2.0,
             noise_per_mm: 0.005,
             fire_period: 0.040,
+            multipath_probability: 0.5,
+            artefact_probability: 0.05,
+            artefact_range: 2465.0,
+        }
+    }
+}
+
+impl RealisticSonar {
+    /// The model without the real sonar's multipath and artefact readings (the
+    /// textbook sonar: cone, specular loss, noise).
+    pub fn ideal() -> Self {
+        Self {
+            multipath_probability: 0.0,
+            artefact_probability: 0.0,
+            ..Self::default()
         }
     }
 }
@@ -177,23 +210,36 @@ impl SonarRing {
         world: &World,
         rng: &mut R,
     ) -> u16 {
+        // Draws in a fixed order whatever the outcome, so one phenomenon's setting does
+        // not shift the others' random sequence.
+        let artefact = rng.random_bool(p.artefact_probability.clamp(0.0, 1.0));
+        let multipath = rng.random_bool(p.multipath_probability.clamp(0.0, 1.0));
+        if artefact {
+            return to_raw(p.artefact_range.clamp(p.min_range, p.max_range));
+        }
         let origin = pose * u.offset;
         let heading = pose.rotation * u.axis;
         let Some(hit) = world.beam_cast(origin, heading, &self.beam) else {
             return to_raw(p.max_range);
         };
-        let smooth = world
-            .segments()
-            .get(hit.segment_index)
-            .is_some_and(|s| s.surface == Surface::Smooth);
-        if smooth && hit.incidence_angle > p.specular_limit {
-            return to_raw(p.max_range);
-        }
-        let sigma = p.noise_base + p.noise_per_mm * hit.distance;
+        let segment = world.segments().get(hit.segment_index);
+        let smooth = segment.is_some_and(|s| s.surface == Surface::Smooth);
+        let distance = if smooth && hit.incidence_angle > p.specular_limit {
+            match segment.filter(|_| multipath) {
+                Some(s) => match mirrored_path(world, origin, hit.point, s, p.max_range) {
+                    Some(d) => d,
+                    None => return to_raw(p.max_range),
+                },
+                None => return to_raw(p.max_range),
+            }
+        } else {
+            hit.distance
+        };
+        let sigma = p.noise_base + p.noise_per_mm * distance;
         let noise = Normal::new(0.0, sigma)
             .map(|n| n.sample(rng))
             .unwrap_or(0.0);
-        let r = (hit.distance + noise).clamp(p.min_range, p.max_range);
+        let r = (distance + noise).clamp(p.min_range, p.max_range);
         to_raw(r)
     }
 
@@ -228,6 +274,28 @@ impl SonarRing {
                 .collect(),
         }
     }
+}
+
+/// The length of the path of a pulse from `origin` that met segment `s` at `hit` and went on
+/// mirrored to the next surface (and back the same way): `|hit - origin|` plus the mirrored
+/// ray's distance, if that is within `max_range`.
+fn mirrored_path(
+    world: &World,
+    origin: Point2<f64>,
+    hit: Point2<f64>,
+    s: &crate::world::Segment,
+    max_range: f64,
+) -> Option<f64> {
+    let d1 = (hit - origin).norm();
+    let along = (s.b - s.a).try_normalize(1e-9)?;
+    let incoming = (hit - origin).try_normalize(1e-9)?;
+    let mirrored = along * (2.0 * incoming.dot(&along)) - incoming;
+    // Start a millimetre off the wall so the ray does not hit the wall it left.
+    let start = hit + mirrored;
+    let heading = UnitComplex::new(mirrored.y.atan2(mirrored.x));
+    let second = world.ray_cast_heading(start, heading, max_range - d1)?;
+    let total = d1 + 1.0 + second.distance;
+    (total < max_range).then_some(total)
 }
 
 fn to_raw(mm: f64) -> u16 {
@@ -300,7 +368,7 @@ mod tests {
         let p = RealisticSonar {
             noise_base: 0.0,
             noise_per_mm: 0.0,
-            ..RealisticSonar::default()
+            ..RealisticSonar::ideal()
         };
         let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
         ring.step(0.0, &Isometry2::identity(), &w, &mut rng());
@@ -318,7 +386,7 @@ mod tests {
         let p = RealisticSonar {
             noise_base: 0.0,
             noise_per_mm: 0.0,
-            ..RealisticSonar::default()
+            ..RealisticSonar::ideal()
         };
         // The nearest point of the wall inside the cone is seen at (heading − 15°) from the
         // wall's normal, so a smooth wall goes silent beyond 15° + 27° = 42°.
@@ -395,7 +463,7 @@ mod tests {
 
     #[test]
     fn noise_grows_with_range_and_min_range_clamps() {
-        let p = RealisticSonar::default();
+        let p = RealisticSonar::ideal();
         let spread = |x: f64| {
             let w = wall_world(x, Surface::Rough);
             let mut g = rng();
@@ -418,6 +486,98 @@ mod tests {
         assert_eq!(
             ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw,
             100
+        );
+    }
+
+    #[test]
+    fn glancing_pulses_come_back_by_the_mirrored_path() {
+        // A smooth wall along y = -500 seen at 60° from its normal (silent without
+        // multipath), and a rough wall across x = 3000 that the mirrored pulse meets.
+        let w = World::from_segments(
+            vec![
+                Segment {
+                    a: Point2::new(-5000.0, -500.0),
+                    b: Point2::new(5000.0, -500.0),
+                    surface: Surface::Smooth,
+                },
+                Segment {
+                    a: Point2::new(3000.0, -5000.0),
+                    b: Point2::new(3000.0, 5000.0),
+                    surface: Surface::Rough,
+                },
+            ],
+            Isometry2::identity(),
+        );
+        let always = RealisticSonar {
+            noise_base: 0.0,
+            noise_per_mm: 0.0,
+            multipath_probability: 1.0,
+            artefact_probability: 0.0,
+            ..RealisticSonar::default()
+        };
+        let read = |p: RealisticSonar| {
+            let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(-30.0));
+            ring.step(0.0, &Isometry2::identity(), &w, &mut rng());
+            f64::from(ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw)
+        };
+        // The cone's nearest point on the smooth wall is at 45° (-30 - 15): 500 sqrt 2 away.
+        // Mirrored there the pulse runs at +45° to x = 3000: 2500 sqrt 2 more.
+        let r = read(always);
+        let expected = 500.0 * 2f64.sqrt() + 1.0 + 2500.0 * 2f64.sqrt();
+        assert!((r - expected).abs() <= 2.0, "{r} vs {expected}");
+        // Longer than the wall the beam faced.
+        assert!(r > 1000.0);
+        let never = RealisticSonar {
+            multipath_probability: 0.0,
+            ..always
+        };
+        assert_eq!(read(never), 5000.0);
+    }
+
+    #[test]
+    fn realistic_phenomena_have_their_measured_shares() {
+        // A robot turning in place in a 4 m room: the share of readings at exactly the
+        // artefact range among the echoes under 3 m is near the 12% of the real recording.
+        let w = World::from_map(
+            &crate::world::MapFile::parse(
+                "2D-Map\nLINES\n-2000 -2000 2000 -2000\n2000 -2000 2000 2000\n\
+                 2000 2000 -2000 2000\n-2000 2000 -2000 -2000\nDATA\n",
+            )
+            .unwrap(),
+        );
+        let params = RobotParams::p3dx();
+        let mut ring = SonarRing::new(
+            SonarModel::Realistic(RealisticSonar::default()),
+            &params.sonar,
+        );
+        let mut g = rng();
+        let (mut under3, mut artefacts, mut long) = (0u32, 0u32, 0u32);
+        for k in 1..=6000 {
+            let t = k as f64 * 0.01;
+            let pose = Isometry2::new(Vector2::new(300.0, -200.0), t * 0.3);
+            ring.step(t, &pose, &w, &mut g);
+            if k % 10 == 0 {
+                for r in ring.take_for_sip(&pose, &w, &mut g) {
+                    if r.range_raw < 3000 {
+                        under3 += 1;
+                        artefacts += u32::from(r.range_raw == 2465);
+                    }
+                    // Nothing in this room is farther than 3.2 m from the robot's transducers.
+                    long += u32::from((3300..5000).contains(&r.range_raw));
+                }
+            }
+        }
+        let share = f64::from(artefacts) / f64::from(under3);
+        eprintln!(
+            "artefact share {share:.3} of {under3} echoes under 3 m; {long} longer than the room"
+        );
+        assert!((0.06..0.2).contains(&share), "{share}");
+        // Multipath echoes are longer than anything in the room.
+        assert!(long > 20, "{long}");
+        let ideal = RealisticSonar::ideal();
+        assert_eq!(
+            (ideal.artefact_probability, ideal.multipath_probability),
+            (0.0, 0.0)
         );
     }
 }

@@ -227,7 +227,9 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
     }
     let (target, mut cfg) = a.link.config()?;
     cfg.laser = a.laser;
-    cfg.true_pose = a.true_pose;
+    // Mapping from the true pose needs the simulator's SIMSTAT.
+    cfg.true_pose = a.true_pose
+        || (a.map_out.is_some() && a.map.pose == crate::mapper::builder::PoseSource::True);
     cfg.encoders = a.encoders;
     if let Some(d) = a.duration {
         if !(d.is_finite() && d >= 0.0) {
@@ -562,9 +564,20 @@ async fn live_map(
     dir: PathBuf,
     every: Duration,
 ) -> Result<(), CliError> {
-    let write = |builders: &[crate::mapper::MapBuilder]| -> Result<(), CliError> {
-        for b in builders {
-            let d = if builders.len() > 1 {
+    // A snapshot skips a map with nothing in it yet; the last write says why a map could
+    // not be made at all.
+    let write = |builders: &mut [crate::mapper::MapBuilder], last: bool| -> Result<(), CliError> {
+        let several = builders.len() > 1;
+        let mut problems = Vec::new();
+        for b in builders.iter_mut() {
+            let usable = if last { b.finish() } else { b.check() };
+            if let Err(e) = usable {
+                if last {
+                    problems.push(format!("{}: no map written: {e}", b.method()));
+                }
+                continue;
+            }
+            let d = if several {
                 dir.join(b.method().to_string())
             } else {
                 dir.clone()
@@ -572,7 +585,11 @@ async fn live_map(
             crate::mapper::output::write_outputs(&d, b)
                 .map_err(|e| CliError::Other(e.to_string()))?;
         }
-        Ok(())
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(CliError::Other(problems.join("; ")))
+        }
     };
     let mut tick = tokio::time::interval(every);
     tick.tick().await;
@@ -587,10 +604,10 @@ async fn live_map(
                 Some(_) => {}
                 None => break,
             },
-            _ = tick.tick() => write(&builders)?,
+            _ = tick.tick() => write(&mut builders, false)?,
         }
     }
-    write(&builders)
+    write(&mut builders, true)
 }
 
 /// After the session: the map's last snapshot is written once the link is closed.

@@ -8,6 +8,7 @@ use super::map::{parse_method, MethodArg};
 use super::CliError;
 use crate::controller::{Params, Preset};
 use crate::demo::{run_demo, DemoOptions};
+use crate::mapper::builder::{PoseSource, SonarModelChoice};
 use crate::mapper::HeadingSource;
 use crate::mapping::Method;
 use crate::scenario::SonarChoice;
@@ -48,6 +49,15 @@ pub struct DemoArgs {
     /// Cell size, mm.
     #[arg(long, default_value_t = 50.0)]
     pub resolution: f64,
+    /// Sensor model the mapper reads the sonar with (auto: the one the simulator announces).
+    #[arg(long, value_enum, default_value_t = SonarModelChoice::Auto)]
+    pub sonar_model: SonarModelChoice,
+    /// Pose the mapper uses: odometry, or the simulator's true pose.
+    #[arg(long, value_enum, default_value_t = PoseSource::Odometry)]
+    pub pose: PoseSource,
+    /// The simulated robot has its front sonar array only.
+    #[arg(long)]
+    pub no_rear_sonar: bool,
 }
 
 /// Runs `p3d demo`.
@@ -82,6 +92,9 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
         seed: a.seed,
         odometry_error: a.odometry_error,
         heading: a.heading,
+        sonar_model: a.sonar_model,
+        pose: a.pose,
+        rear_sonar: !a.no_rear_sonar,
         resolution_mm: a.resolution,
     };
     if !a.json {

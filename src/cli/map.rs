@@ -9,6 +9,7 @@ use p3d_protocol::capture::Record;
 
 use super::replay::{load_capture, RawDir};
 use super::CliError;
+use crate::mapper::builder::{PoseSource, SonarModelChoice};
 use crate::mapper::output::write_outputs;
 use crate::mapper::scoring::{pose_deg, score_against_world};
 use crate::mapper::{CompassCalibration, HeadingSource, MapBuildConfig, MapBuilder};
@@ -51,6 +52,14 @@ pub struct MapOptions {
     /// The thesis method's acceptance threshold on P (the thesis text: 0.5; its code: 0.95).
     #[arg(long, default_value_t = 0.5)]
     pub thesis_threshold: f64,
+    /// Sensor model: ray (simulators that trace one ray per transducer: MobileSim, AMRISim),
+    /// beam (real sonar, p3d sim's realistic sonar), or auto (from the robot's identity).
+    #[arg(long, value_enum, default_value_t = SonarModelChoice::Auto)]
+    pub sonar_model: SonarModelChoice,
+    /// Pose source: odometry, or true (a simulator's SIMSTAT ground truth, recorded with
+    /// `p3d connect --true-pose`).
+    #[arg(long, value_enum, default_value_t = PoseSource::Odometry)]
+    pub pose: PoseSource,
 }
 
 impl MapOptions {
@@ -72,6 +81,8 @@ impl MapOptions {
             heading: self.heading,
             calibration,
             thesis_accept_above: self.thesis_threshold,
+            sonar_model: self.sonar_model,
+            pose: self.pose,
             ..MapBuildConfig::default()
         })
     }
@@ -112,6 +123,7 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
         Some(w) => Some(super::sim::load_world(w)?),
         None => None,
     };
+    let mut failed = Vec::new();
     for method in &methods {
         let mut b = MapBuilder::new(a.map.build_config(*method)?)
             .map_err(|e| CliError::Other(e.to_string()))?;
@@ -119,6 +131,13 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
             if let Record::Data(d) = r {
                 b.on_record(d);
             }
+        }
+        // A map that would be empty, or a method the robot cannot serve, is said and not
+        // written (earlier output stays as it was).
+        if let Err(e) = b.finish() {
+            eprintln!("{method}: no map written: {e}");
+            failed.push((*method, e));
+            continue;
         }
         let dir = if methods.len() > 1 {
             a.out.join(method.to_string())
@@ -128,9 +147,24 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
         let files = write_outputs(&dir, &b).map_err(|e| CliError::Other(e.to_string()))?;
         let st = b.stats();
         println!(
-            "{method}: {} SIPs, {} sonar readings -> {}",
+            "{method}: {} SIPs, {} sonar readings ({} model{}{}) -> {}",
             st.sips,
             st.readings,
+            st.sonar_model.map_or("no", |k| k.name()),
+            if st.artefacts > 0 {
+                format!(
+                    ", {} artefact readings at {:?} dropped",
+                    st.artefacts,
+                    b.artefact_ranges()
+                )
+            } else {
+                String::new()
+            },
+            if st.contradicted > 0 {
+                format!(", {} multipath echoes dropped", st.contradicted)
+            } else {
+                String::new()
+            },
             files.png.display()
         );
         if let Some(world) = &world {
@@ -147,7 +181,12 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
             println!("  {score}");
         }
     }
-    Ok(())
+    // With several methods, one the data cannot serve (the thesis method on a robot without
+    // sonar 8) is reported above and the others stand; when nothing could be written, fail.
+    match failed.first() {
+        Some((m, e)) if failed.len() == methods.len() => Err(CliError::Other(format!("{m}: {e}"))),
+        _ => Ok(()),
+    }
 }
 
 /// Arguments of `p3d map-score`.

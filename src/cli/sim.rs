@@ -57,6 +57,10 @@ pub struct SimArgs {
     /// Do not simulate bumpers (as MobileSim: CONFIG reports 0 segments, bits never set).
     #[arg(long)]
     pub no_bumpers: bool,
+    /// The robot has its front sonar array only (CONFIG REAR_SONAR 0; one transducer fires
+    /// every 40 ms), as many P3-DX robots.
+    #[arg(long)]
+    pub no_rear_sonar: bool,
     /// Behave like MobileSim 0.9.8 where it differs (for parity checks): one-ray sonar, no
     /// compass or bumpers, 100 ms updates with its command latency and rounding.
     #[arg(long, value_enum)]
@@ -172,6 +176,7 @@ impl SimArgs {
             },
         };
         cfg.model = self.model.to_ascii_lowercase();
+        cfg.rear_sonar = !self.no_rear_sonar;
         cfg.name = self.name.clone();
         cfg.seed = self.seed;
         cfg.speed = self.speed;

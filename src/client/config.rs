@@ -222,6 +222,10 @@ pub struct ClientConfig {
     pub laser: bool,
     /// Ask a simulator for SIMSTAT before every SIP (SIM_STAT 2) after connecting.
     pub true_pose: bool,
+    /// Ask a simulator for its SIMINFO (SIM_CTRL 6) once after connecting: `p3d sim` says
+    /// there which sonar model it runs, and a recording then holds the answer for the mapper.
+    /// ARIA does not send it (`replay --verify` turns it off).
+    pub sim_info: bool,
     /// Ask for encoder packets (ENCODER 2) after connecting.
     pub encoders: bool,
     /// Reconnect after a lost link; `None` ends the connection instead.
@@ -244,6 +248,7 @@ impl Default for ClientConfig {
             sonar: SonarConfig::default(),
             laser: false,
             true_pose: false,
+            sim_info: true,
             encoders: false,
             reconnect: None,
             stop_on_close: true,

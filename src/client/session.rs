@@ -516,6 +516,10 @@ impl Session {
         if self.cfg.encoders {
             self.cmds.push_back(Command::Encoder(2));
         }
+        if c.simulator && self.cfg.sim_info {
+            self.cmds
+                .push_back(Command::SimCtrl(p3d_protocol::SimCtrl::RequestSimInfo));
+        }
         if c.simulator && self.cfg.true_pose {
             self.cmds.push_back(Command::SimStat(2));
         }

@@ -162,13 +162,14 @@ fn connect_drive_stop_close() {
             Command::Open,
             Command::Config,
             Command::BatteryInfo(1),
+            // Simulators are asked which sonar they run (SIMINFO), for the mapper.
+            Command::SimCtrl(p3d_protocol::SimCtrl::RequestSimInfo),
             Command::SetV(3000),
             Command::SetA(300),
             Command::SetA(-300),
             Command::SetRv(150),
             Command::SetRa(100),
             Command::SetRa(-100),
-            Command::Pulse,
         ]
     );
     assert!(b.s.state().link.connected && !b.s.state().link.stale);

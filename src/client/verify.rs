@@ -625,7 +625,12 @@ fn replay(
     let t0 = Instant::now();
     let at = |s: f64| t0 + Duration::from_secs_f64(s.max(0.0));
     let secs = |i: Instant| i.duration_since(t0).as_secs_f64();
-    let mut s = Session::new(ClientConfig::default(), t0);
+    // ARIA does not ask for SIMINFO.
+    let cfg = ClientConfig {
+        sim_info: false,
+        ..ClientConfig::default()
+    };
+    let mut s = Session::new(cfg, t0);
     let mut deferred: VecDeque<Request> = VecDeque::new();
     let mut data: VecDeque<(f64, &[u8])> = s2c
         .iter()

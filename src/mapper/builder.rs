@@ -3,27 +3,81 @@
 //!
 //! Each SIP gives the robot's odometric pose (ARIA's integrator), the compass, and the sonar
 //! readings taken since the previous SIP. A reading's time is estimated from the firing
-//! schedule: a SIP that carries every transducer is a snapshot taken when it was sent (what
-//! MobileSim does); otherwise readings came in pairs, one per bank, every 40 ms, the last
-//! pair just before the SIP. The robot pose at that time is interpolated between the two
-//! SIPs around it, and the transducer pose follows from the parameter file's geometry.
+//! schedule: a SIP that carries every transducer the robot has is a snapshot taken when it
+//! was sent (what MobileSim does); otherwise each array the robot has fired one transducer
+//! every 40 ms, in order, the last firing just before the SIP (two readings per firing with
+//! both arrays, one with the front array only). The robot pose at that time is interpolated
+//! between the two SIPs around it, and the transducer pose follows from the parameter file's
+//! geometry.
 //!
-//! The map is in the odometric frame: the robot's pose at the first SIP is (0, 0, 0).
+//! Which sensor model reads the sonar (a ray for simulators that trace one, a beam for real
+//! sonar) and which arrays the robot has come from the stream itself ([`source`]). Two
+//! defences against what real sonar does beyond the models: fixed-range artefacts are
+//! recognised and dropped ([`artefact`]), and an echo whose acoustic axis crosses a cell the
+//! map already holds for certain well before its range is taken for a multipath echo (a
+//! glancing reflection that came back off something farther away) and not used
+//! ([`ContradictionConfig`]).
+//!
+//! The map is in the frame of the first pose used: the robot's pose at the first SIP is
+//! (0, 0, 0), whether poses come from odometry or (`--pose true`) from a simulator's SIMSTAT.
+
+pub mod artefact;
+pub mod source;
 
 use nalgebra::{Isometry2, Point2, Vector2};
 use p3d_protocol::capture::{DataRecord, Direction};
 use p3d_protocol::odometry::{Odometry, PoseMm};
-use p3d_protocol::packet::{ServerPacket, Sip};
+use p3d_protocol::packet::{ServerPacket, SimStat, Sip, SonarReading};
 use p3d_protocol::params::{RobotParams, SonarUnit};
 use p3d_protocol::units::fix_angle_deg;
 use p3d_protocol::FrameDecoder;
 use serde::Serialize;
 
+use self::artefact::{ArtefactConfig, ArtefactDetector};
+pub use self::source::SonarModelChoice;
+use self::source::SonarSource;
 use super::compass::{CompassCalibration, HeadingEstimator, HeadingSource};
 use crate::mapping::{
-    new_updater, GeometryError, GridGeometry, MapUpdater, Method, ScanReading, SonarObservation,
-    SonarScan, ThesisConfig, ThesisLogLine, ThesisUpdater,
+    new_updater_with, GeometryError, GridGeometry, MapUpdater, Method, ScanReading, SonarModelKind,
+    SonarObservation, SonarScan, ThesisConfig, ThesisLogLine, ThesisUpdater, UpdaterConfigs,
 };
+
+/// Where the robot's pose comes from (`--pose`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum PoseSource {
+    /// The robot's odometry (and the heading source), as a real robot knows it.
+    #[default]
+    Odometry,
+    /// A simulator's ground truth from SIMSTAT packets (record with `--true-pose`), to tell
+    /// sensor-model error from odometry error.
+    True,
+}
+
+/// The multipath test; see the module doc.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ContradictionConfig {
+    pub enabled: bool,
+    /// A cell with occupancy above this is certain; `None`: 0.9, or 0.99 for
+    /// Dempster-Shafer, whose pignistic occupancy passes 0.9 after a single strong echo.
+    pub confirmed_above: Option<f32>,
+    /// How far before the echo the certain cell must be, mm (pose error and cell size).
+    pub margin_mm: f64,
+    /// Beam readings are tested along the axis and along two lines this far off it on
+    /// either side, degrees (an echo's surface may be anywhere in the cone).
+    pub spread_deg: f64,
+}
+
+impl Default for ContradictionConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            confirmed_above: None,
+            margin_mm: 200.0,
+            spread_deg: 10.0,
+        }
+    }
+}
 
 /// How a map is built.
 #[derive(Debug, Clone)]
@@ -32,17 +86,30 @@ pub struct MapBuildConfig {
     pub method: Method,
     /// Cell size, mm.
     pub resolution_mm: f64,
-    /// Heading source.
+    /// Heading source (odometry poses only).
     pub heading: HeadingSource,
     /// Compass calibration (identity when absent).
     pub calibration: CompassCalibration,
     /// Range a sonar reports for "no echo", mm.
     pub sonar_max_range_mm: f64,
-    /// Echoes from farther than this are used as "no echo" (free space only, up to each
-    /// rule's free-space limit): at 3 m a 30° beam is 1.6 m wide, so a far echo says little
+    /// Beam echoes from farther than this are used as "no echo" (free space only, up to each
+    /// rule's free-space limit): at 2 m a 30° beam is 1.1 m wide, so a far echo says little
     /// about where the obstacle is, and marking its whole arc occupied costs more precision
-    /// than it gains recall. The thesis used only echoes below 1.5 m.
+    /// than it gains recall; and the realistic sonar's multipath echoes (a glancing
+    /// reflection that came back off something farther away) are long ones. The thesis used
+    /// only echoes below 1.5 m.
+    ///
+    /// How the beam defaults were chosen (2000 mm here, log-odds logit 0.57 with falloff
+    /// 0.75 and guard 0.75/0.1, Bayes guard 0.8/0.1, Dempster-Shafer MaxOccupied 0.3 and
+    /// guard 0.9/0.1, the multipath test at +-10°): `examples/map_tuning.rs` on `p3d demo`
+    /// recordings of the five bundled worlds, seeds 0 and 1, odometry error on, with the
+    /// realistic and the textbook sonar; then checked, unchanged, on four generated mazes
+    /// the tuning never saw (log-odds precision/recall worst 0.946/0.912 realistic and
+    /// 0.952/0.988 textbook there; Bayes 0.973/0.917 and 0.970/0.990).
     pub max_trusted_range_mm: f64,
+    /// The same for ray echoes. A ray's echo is a point, but a heading error of one degree
+    /// moves a point 4 m away by 70 mm.
+    pub max_trusted_ray_range_mm: f64,
     /// Use "no echo" readings as evidence of free space. Off by default: a sonar that hears
     /// nothing has usually met a smooth wall at a glancing angle and had its pulse reflected
     /// away (specular reflection), so its silence says nothing about the space in its cone,
@@ -54,6 +121,16 @@ pub struct MapBuildConfig {
     /// its code says 0.95, which with the code's bugs fixed accepts nothing (see
     /// [`crate::mapping::thesis`]).
     pub thesis_accept_above: f64,
+    /// Which sensor model reads the sonar.
+    pub sonar_model: SonarModelChoice,
+    /// Where poses come from.
+    pub pose: PoseSource,
+    /// Fixed-range artefact detection.
+    pub artefacts: ArtefactConfig,
+    /// The multipath test.
+    pub contradiction: ContradictionConfig,
+    /// The update rules' own parameters.
+    pub updaters: UpdaterConfigs,
 }
 
 impl Default for MapBuildConfig {
@@ -64,12 +141,49 @@ impl Default for MapBuildConfig {
             heading: HeadingSource::Odometry,
             calibration: CompassCalibration::identity(),
             sonar_max_range_mm: 5000.0,
-            max_trusted_range_mm: 3000.0,
+            max_trusted_range_mm: 2000.0,
+            max_trusted_ray_range_mm: 4000.0,
             use_no_echo: false,
             fire_period_s: 0.040,
             thesis_accept_above: ThesisConfig::as_written().accept_above,
+            sonar_model: SonarModelChoice::Auto,
+            pose: PoseSource::Odometry,
+            artefacts: ArtefactConfig::default(),
+            contradiction: ContradictionConfig::default(),
+            updaters: UpdaterConfigs::default(),
         }
     }
+}
+
+/// Why a finished build gives no usable map.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MapBuildError {
+    #[error("the stream holds no SIPs (no robot data to map)")]
+    NoSips,
+    #[error(
+        "--pose true needs the simulator's SIMSTAT packets, and the stream has none \
+         (record with `p3d connect --true-pose`, or map with --pose odometry)"
+    )]
+    NoTruePose,
+    #[error(
+        "the {method} method needs sonar {sonar}, which this robot {why}; use another method \
+         (log-odds, bayes, dempster-shafer or himm)"
+    )]
+    MissingSonar {
+        method: Method,
+        sonar: u8,
+        why: &'static str,
+    },
+    #[error(
+        "no sonar reading marked the map ({readings} readings, {no_echo} without echo, \
+         {artefacts} artefacts, {contradicted} multipath): nothing to write"
+    )]
+    EmptyMap {
+        readings: u64,
+        no_echo: u64,
+        artefacts: u64,
+        contradicted: u64,
+    },
 }
 
 /// The update rule in use; the thesis method is kept by type for its text log.
@@ -120,6 +234,26 @@ pub struct BuildStats {
     pub no_echo: u64,
     /// Frames that did not parse.
     pub parse_errors: u64,
+    /// Readings dropped as fixed-range artefacts.
+    pub artefacts: u64,
+    /// Echoes dropped as multipath (their axis crosses a certain cell well before them).
+    pub contradicted: u64,
+    /// Readings of range 0 (no reading at all) or from a transducer the parameters lack.
+    pub invalid: u64,
+    /// SIPs skipped with `--pose true` because no SIMSTAT had come yet.
+    pub no_true_pose: u64,
+    /// The sensor model the readings were read with (once known).
+    pub sonar_model: Option<SonarModelKind>,
+}
+
+/// A SIP whose readings wait for the sonar model to be known.
+#[derive(Debug, Clone)]
+struct HeldSip {
+    t: f64,
+    pose: PoseMm,
+    prev: Option<(f64, PoseMm)>,
+    compass_raw: u8,
+    sonar: Vec<SonarReading>,
 }
 
 /// A map under construction.
@@ -135,6 +269,14 @@ pub struct MapBuilder {
     path: Vec<PathPoint>,
     stats: BuildStats,
     thesis_log: Vec<ThesisLogLine>,
+    source: SonarSource,
+    artefacts: ArtefactDetector,
+    held: Vec<HeldSip>,
+    /// The latest SIMSTAT pose (world frame) and the first one used (the map origin).
+    true_pose: Option<PoseMm>,
+    true_origin: Option<Isometry2<f64>>,
+    /// Transducers that reported at least once (bit n = sonar n).
+    seen_sonar: u64,
 }
 
 impl std::fmt::Debug for MapBuilder {
@@ -158,11 +300,13 @@ impl MapBuilder {
                     ..ThesisConfig::default()
                 },
             ))),
-            m => Updater::Other(new_updater(m, geometry)),
+            m => Updater::Other(new_updater_with(m, geometry, &cfg.updaters)),
         };
         Ok(Self {
             updater,
             heading: HeadingEstimator::new(cfg.heading, cfg.calibration.clone()),
+            source: SonarSource::new(cfg.sonar_model),
+            artefacts: ArtefactDetector::new(cfg.artefacts),
             cfg,
             decoder: FrameDecoder::new(),
             params: RobotParams::p3dx(),
@@ -172,6 +316,10 @@ impl MapBuilder {
             path: Vec::new(),
             stats: BuildStats::default(),
             thesis_log: Vec::new(),
+            held: Vec::new(),
+            true_pose: None,
+            true_origin: None,
+            seen_sonar: 0,
         })
     }
 
@@ -189,10 +337,19 @@ impl MapBuilder {
             match ServerPacket::parse(frame) {
                 Ok(ServerPacket::RobotId(id)) => {
                     // A new session: its odometry starts again.
+                    self.flush_held(SonarModelKind::Ray);
                     self.params = RobotParams::for_subclass(&id.subclass);
+                    self.source.on_robot_id(&id);
                     self.odo = None;
                     self.last = None;
+                    self.true_pose = None;
                 }
+                Ok(ServerPacket::Config(c)) => self.source.on_config(&c),
+                Ok(ServerPacket::SimInfo(info)) => {
+                    self.source.on_sim_info(&info);
+                    self.release_held();
+                }
+                Ok(ServerPacket::SimStat(s)) => self.true_pose = Some(true_pose_of(&s)),
                 Ok(ServerPacket::Sip(sip)) => {
                     let odo = self
                         .odo
@@ -208,8 +365,20 @@ impl MapBuilder {
     }
 
     fn on_sip(&mut self, t: f64, sip: &Sip, odo_pose: PoseMm) {
-        let th = self.heading.heading(odo_pose.th_deg, sip.compass_raw);
-        let pose = PoseMm::new(odo_pose.x_mm, odo_pose.y_mm, th);
+        let pose = match self.cfg.pose {
+            PoseSource::Odometry => {
+                let th = self.heading.heading(odo_pose.th_deg, sip.compass_raw);
+                PoseMm::new(odo_pose.x_mm, odo_pose.y_mm, th)
+            }
+            PoseSource::True => {
+                let Some(world) = self.true_pose else {
+                    self.stats.no_true_pose += 1;
+                    return;
+                };
+                let origin = *self.true_origin.get_or_insert_with(|| to_isometry(&world));
+                from_isometry(&(origin.inverse() * to_isometry(&world)))
+            }
+        };
         let prev = self.last.replace((t, pose));
         self.stats.sips += 1;
         self.path.push(PathPoint {
@@ -219,44 +388,117 @@ impl MapBuilder {
             th_deg: pose.th_deg,
             compass_deg: 2.0 * f64::from(sip.compass_raw),
         });
+        let held = HeldSip {
+            t,
+            pose,
+            prev,
+            compass_raw: sip.compass_raw,
+            sonar: sip.sonar.iter().copied().collect(),
+        };
+        self.held.push(held);
+        self.release_held();
+    }
+
+    /// Integrates the held SIPs if the sonar model is known by now.
+    fn release_held(&mut self) {
+        if let Some(kind) = self.source.kind(self.held.len()) {
+            self.flush_held(kind);
+        }
+    }
+
+    fn flush_held(&mut self, kind: SonarModelKind) {
+        if self.held.is_empty() {
+            return;
+        }
+        if self.stats.sonar_model.is_none() {
+            tracing::debug!(
+                model = kind.name(),
+                "sonar readings read with the {} model",
+                kind.name()
+            );
+        }
+        self.stats.sonar_model = Some(kind);
+        // Once decided (a SIMINFO came, or the wait ran out), it stays so for the session.
+        self.source.settle(kind);
+        for h in std::mem::take(&mut self.held) {
+            self.integrate_sip(&h, kind);
+        }
+    }
+
+    fn integrate_sip(&mut self, h: &HeldSip, kind: SonarModelKind) {
+        let (t, pose, prev) = (h.t, h.pose, h.prev);
         let conv = self.params.conversions();
-        let n = sip.sonar.len();
-        let snapshot = n >= self.params.sonar.len() && n > 0;
-        let pairs = n.div_ceil(2);
+        let n = h.sonar.len();
+        let fitted = self
+            .params
+            .sonar
+            .iter()
+            .filter(|u| self.source.has_transducer(u.number))
+            .count()
+            .max(1);
+        let snapshot = n >= fitted && n > 0;
+        let banks = self.source.banks();
+        let firings = n.div_ceil(banks);
+        let trusted = match kind {
+            SonarModelKind::Beam => self.cfg.max_trusted_range_mm,
+            SonarModelKind::Ray => self.cfg.max_trusted_ray_range_mm,
+        };
         let mut readings = Vec::with_capacity(n + 2);
-        for (i, r) in sip.sonar.iter().enumerate() {
+        for (i, r) in h.sonar.iter().enumerate() {
             let Some(unit) = self.params.sonar_unit(r.number).copied() else {
+                self.stats.invalid += 1;
                 continue;
             };
+            if r.range_raw == 0 {
+                self.stats.invalid += 1;
+                continue;
+            }
+            self.seen_sonar |= 1u64 << r.number.min(63);
             let measured = conv.range_mm(r.range_raw);
             if let Some(slot) = self.latest.get_mut(usize::from(r.number)) {
                 *slot = Some(measured);
             }
-            let range = if measured > self.cfg.max_trusted_range_mm {
+            // Artefacts are judged on every reading short of the no-echo range, so one
+            // beyond the trusted range is not used as "no echo" either.
+            if measured < self.cfg.sonar_max_range_mm
+                && self
+                    .artefacts
+                    .observe(r.range_raw, r.number, pose.x_mm, pose.y_mm, fitted)
+            {
+                self.stats.artefacts += 1;
+                continue;
+            }
+            let range = if measured > trusted {
                 self.cfg.sonar_max_range_mm
             } else {
                 measured
             };
+            let echo = range < self.cfg.sonar_max_range_mm;
             let age = if snapshot {
                 0.0
             } else {
-                (pairs - 1 - i / 2) as f64 * self.cfg.fire_period_s
+                (firings - 1 - i / banks) as f64 * self.cfg.fire_period_s
             };
             self.stats.readings += 1;
-            if range >= self.cfg.sonar_max_range_mm {
+            if !echo {
                 self.stats.no_echo += 1;
                 if !self.cfg.use_no_echo && self.cfg.method != Method::Thesis {
                     continue;
                 }
             }
             let at = interpolate(prev, (t, pose), t - age);
+            let obs = self.observation(&at, &unit, range).with_kind(kind);
+            if echo && self.contradicted(&obs) {
+                self.stats.contradicted += 1;
+                continue;
+            }
             readings.push(ScanReading {
                 sonar: usize::from(r.number),
-                obs: self.observation(&at, &unit, range),
+                obs,
             });
         }
         let robot_pose = to_isometry(&pose);
-        let compass = Some(self.cfg.calibration.apply(2.0 * f64::from(sip.compass_raw)));
+        let compass = Some(self.cfg.calibration.apply(2.0 * f64::from(h.compass_raw)));
         if self.cfg.method == Method::Thesis {
             // The thesis program read sonar 7 and 8 with getSonarRange every cycle: the
             // latest reading of each, however old. Supply them when this SIP has none.
@@ -269,7 +511,7 @@ impl MapBuilder {
                 ) {
                     readings.push(ScanReading {
                         sonar: usize::from(number),
-                        obs: self.observation(&pose, &unit, range),
+                        obs: self.observation(&pose, &unit, range).with_kind(kind),
                     });
                 }
             }
@@ -284,6 +526,48 @@ impl MapBuilder {
         }
     }
 
+    /// Whether `obs`'s acoustic axis (and, for a beam, two lines beside it) crosses a
+    /// certain cell well before its echo.
+    fn contradicted(&self, obs: &SonarObservation) -> bool {
+        let c = self.cfg.contradiction;
+        if !c.enabled || self.cfg.method == Method::Thesis {
+            return false;
+        }
+        let confirmed = c.confirmed_above.unwrap_or(match self.cfg.method {
+            Method::DempsterShafer => 0.99,
+            _ => 0.9,
+        });
+        let map = self.updater.get();
+        let geom = map.geometry();
+        let end = obs.range_mm - c.margin_mm;
+        // A quarter cell: a line that passes a cell's centre within half a cell crosses it
+        // over at least this much.
+        let step = 0.25 * geom.resolution_mm();
+        let spread = c.spread_deg.to_radians();
+        let lines: &[f64] = if obs.kind == SonarModelKind::Beam && spread > 0.0 {
+            &[0.0, 1.0, -1.0]
+        } else {
+            &[0.0]
+        };
+        lines.iter().any(|k| {
+            let pose = obs.sensor_pose_world * Isometry2::rotation(k * spread);
+            let mut last = None;
+            let mut d = step;
+            while d < end {
+                if let Some(cell) = geom.world_to_cell(pose * Point2::new(d, 0.0)) {
+                    if last != Some(cell) {
+                        last = Some(cell);
+                        if map.occupancy(cell).is_some_and(|o| o > confirmed) {
+                            return true;
+                        }
+                    }
+                }
+                d += step;
+            }
+            false
+        })
+    }
+
     fn observation(&self, robot: &PoseMm, unit: &SonarUnit, range_mm: f64) -> SonarObservation {
         let sensor = Isometry2::new(
             Vector2::new(unit.x_mm, unit.y_mm),
@@ -295,6 +579,61 @@ impl MapBuilder {
             range_mm,
             self.cfg.sonar_max_range_mm,
         )
+    }
+
+    /// Ends the stream: readings still waiting for a simulator's SIMINFO are read with the
+    /// ray model. Then says whether the map is usable, and if not, why.
+    pub fn finish(&mut self) -> Result<(), MapBuildError> {
+        self.flush_held(SonarModelKind::Ray);
+        self.check()
+    }
+
+    /// Whether what has been fed so far makes a usable map (see [`MapBuildError`]).
+    pub fn check(&self) -> Result<(), MapBuildError> {
+        let s = &self.stats;
+        if self.cfg.pose == PoseSource::True && self.true_origin.is_none() {
+            return Err(MapBuildError::NoTruePose);
+        }
+        if s.sips == 0 {
+            return Err(MapBuildError::NoSips);
+        }
+        if self.cfg.method == Method::Thesis {
+            for sonar in [7u8, 8] {
+                let why = if !self.source.has_transducer(sonar) {
+                    Some("does not have (its CONFIG reports no rear sonar array)")
+                } else if self.seen_sonar & (1 << sonar) == 0 {
+                    Some("never reported")
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    return Err(MapBuildError::MissingSonar {
+                        method: Method::Thesis,
+                        sonar,
+                        why,
+                    });
+                }
+            }
+        }
+        if self.map().known_bounds().is_none() {
+            return Err(MapBuildError::EmptyMap {
+                readings: s.readings,
+                no_echo: s.no_echo,
+                artefacts: s.artefacts,
+                contradicted: s.contradicted,
+            });
+        }
+        Ok(())
+    }
+
+    /// Raw range values recognised as artefacts so far.
+    pub fn artefact_ranges(&self) -> &[u16] {
+        self.artefacts.flagged()
+    }
+
+    /// Whether the robot has its rear sonar array, as far as the stream told.
+    pub fn has_rear_sonar(&self) -> bool {
+        self.source.rear_array
     }
 
     /// The map so far.
@@ -321,6 +660,20 @@ impl MapBuilder {
     pub fn thesis_log(&self) -> &[ThesisLogLine] {
         &self.thesis_log
     }
+}
+
+/// SIMSTAT's true pose, heading normalised (MobileSim sends it accumulated: 5,130 for 90°).
+fn true_pose_of(s: &SimStat) -> PoseMm {
+    PoseMm::new(
+        f64::from(s.true_x_mm),
+        f64::from(s.true_y_mm),
+        fix_angle_deg(f64::from(s.true_th_deg)),
+    )
+}
+
+fn from_isometry(iso: &Isometry2<f64>) -> PoseMm {
+    let t = iso.translation.vector;
+    PoseMm::new(t.x, t.y, iso.rotation.angle().to_degrees())
 }
 
 fn to_isometry(p: &PoseMm) -> Isometry2<f64> {

@@ -34,10 +34,13 @@ mod test_support;
 pub use grid::{CellIndex, CellRect, GeometryError, GridGeometry, OccupancyGrid};
 pub use output::{write_atomic, MapIoError};
 pub use score::{score_map, MapScore, ScoreConfig};
-pub use sensor_model::{LogOddsModel, MurphyModel, NoEcho, Regions, SonarObservation};
+pub use sensor_model::{
+    LogOddsModel, MurphyModel, NoEcho, Regions, SonarModelKind, SonarObservation,
+};
 pub use thesis::{ThesisConfig, ThesisFrame, ThesisLogLine, ThesisUpdater};
 pub use update::{
-    new_updater, BayesConfig, BayesUpdater, BeamUpdater, CellState, DempsterShaferConfig,
-    DempsterShaferUpdater, HimmConfig, HimmUpdater, LogOddsConfig, LogOddsUpdater, MapUpdater,
-    Masses, Method, OccupancyMap, ScanReading, SonarScan, Thresholds, UpdateStats,
+    new_updater, new_updater_with, BayesConfig, BayesUpdater, BeamUpdater, CellState,
+    DempsterShaferConfig, DempsterShaferUpdater, FreeGuard, HimmConfig, HimmUpdater, LogOddsConfig,
+    LogOddsUpdater, MapUpdater, Masses, Method, OccupancyMap, ScanReading, SonarScan, Thresholds,
+    UpdateStats, UpdaterConfigs,
 };

@@ -5,11 +5,17 @@
 //! beam edges. Computing that interval analytically per row costs a handful of flops, so the
 //! per-cell work left to the update kernels is only the model itself, on contiguous slices
 //! that the compiler can vectorise. A cell belongs to the cone iff its centre does.
+//!
+//! The same machinery rasterises a *ray*: a strip of half-width `half_width` along the axis
+//! from the apex to the radius (with half-width half a cell, every row and column the axis
+//! crosses gets at least one cell). It is what a simulator that traces one ray per transducer
+//! (MobileSim) measures; it is convex too, so each row still meets it in one interval.
 
 use super::grid::{ceil_index, floor_index, GridGeometry};
 
 /// A circular sector: apex, unit axis, half opening angle (< 90 degrees) and radius, all in
-/// world millimetres / radians.
+/// world millimetres / radians. With `half_angle` 0 and `half_width` > 0 it is a ray instead:
+/// the strip of cells within `half_width` of the axis, from the apex out to `radius`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Sector {
     pub apex_x: f64,
@@ -18,6 +24,8 @@ pub(crate) struct Sector {
     pub sin: f64,
     pub half_angle: f64,
     pub radius: f64,
+    /// Half-width of a ray, mm (0 for a cone).
+    pub half_width: f64,
 }
 
 /// Cells `x0..=x1` of row `y` lie in the sector; `dy` = row centre y minus apex y (mm).
@@ -29,49 +37,58 @@ pub(crate) struct RowSpan {
     pub dy: f64,
 }
 
-/// One beam edge as a constraint on dx at height dy.
+/// One straight boundary (a beam edge, a side or the back of a ray) as a constraint on dx at
+/// height dy.
 #[derive(Clone, Copy, Debug)]
 enum Edge {
-    /// dx <= dy * slope
-    Below(f64),
-    /// dx >= dy * slope
-    Above(f64),
-    /// Horizontal edge: rows with dy of this sign (or 0) are inside.
-    Rows(f64),
+    /// dx <= dy * slope + offset
+    Below(f64, f64),
+    /// dx >= dy * slope + offset
+    Above(f64, f64),
+    /// Horizontal boundary: rows with a * dy <= b are inside.
+    Rows(f64, f64),
 }
 
 impl Edge {
+    /// The half-plane nx * dx + ny * dy <= k.
+    fn half_plane(nx: f64, ny: f64, k: f64) -> Self {
+        if nx > 0.0 {
+            Edge::Below(-ny / nx, k / nx)
+        } else if nx < 0.0 {
+            Edge::Above(-ny / nx, k / nx)
+        } else {
+            Edge::Rows(ny, k)
+        }
+    }
+
     /// The edge through the apex along unit `(ex, ey)`; `inside_left` = the sector is to the
     /// left of the edge direction.
     fn new(ex: f64, ey: f64, inside_left: bool) -> Self {
         // Left of e: ex*dy - ey*dx >= 0; right of e: the opposite.
         let (ex, ey) = if inside_left { (ex, ey) } else { (-ex, -ey) };
-        if ey > 0.0 {
-            Edge::Below(ex / ey)
-        } else if ey < 0.0 {
-            Edge::Above(ex / ey)
-        } else {
-            Edge::Rows(ex)
-        }
+        Self::half_plane(ey, -ex, 0.0)
     }
+
+    /// No constraint.
+    const NONE: Edge = Edge::Rows(0.0, 0.0);
 
     #[inline]
     fn clip(self, dy: f64, lo: &mut f64, hi: &mut f64) -> bool {
         match self {
             // Plain comparisons: the operands are finite, so f64::min/max's NaN care is waste.
-            Edge::Below(m) => {
-                let v = dy * m;
+            Edge::Below(m, k) => {
+                let v = dy * m + k;
                 if v < *hi {
                     *hi = v;
                 }
             }
-            Edge::Above(m) => {
-                let v = dy * m;
+            Edge::Above(m, k) => {
+                let v = dy * m + k;
                 if v > *lo {
                     *lo = v;
                 }
             }
-            Edge::Rows(sign) => return sign * dy >= 0.0,
+            Edge::Rows(a, b) => return a * dy <= b,
         }
         true
     }
@@ -90,8 +107,7 @@ pub(crate) struct Rows {
     /// Apex x in cell units, shifted by half a cell so that floor/ceil select cell centres.
     apex_cells: f64,
     inv_res: f64,
-    e1: Edge,
-    e2: Edge,
+    edges: [Edge; 3],
 }
 
 impl Iterator for Rows {
@@ -109,7 +125,10 @@ impl Iterator for Rows {
             }
             let h = h2.sqrt();
             let (mut lo, mut hi) = (-h, h);
-            if !(self.e1.clip(dy, &mut lo, &mut hi) && self.e2.clip(dy, &mut lo, &mut hi))
+            let [e1, e2, e3] = self.edges;
+            if !(e1.clip(dy, &mut lo, &mut hi)
+                && e2.clip(dy, &mut lo, &mut hi)
+                && e3.clip(dy, &mut lo, &mut hi))
                 || lo > hi
             {
                 continue;
@@ -129,16 +148,29 @@ impl Iterator for Rows {
 }
 
 impl Sector {
+    /// Whether this is a ray (a strip along the axis) rather than a cone.
+    pub fn is_ray(&self) -> bool {
+        self.half_angle == 0.0 && self.half_width > 0.0
+    }
+
     /// Every non-empty row span of the sector on `geom`, bottom row first. Empty for a
-    /// degenerate sector (non-finite values, non-positive radius).
+    /// degenerate sector (non-finite values, non-positive radius, neither a cone nor a ray).
     pub fn rows(&self, geom: &GridGeometry) -> Rows {
         let s = *self;
-        let valid = [s.apex_x, s.apex_y, s.cos, s.sin, s.half_angle, s.radius]
-            .iter()
-            .all(|v| v.is_finite())
+        let cone = s.half_angle > 0.0 && s.half_angle < std::f64::consts::FRAC_PI_2;
+        let valid = [
+            s.apex_x,
+            s.apex_y,
+            s.cos,
+            s.sin,
+            s.half_angle,
+            s.radius,
+            s.half_width,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
             && s.radius > 0.0
-            && s.half_angle > 0.0
-            && s.half_angle < std::f64::consts::FRAC_PI_2;
+            && (cone || s.is_ray());
         let (ylo, yhi) = if valid { s.y_extent() } else { (0.0, -1.0) };
         let res = geom.resolution_mm();
         // Rows whose centre y lies in [ylo, yhi].
@@ -148,8 +180,24 @@ impl Sector {
             (Some(a), Some(b)) if valid => (a, b),
             _ => (1, 0),
         };
-        let (e1x, e1y) = rotate(s.cos, s.sin, -s.half_angle);
-        let (e2x, e2y) = rotate(s.cos, s.sin, s.half_angle);
+        let edges = if s.is_ray() {
+            // |lateral| <= w with lateral = -sin dx + cos dy, and along = cos dx + sin dy >= 0.
+            let w = s.half_width;
+            [
+                Edge::half_plane(-s.sin, s.cos, w),
+                Edge::half_plane(s.sin, -s.cos, w),
+                Edge::half_plane(-s.cos, -s.sin, 0.0),
+            ]
+        } else {
+            let (e1x, e1y) = rotate(s.cos, s.sin, -s.half_angle);
+            let (e2x, e2y) = rotate(s.cos, s.sin, s.half_angle);
+            // Inside = left of the clockwise edge and right of the counter-clockwise one.
+            [
+                Edge::new(e1x, e1y, true),
+                Edge::new(e2x, e2y, false),
+                Edge::NONE,
+            ]
+        };
         Rows {
             y: first,
             last,
@@ -158,14 +206,19 @@ impl Sector {
             radius2: s.radius * s.radius,
             apex_cells: (s.apex_x - geom.origin_x()) / res - 0.5,
             inv_res: 1.0 / res,
-            // Inside = left of the clockwise edge and right of the counter-clockwise one.
-            e1: Edge::new(e1x, e1y, true),
-            e2: Edge::new(e2x, e2y, false),
+            edges,
         }
     }
 
     /// World y range covered by the sector.
     fn y_extent(&self) -> (f64, f64) {
+        if self.is_ray() {
+            // The strip's four corners bound it.
+            let (w, r) = (self.half_width * self.cos.abs(), self.radius * self.sin);
+            let lo = (-w).min(r - w);
+            let hi = w.max(r + w);
+            return (self.apex_y + lo, self.apex_y + hi);
+        }
         let (_, e1y) = rotate(self.cos, self.sin, -self.half_angle);
         let (_, e2y) = rotate(self.cos, self.sin, self.half_angle);
         let r = self.radius;
@@ -286,6 +339,7 @@ mod tests {
                     sin: th.sin(),
                     half_angle: 15f64.to_radians(),
                     radius: r,
+                    half_width: 0.0,
                 };
                 let fast = rasterised(&s, &g);
                 let slow = brute_force(&s, &g);
@@ -306,6 +360,91 @@ mod tests {
         }
     }
 
+    /// Cells of a ray by testing every centre against the strip.
+    fn brute_force_ray(s: &Sector, g: &GridGeometry) -> Vec<(i32, i32)> {
+        let res = g.resolution_mm();
+        let n = (s.radius / res).ceil() as i32 + 2;
+        let c = g
+            .world_to_cell(nalgebra::Point2::new(s.apex_x, s.apex_y))
+            .unwrap();
+        let mut out = Vec::new();
+        for y in c.y - n..=c.y + n {
+            for x in c.x - n..=c.x + n {
+                let dx = g.center_x(x) - s.apex_x;
+                let dy = g.center_y(y) - s.apex_y;
+                let along = dx * s.cos + dy * s.sin;
+                let lateral = dy * s.cos - dx * s.sin;
+                let d = dx.hypot(dy);
+                let near_edge = (d - s.radius).abs() < 1e-6
+                    || (lateral.abs() - s.half_width).abs() < 1e-6
+                    || along.abs() < 1e-6;
+                if !near_edge && d <= s.radius && along >= 0.0 && lateral.abs() <= s.half_width {
+                    out.push((x, y));
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    #[test]
+    fn ray_spans_match_brute_force_and_have_no_gaps() {
+        let g = GridGeometry::default();
+        for k in 0..144 {
+            let th = f64::from(k) * 2.5 * PI / 180.0 + 0.0071;
+            for (ax, ay, r) in [
+                (12.0, -31.0, 1000.0),
+                (-777.3, 250.1, 333.0),
+                (3.0, 4.0, 4999.0),
+            ] {
+                let s = Sector {
+                    apex_x: ax,
+                    apex_y: ay,
+                    cos: th.cos(),
+                    sin: th.sin(),
+                    half_angle: 0.0,
+                    radius: r,
+                    half_width: 25.0,
+                };
+                assert!(s.is_ray());
+                let fast = rasterised(&s, &g);
+                let slow = brute_force_ray(&s, &g);
+                let missing: Vec<_> = slow
+                    .iter()
+                    .filter(|c| fast.binary_search(c).is_err())
+                    .collect();
+                assert!(missing.is_empty(), "heading {k}: missing {missing:?}");
+                assert!(fast.len() <= slow.len() + 4, "heading {k}");
+                // Half a cell wide: no gaps. Every row and every column between the two
+                // ends is covered, and every cell the axis passes through has a covered
+                // cell next to it.
+                for axis in [0usize, 1] {
+                    let mut v: Vec<i32> = fast
+                        .iter()
+                        .map(|c| if axis == 0 { c.0 } else { c.1 })
+                        .collect();
+                    v.sort_unstable();
+                    v.dedup();
+                    assert!(
+                        v.windows(2).all(|w| w[1] - w[0] == 1),
+                        "heading {k}: gap in {v:?}"
+                    );
+                }
+                let steps = (r / 5.0) as i32;
+                for i in 1..steps {
+                    let t = f64::from(i) * 5.0;
+                    let p = nalgebra::Point2::new(ax + t * s.cos, ay + t * s.sin);
+                    let c = g.world_to_cell(p).unwrap();
+                    assert!(
+                        fast.iter()
+                            .any(|f| (f.0 - c.x).abs() <= 1 && (f.1 - c.y).abs() <= 1),
+                        "heading {k}: nothing near the axis at {t} mm"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn degenerate_sectors_cover_nothing() {
         let g = GridGeometry::default();
@@ -316,6 +455,7 @@ mod tests {
             sin: 0.0,
             half_angle: 0.2,
             radius: 500.0,
+            half_width: 0.0,
         };
         for s in [
             Sector {
@@ -332,6 +472,16 @@ mod tests {
             },
             Sector {
                 half_angle: 2.0,
+                ..base
+            },
+            // Neither a cone nor a ray.
+            Sector {
+                half_angle: 0.0,
+                ..base
+            },
+            Sector {
+                half_angle: 0.0,
+                half_width: f64::NAN,
                 ..base
             },
         ] {

@@ -10,6 +10,12 @@
 //!   table 9.2) widened to a cone: constant `l_occ` in an obstacle band at the range, `l_free`
 //!   before it, nothing beyond.
 //!
+//! Each comes in two footprints, chosen per reading by [`SonarModelKind`]: the *beam* (a
+//! cone of +-15 degrees: a real sonar's echo is the nearest surface anywhere in it) and the
+//! *ray* (the cells within half a cell of the acoustic axis: what a simulator that traces one
+//! ray per transducer, as MobileSim and AMRISim do, measures). A model whose `half_beam_rad` is
+//! 0 is a ray model.
+//!
 //! Distances `d` are from the transducer to the cell centre; `alpha` is the cell's angle off the
 //! acoustic axis. Following Murphy, the `(R - r)/R` term uses the *cell's* distance (the thesis
 //! text calls `r` "the range the sonar read"; the two agree in region I, and the cell distance
@@ -19,6 +25,26 @@ use nalgebra::{Isometry2, Point2, Vector2};
 use serde::Serialize;
 
 use super::raster::Sector;
+
+/// What kind of sensor took a reading, and so which footprint its evidence has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SonarModelKind {
+    /// A real ultrasonic transducer: the echo is the nearest surface anywhere in a cone.
+    #[default]
+    Beam,
+    /// A simulator's single ray along the acoustic axis (MobileSim, AMRISim).
+    Ray,
+}
+
+impl SonarModelKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Beam => "beam",
+            Self::Ray => "ray",
+        }
+    }
+}
 
 /// One sonar reading placed in the world.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,15 +56,24 @@ pub struct SonarObservation {
     /// The range the sensor reports when it hears no echo; readings at or above it are
     /// "no echo" readings.
     pub max_range_mm: f64,
+    /// Beam or ray: which of an updater's two models reads it.
+    pub kind: SonarModelKind,
 }
 
 impl SonarObservation {
+    /// A beam reading.
     pub fn new(sensor_pose_world: Isometry2<f64>, range_mm: f64, max_range_mm: f64) -> Self {
         Self {
             sensor_pose_world,
             range_mm,
             max_range_mm,
+            kind: SonarModelKind::Beam,
         }
+    }
+
+    /// The same reading taken by a sensor of `kind`.
+    pub fn with_kind(self, kind: SonarModelKind) -> Self {
+        Self { kind, ..self }
     }
 
     /// A reading of the transducer mounted at `sensor_in_robot` (robot frame) on a robot at
@@ -88,20 +123,37 @@ impl SonarObservation {
         (local.norm(), local.y.abs().atan2(local.x))
     }
 
-    /// The cone of half angle `half_angle` and radius `radius` along this reading's axis.
-    pub(crate) fn sector(&self, half_angle: f64, radius: f64) -> Sector {
+    /// The cone of half angle `half_angle` and radius `radius` along this reading's axis;
+    /// with `half_angle` 0, the ray of half-width `half_width` instead.
+    pub(crate) fn sector(&self, half_angle: f64, radius: f64, half_width: f64) -> Sector {
         let t = self.sensor_pose_world.translation.vector;
         let r = self.sensor_pose_world.rotation;
+        let ray = half_angle <= 0.0;
         Sector {
             apex_x: t.x,
             apex_y: t.y,
             cos: r.cos_angle(),
             sin: r.sin_angle(),
-            half_angle,
+            half_angle: if ray { 0.0 } else { half_angle },
             radius,
+            half_width: if ray { half_width } else { 0.0 },
         }
     }
+
+    /// Whether `(d, alpha)` (distance, off-axis angle) lies in the footprint of half angle
+    /// `half_angle` (or, at 0, the ray of half-width `half_width`) out to `radius`.
+    fn covers(d: f64, alpha: f64, half_angle: f64, half_width: f64, radius: f64) -> bool {
+        let inside = if half_angle <= 0.0 {
+            alpha <= std::f64::consts::FRAC_PI_2 && d * alpha.sin() <= half_width
+        } else {
+            alpha <= half_angle
+        };
+        inside && d <= radius
+    }
 }
+
+/// Default half-width of a ray footprint: half the default 50 mm cell.
+pub const RAY_HALF_WIDTH_MM: f64 = 25.0;
 
 /// What to do with a reading that heard no echo (at/above max range). Sonar misses echoes both
 /// when nothing is there and when a wall is hit at a grazing angle (specular reflection), so
@@ -163,8 +215,12 @@ pub enum Evidence {
 pub struct MurphyModel {
     /// R, the range beyond which nothing is trusted (5000 mm, measured in the simulator).
     pub max_range_mm: f64,
-    /// beta, half the beam width (15 degrees).
+    /// beta, half the beam width (15 degrees); 0 for a ray model, whose angle term is then
+    /// always 1 (every cell of a ray is on the axis).
     pub half_beam_rad: f64,
+    /// Half-width of a ray model's footprint, mm (updaters raise it to half a cell, so a ray
+    /// has no gaps); unused by beam models.
+    pub ray_half_width_mm: f64,
     /// Scales region-I probabilities so one reading never claims certainty (0.98; the thesis
     /// code itself used 1.0).
     pub max_occupied: f64,
@@ -191,10 +247,25 @@ impl MurphyModel {
         Self {
             max_range_mm: 5000.0,
             half_beam_rad: 15f64.to_radians(),
+            ray_half_width_mm: RAY_HALF_WIDTH_MM,
             max_occupied: 0.98,
             regions: Regions::Band { half_thickness_mm },
             no_echo: NoEcho::FreeUpTo { range_mm: 2000.0 },
         }
+    }
+
+    /// The ray counterpart of this model: the same regions and strengths on the acoustic
+    /// axis only.
+    pub fn as_ray(self) -> Self {
+        Self {
+            half_beam_rad: 0.0,
+            ..self
+        }
+    }
+
+    /// Whether this is a ray model.
+    pub fn is_ray(&self) -> bool {
+        self.half_beam_rad <= 0.0
     }
 
     /// The thesis implementation's fixed bounds (see [`Regions::ThesisFixed`]), R = 5000 mm,
@@ -215,7 +286,11 @@ impl MurphyModel {
     /// of eqs. 3.1 and 3.4.
     pub fn strength(&self, d_mm: f64, alpha_rad: f64) -> f64 {
         let range_term = ((self.max_range_mm - d_mm) / self.max_range_mm).clamp(0.0, 1.0);
-        let angle_term = ((self.half_beam_rad - alpha_rad) / self.half_beam_rad).clamp(0.0, 1.0);
+        let angle_term = if self.is_ray() {
+            1.0
+        } else {
+            ((self.half_beam_rad - alpha_rad) / self.half_beam_rad).clamp(0.0, 1.0)
+        };
         0.5 * (range_term + angle_term)
     }
 
@@ -246,7 +321,7 @@ impl MurphyModel {
             }
         };
         Some(MurphyPlan {
-            sector: obs.sector(self.half_beam_rad, radius),
+            sector: obs.sector(self.half_beam_rad, radius, self.ray_half_width_mm),
             region1_start_mm,
         })
     }
@@ -254,7 +329,15 @@ impl MurphyModel {
     /// The region of a cell at distance `d_mm` and off-axis angle `alpha_rad` for `obs`.
     pub fn region(&self, obs: &SonarObservation, d_mm: f64, alpha_rad: f64) -> Region {
         match self.plan(obs) {
-            Some(p) if alpha_rad <= self.half_beam_rad && d_mm <= p.sector.radius => {
+            Some(p)
+                if SonarObservation::covers(
+                    d_mm,
+                    alpha_rad,
+                    self.half_beam_rad,
+                    self.ray_half_width_mm,
+                    p.sector.radius,
+                ) =>
+            {
                 if d_mm >= p.region1_start_mm {
                     Region::I
                 } else {
@@ -290,8 +373,10 @@ pub fn probability(l: f32) -> f32 {
 /// Thrun's inverse range sensor model over a sonar cone; see the module doc.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct LogOddsModel {
-    /// Half opening angle of the cone (15 degrees).
+    /// Half opening angle of the cone (15 degrees); 0 for a ray model.
     pub half_beam_rad: f64,
+    /// Half-width of a ray model's footprint, mm (see [`MurphyModel::ray_half_width_mm`]).
+    pub ray_half_width_mm: f64,
     /// Thickness of the occupied band centred on the measured range (50 mm: one default
     /// cell; the sonar's range noise is a few mm at wall-following distances, and a thicker
     /// band paints walls behind the real one: 100 mm gave log-odds precision 0.87–0.93 in
@@ -299,9 +384,12 @@ pub struct LogOddsModel {
     pub obstacle_thickness_mm: f64,
     /// Readings at or beyond this are treated as no-echo readings (5000 mm).
     pub max_range_mm: f64,
-    /// Log-odds for the occupied band (logit 0.6). Weak on purpose: the echo came from
-    /// somewhere on a 30-degree arc, so any one arc cell is only a little more likely to be
-    /// the obstacle, and arc cells that are really free get this much wrong evidence.
+    /// Log-odds for the occupied band on the axis (logit 0.57). Weak on purpose: the echo
+    /// came from somewhere on a 30-degree arc, so any one arc cell is only a little more
+    /// likely to be the obstacle, and arc cells that are really free get this much wrong
+    /// evidence. (Logit 0.6 before the realistic sonar learnt multipath; with it, 0.6 kept
+    /// too many arcs: see `MapBuildConfig::max_trusted_range_mm` for how the defaults were
+    /// chosen.)
     pub l_occ: f32,
     /// Log-odds for free cells (logit 0.3): nothing echoed from anywhere before the first
     /// echo, which is stronger evidence per cell. With these two values a cell wrongly on an
@@ -311,6 +399,11 @@ pub struct LogOddsModel {
     pub l_free: f32,
     /// Prior log-odds (0 = probability 0.5).
     pub l0: f32,
+    /// How the occupied band's evidence falls off across the beam: `l_occ` on the axis,
+    /// times 1 - falloff (tan(alpha) / tan(beta))^2 off it (0: flat). An echo comes from the
+    /// nearest surface in the cone, most often near the axis where the sound is loudest;
+    /// the band's far corners are the cells a cone model marks wrongly most often.
+    pub occupied_falloff: f64,
     /// No-echo readings: free up to 2000 mm by default, never an occupied band.
     pub no_echo: NoEcho,
 }
@@ -319,11 +412,13 @@ impl Default for LogOddsModel {
     fn default() -> Self {
         Self {
             half_beam_rad: 15f64.to_radians(),
+            ray_half_width_mm: RAY_HALF_WIDTH_MM,
             obstacle_thickness_mm: 50.0,
             max_range_mm: 5000.0,
-            l_occ: log_odds(0.6),
+            l_occ: log_odds(0.57),
             l_free: log_odds(0.3),
             l0: 0.0,
+            occupied_falloff: 0.75,
             no_echo: NoEcho::FreeUpTo { range_mm: 2000.0 },
         }
     }
@@ -352,9 +447,39 @@ impl LogOddsModel {
             }
         };
         Some(LogOddsPlan {
-            sector: obs.sector(self.half_beam_rad, radius),
+            sector: obs.sector(self.half_beam_rad, radius, self.ray_half_width_mm),
             free_end_mm,
         })
+    }
+
+    /// Whether this is a ray model.
+    pub fn is_ray(&self) -> bool {
+        self.half_beam_rad <= 0.0
+    }
+
+    /// The ray counterpart of this model (same log-odds, the acoustic axis only).
+    pub fn as_ray(self) -> Self {
+        Self {
+            half_beam_rad: 0.0,
+            ..self
+        }
+    }
+
+    /// The model for ray readings: a ray's echo is where the ray met the surface, not
+    /// anywhere on an arc, so it is stronger evidence than a beam's (logit 0.7 against 0.6),
+    /// and a ray passing by a cell clears it less (logit 0.4 against 0.3: its cell-wide
+    /// strip includes cells the ray only grazed). Chosen on `p3d demo --sonar mobilesim` in
+    /// the bundled worlds; checked on the real MobileSim recordings (`mapping_mobilesim`).
+    pub fn ray() -> Self {
+        Self {
+            l_occ: log_odds(0.7),
+            l_free: log_odds(0.4),
+            occupied_falloff: 0.0,
+            // A band a cell and a half thick: with a strip one cell wide, a thinner band can
+            // fall between cell centres and mark nothing.
+            obstacle_thickness_mm: 75.0,
+            ..Self::default().as_ray()
+        }
     }
 
     /// The model's log-odds for the cell centred at `cell`: `l_occ`, `l_free`, or `l0` when the
@@ -364,13 +489,29 @@ impl LogOddsModel {
             return self.l0;
         };
         let (d, alpha) = obs.polar_of(cell);
-        if alpha > self.half_beam_rad || d > plan.sector.radius {
+        if !SonarObservation::covers(
+            d,
+            alpha,
+            self.half_beam_rad,
+            self.ray_half_width_mm,
+            plan.sector.radius,
+        ) {
             self.l0
         } else if d < plan.free_end_mm {
             self.l_free
         } else {
-            self.l_occ
+            self.l0 + (self.l_occ - self.l0) * self.occupied_weight(alpha) as f32
         }
+    }
+
+    /// The occupied band's weight at `alpha` off the axis (see
+    /// [`occupied_falloff`](Self::occupied_falloff)); 1 for a ray.
+    pub fn occupied_weight(&self, alpha: f64) -> f64 {
+        if self.is_ray() {
+            return 1.0;
+        }
+        let t = alpha.tan() / self.half_beam_rad.tan();
+        (1.0 - self.occupied_falloff * t * t).max(0.0)
     }
 }
 
@@ -509,6 +650,7 @@ mod tests {
         // A 100 mm band, so the edges are far from cell-size rounding.
         let l = LogOddsModel {
             obstacle_thickness_mm: 100.0,
+            occupied_falloff: 0.0,
             ..LogOddsModel::default()
         };
         let o = obs(1000.0);
@@ -519,8 +661,24 @@ mod tests {
         let thin = LogOddsModel::default();
         assert_eq!(thin.obstacle_thickness_mm, 50.0);
         assert_eq!(thin.inverse(&o, at(&o, 974.0, 0.0)), thin.l_free);
-        assert_eq!(thin.inverse(&o, at(&o, 1024.0, 3.0)), thin.l_occ);
+        assert_eq!(thin.inverse(&o, at(&o, 1024.0, 0.0)), thin.l_occ);
         assert_eq!(thin.inverse(&o, at(&o, 1026.0, 0.0)), thin.l0);
+        // The default band falls off across the beam: 1 - 0.75 (tan a / tan 15°)^2.
+        let w = |a: f64| 1.0 - 0.75 * (a.to_radians().tan() / 15f64.to_radians().tan()).powi(2);
+        for a in [3.0, 10.0, 14.9] {
+            let v = thin.inverse(&o, at(&o, 1000.0, a));
+            assert!(
+                (f64::from(v) - f64::from(thin.l_occ) * w(a)).abs() < 1e-6,
+                "{a}: {v}"
+            );
+        }
+        assert!(thin.occupied_weight(14.9f64.to_radians()) > 0.2);
+        // A ray's band is flat, and only on the axis.
+        let ray = LogOddsModel::ray();
+        let ro = o.with_kind(SonarModelKind::Ray);
+        assert_eq!(ray.inverse(&ro, at(&ro, 1000.0, 0.0)), ray.l_occ);
+        assert_eq!(ray.inverse(&ro, at(&ro, 1000.0, 1.0)), ray.l_occ);
+        assert_eq!(ray.inverse(&ro, at(&ro, 1000.0, 2.0)), ray.l0);
         assert_eq!(l.inverse(&o, at(&o, 500.0, 15.5)), l.l0);
         assert_eq!(l.inverse(&o, at(&o, 500.0, -15.5)), l.l0);
     }

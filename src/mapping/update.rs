@@ -29,6 +29,29 @@ use super::raster::Sector;
 use super::sensor_model::SonarObservation;
 use super::thesis::{ThesisConfig, ThesisUpdater};
 
+/// How much free-space evidence a cell that is already held occupied takes: with `factor`
+/// 0.1, ten contrary readings count as one. A beam passes a surface it meets at a glancing
+/// angle without an echo (specular reflection), or comes back late by a mirrored path
+/// (multipath), so one echo's free cone crossing a wall that many earlier echoes marked says
+/// little about that wall; without this, such readings carve walls away (log-odds recall
+/// 0.68-0.74 in the bundled worlds with the realistic sonar's multipath, 0.90-0.93 with it).
+/// A cell that really became free (a door opened) still clears, only more slowly.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FreeGuard {
+    /// Occupancy (probability) above which a cell is guarded; 1 or more turns the guard off.
+    pub above: f32,
+    /// Weight of free evidence on a guarded cell.
+    pub factor: f32,
+}
+
+impl FreeGuard {
+    /// No guard.
+    pub const OFF: FreeGuard = FreeGuard {
+        above: 1.0,
+        factor: 1.0,
+    };
+}
+
 /// A cell after thresholding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 pub enum CellState {
@@ -194,16 +217,31 @@ impl FromStr for Method {
     }
 }
 
+/// The configuration of every beam method, for [`new_updater_with`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct UpdaterConfigs {
+    pub log_odds: LogOddsConfig,
+    pub bayes: BayesConfig,
+    pub dempster_shafer: DempsterShaferConfig,
+    pub himm: HimmConfig,
+}
+
 /// An updater for `method` with its default configuration.
 pub fn new_updater(method: Method, geometry: GridGeometry) -> Box<dyn MapUpdater + Send> {
+    new_updater_with(method, geometry, &UpdaterConfigs::default())
+}
+
+/// An updater for `method` configured by `c` (the thesis method by its defaults).
+pub fn new_updater_with(
+    method: Method,
+    geometry: GridGeometry,
+    c: &UpdaterConfigs,
+) -> Box<dyn MapUpdater + Send> {
     match method {
-        Method::Bayes => Box::new(BayesUpdater::new(geometry, BayesConfig::default())),
-        Method::DempsterShafer => Box::new(DempsterShaferUpdater::new(
-            geometry,
-            DempsterShaferConfig::default(),
-        )),
-        Method::Himm => Box::new(HimmUpdater::new(geometry, HimmConfig::default())),
-        Method::LogOdds => Box::new(LogOddsUpdater::new(geometry, LogOddsConfig::default())),
+        Method::Bayes => Box::new(BayesUpdater::new(geometry, c.bayes)),
+        Method::DempsterShafer => Box::new(DempsterShaferUpdater::new(geometry, c.dempster_shafer)),
+        Method::Himm => Box::new(HimmUpdater::new(geometry, c.himm)),
+        Method::LogOdds => Box::new(LogOddsUpdater::new(geometry, c.log_odds)),
         Method::Thesis => Box::new(ThesisUpdater::new(geometry, ThesisConfig::default())),
     }
 }

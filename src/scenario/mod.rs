@@ -52,8 +52,12 @@ pub use metrics::{Metrics, MetricsConfig, Sample};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum SonarChoice {
-    /// p3d's realistic model: 30° cones, specular walls, firing timing, noise.
+    /// p3d's realistic model: 30° cones, specular walls, firing timing, noise, and a real
+    /// P3-DX's multipath echoes and fixed-range artefact.
     Realistic,
+    /// The realistic model without multipath and artefacts (p3d's sonar before it learnt
+    /// them).
+    Textbook,
     /// MobileSim's: one noiseless ray per transducer, all of them every SIP.
     #[value(name = "mobilesim")]
     MobileSim,
@@ -64,6 +68,7 @@ impl SonarChoice {
     pub fn model(self) -> SonarModel {
         match self {
             Self::Realistic => SonarModel::Realistic(RealisticSonar::default()),
+            Self::Textbook => SonarModel::Realistic(RealisticSonar::ideal()),
             Self::MobileSim => SonarModel::MobileSim,
         }
     }
@@ -72,6 +77,7 @@ impl SonarChoice {
     pub fn name(self) -> &'static str {
         match self {
             Self::Realistic => "realistic",
+            Self::Textbook => "textbook",
             Self::MobileSim => "mobilesim",
         }
     }
@@ -100,6 +106,8 @@ pub struct ScenarioConfig {
     /// Ask the simulator for the true pose before every SIP, so each [`RobotState`] given to
     /// the hook carries it (`RobotState::true_pose`).
     pub true_pose: bool,
+    /// The robot has its rear sonar array (false: front array only).
+    pub rear_sonar: bool,
     /// How the run is scored.
     pub metrics: MetricsConfig,
 }
@@ -117,6 +125,7 @@ impl ScenarioConfig {
             start: None,
             trace: None,
             true_pose: false,
+            rear_sonar: true,
             metrics: MetricsConfig::default(),
         }
     }
@@ -132,6 +141,7 @@ impl ScenarioConfig {
             },
             seed: self.seed,
             keep_trajectory: true,
+            rear_sonar: self.rear_sonar,
             start: self
                 .start
                 .map(|[x, y, th]| Isometry2::new(Vector2::new(x, y), th.to_radians())),

@@ -32,6 +32,13 @@ pub const SIMINFO_ID: u8 = 0x63;
 /// SIM_MAP_CHANGED ID.
 pub const SIM_MAP_CHANGED_ID: u8 = 0x66;
 
+/// SIMINFO device type with which `p3d sim` announces a beam-like sonar (its realistic
+/// model): the echo is the nearest surface in a cone, as on a real robot.
+pub const SONAR_BEAM_DEVICE: &str = "sonar/beam";
+/// SIMINFO device type for one ray per transducer (`p3d sim --sonar mobilesim`; MobileSim's
+/// own sonar works so too, whatever it calls the device).
+pub const SONAR_RAY_DEVICE: &str = "sonar/ray";
+
 /// SIMSTAT: the simulator's ground truth about the robot.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Default, serde::Serialize)]
 pub struct SimStat {

@@ -1,12 +1,19 @@
+use super::source::{SONAR_BEAM_DEVICE as SONAR_BEAM, SONAR_RAY_DEVICE as SONAR_RAY};
 use super::*;
 use crate::mapping::{CellState, Thresholds};
 use bytes::BytesMut;
 use p3d_protocol::packet::{RobotId, SipTail, SonarReading};
 
+/// A real robot's SYNC2 reply (so `--sonar-model auto` reads the beam model, which the
+/// synthetic readings below follow).
 fn robot_id() -> Vec<u8> {
+    id_named("Pioneer")
+}
+
+fn id_named(name: &str) -> Vec<u8> {
     let mut b = BytesMut::new();
     ServerPacket::RobotId(RobotId {
-        name: "MobileSim".into(),
+        name: name.into(),
         class: "Pioneer".into(),
         subclass: "p3dx".into(),
     })
@@ -196,6 +203,208 @@ fn far_echoes_are_used_as_free_space_only() {
     assert!(map
         .known_occupancy()
         .any(|(c, _)| map.classify(c, &th) == CellState::Free));
+}
+
+fn encode(p: &ServerPacket) -> Vec<u8> {
+    let mut b = BytesMut::new();
+    p.encode(&mut b).unwrap();
+    b.to_vec()
+}
+
+fn sim_info(kind: &str) -> Vec<u8> {
+    encode(&ServerPacket::SimInfo(p3d_protocol::packet::SimInfo {
+        app_name: "MobileSim".into(),
+        version: "test".into(),
+        flags: 0,
+        devices: vec![p3d_protocol::packet::SimDevice {
+            name: "sonar_1".into(),
+            kind: kind.into(),
+            index: 0,
+            status: 1,
+        }],
+    }))
+}
+
+#[test]
+fn auto_sonar_model_follows_the_robot_and_the_simulator_announcement() {
+    let run = |id: &[u8], info: Option<&str>, sips: u32| {
+        let mut b = MapBuilder::new(MapBuildConfig::default()).unwrap();
+        b.on_bytes(0.0, id);
+        if let Some(kind) = info {
+            b.on_bytes(0.05, &sim_info(kind));
+        }
+        for k in 0..sips {
+            b.on_bytes(0.1 * f64::from(k + 1), &sip(20.0 * f64::from(k), true));
+        }
+        b
+    };
+    // A real robot: beam, at once.
+    let b = run(&robot_id(), None, 3);
+    assert_eq!(b.stats().sonar_model, Some(SonarModelKind::Beam));
+    assert_eq!(b.stats().readings, 3 * 16);
+    // A simulator that says which.
+    for (kind, model) in [
+        (SONAR_BEAM, SonarModelKind::Beam),
+        (SONAR_RAY, SonarModelKind::Ray),
+        ("sonar", SonarModelKind::Ray),
+    ] {
+        let b = run(&id_named("MobileSim"), Some(kind), 3);
+        assert_eq!(b.stats().sonar_model, Some(model), "{kind}");
+    }
+    // A simulator that does not: its SIPs wait (a bounded number) for SIMINFO, then rays.
+    let mut b = run(&id_named("AMRISim"), None, 5);
+    assert_eq!(b.stats().sonar_model, None);
+    assert_eq!(b.stats().readings, 0);
+    b.finish().unwrap();
+    assert_eq!(b.stats().sonar_model, Some(SonarModelKind::Ray));
+    assert_eq!(b.stats().readings, 5 * 16);
+    let b = run(&id_named("MobileSim"), None, 25);
+    assert_eq!(b.stats().sonar_model, Some(SonarModelKind::Ray));
+    assert_eq!(b.stats().readings, 25 * 16);
+}
+
+#[test]
+fn true_pose_comes_from_simstat_with_its_heading_normalised() {
+    let stat = |x: i32, y: i32, th: i32| {
+        encode(&ServerPacket::SimStat(p3d_protocol::packet::SimStat {
+            true_x_mm: x,
+            true_y_mm: y,
+            true_th_deg: th,
+            ..Default::default()
+        }))
+    };
+    let mut b = MapBuilder::new(MapBuildConfig {
+        pose: PoseSource::True,
+        ..MapBuildConfig::default()
+    })
+    .unwrap();
+    b.on_bytes(0.0, &robot_id());
+    // A SIP before any SIMSTAT is skipped and counted.
+    b.on_bytes(0.05, &sip(0.0, true));
+    // MobileSim's accumulated heading: 5040 + 0, then 5130 = 90 degrees.
+    b.on_bytes(0.1, &stat(-1500, -1600, 5040));
+    b.on_bytes(0.1, &sip(999.0, true));
+    b.on_bytes(0.2, &stat(-1500, -1400, 5130));
+    b.on_bytes(0.2, &sip(5.0, true));
+    assert_eq!(b.stats().no_true_pose, 1);
+    let path = b.path();
+    assert_eq!(path.len(), 2);
+    // The map frame starts at the first true pose, whatever the odometry says.
+    assert!(path[0].x_mm.abs() < 1e-9 && path[0].y_mm.abs() < 1e-9);
+    assert!((path[1].x_mm - 0.0).abs() < 1e-9 && (path[1].y_mm - 200.0).abs() < 1e-9);
+    assert!((path[1].th_deg - 90.0).abs() < 1e-9, "{:?}", path[1]);
+    b.finish().unwrap();
+    // Without SIMSTAT in the stream: a clear error.
+    let mut b = MapBuilder::new(MapBuildConfig {
+        pose: PoseSource::True,
+        ..MapBuildConfig::default()
+    })
+    .unwrap();
+    b.on_bytes(0.0, &robot_id());
+    b.on_bytes(0.1, &sip(0.0, true));
+    assert_eq!(b.finish(), Err(MapBuildError::NoTruePose));
+}
+
+#[test]
+fn front_only_robots_fire_one_transducer_per_period_and_lack_sonar_8() {
+    let cfg = p3d_protocol::packet::ConfigPacket {
+        front_sonar: 1,
+        rear_sonar: 0,
+        ..p3d_protocol::packet::ConfigPacket::mobilesim("Pioneer", "p3dx", "robot")
+    };
+    let mut b = MapBuilder::new(MapBuildConfig {
+        method: Method::Thesis,
+        ..MapBuildConfig::default()
+    })
+    .unwrap();
+    b.on_bytes(0.0, &robot_id());
+    b.on_bytes(0.0, &encode(&ServerPacket::Config(cfg)));
+    assert!(!b.has_rear_sonar());
+    assert_eq!(b.source.banks(), 1);
+    for k in 0..10 {
+        b.on_bytes(0.1 * f64::from(k + 1), &sip(20.0 * f64::from(k), false));
+    }
+    let e = b.finish().unwrap_err();
+    assert!(
+        matches!(e, MapBuildError::MissingSonar { sonar: 8, .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("no rear sonar"), "{e}");
+}
+
+#[test]
+fn nothing_to_map_is_an_error_not_an_empty_map() {
+    let mut b = MapBuilder::new(MapBuildConfig::default()).unwrap();
+    b.on_bytes(0.0, &robot_id());
+    assert_eq!(b.finish(), Err(MapBuildError::NoSips));
+    // SIPs without sonar readings.
+    let s = Sip::default();
+    let mut bytes = BytesMut::new();
+    s.encode(&mut bytes).unwrap();
+    b.on_bytes(0.1, &bytes);
+    assert!(matches!(b.finish(), Err(MapBuildError::EmptyMap { .. })));
+}
+
+#[test]
+fn a_fixed_range_artefact_is_recognised_and_dropped() {
+    let mut b = MapBuilder::new(MapBuildConfig::default()).unwrap();
+    b.on_bytes(0.0, &robot_id());
+    for k in 0..200u32 {
+        let x = 150.0 * f64::from(k);
+        // Every SIP: the wall readings, plus one transducer (in turn) reading 2465 mm.
+        let mut bytes = sip(x, false);
+        let s = Sip {
+            x_raw: (x / 0.485).round() as u16,
+            sonar: [SonarReading {
+                number: (k % 16) as u8,
+                range_raw: 2465,
+            }]
+            .into_iter()
+            .collect(),
+            ..Sip::default()
+        };
+        let mut more = BytesMut::new();
+        s.encode(&mut more).unwrap();
+        bytes.extend_from_slice(&more);
+        b.on_bytes(0.1 * f64::from(k + 1), &bytes);
+    }
+    assert_eq!(b.artefact_ranges(), &[2465]);
+    assert!(b.stats().artefacts > 150, "{:?}", b.stats());
+}
+
+#[test]
+fn an_echo_beyond_a_certain_wall_is_dropped_as_multipath() {
+    let mut b = MapBuilder::new(MapBuildConfig {
+        sonar_model: SonarModelChoice::Ray,
+        ..MapBuildConfig::default()
+    })
+    .unwrap();
+    b.on_bytes(0.0, &robot_id());
+    let one = |range: u16| {
+        let s = Sip {
+            sonar: [SonarReading {
+                number: 3,
+                range_raw: range,
+            }]
+            .into_iter()
+            .collect(),
+            ..Sip::default()
+        };
+        let mut bytes = BytesMut::new();
+        s.encode(&mut bytes).unwrap();
+        bytes.to_vec()
+    };
+    // A wall at 1000 mm, seen many times...
+    for k in 0..20 {
+        b.on_bytes(0.1 * f64::from(k), &one(1000));
+    }
+    assert_eq!(b.stats().contradicted, 0);
+    // ...then an echo from far behind it.
+    b.on_bytes(3.0, &one(1800));
+    assert_eq!(b.stats().contradicted, 1);
+    // Just behind the wall (within the margin) is not.
+    b.on_bytes(3.1, &one(1100));
+    assert_eq!(b.stats().contradicted, 1);
 }
 
 #[test]

@@ -3,15 +3,20 @@
 use serde::Serialize;
 
 use super::murphy_kernel::MurphyKernel;
-use super::{beam_map_updater, grid_backed_map, sweep, BeamUpdater, Method, UpdateStats};
+use super::{
+    beam_map_updater, grid_backed_map, sweep, BeamUpdater, FreeGuard, Method, UpdateStats,
+};
 use crate::mapping::grid::{GridGeometry, OccupancyGrid};
 use crate::mapping::raster::{fast_max, fast_min};
-use crate::mapping::sensor_model::{MurphyModel, SonarObservation};
+use crate::mapping::sensor_model::{MurphyModel, SonarModelKind, SonarObservation};
 
 /// Configuration of [`BayesUpdater`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct BayesConfig {
+    /// The model for beam readings (real sonar).
     pub model: MurphyModel,
+    /// The model for ray readings (simulators that trace one ray per transducer).
+    pub ray_model: MurphyModel,
     /// Cell probabilities are kept in `[min_probability, max_probability]`. The thesis notes
     /// that plain Bayes cells reaching 0 or 1 can never change again; clamping keeps every cell
     /// revisable (a cell at 0.98 needs a few contrary readings, not infinitely many).
@@ -22,6 +27,10 @@ pub struct BayesConfig {
     /// and "occupied" in the free space before it. With this set, region I never argues below
     /// 0.5 and region II never above, i.e. weak evidence is neutral rather than contrary.
     pub neutral_floor: bool,
+    /// Free evidence on cells already held occupied, beam readings.
+    pub guard: FreeGuard,
+    /// The same for ray readings.
+    pub ray_guard: FreeGuard,
 }
 
 impl Default for BayesConfig {
@@ -36,24 +45,42 @@ impl Default for BayesConfig {
     /// precision goes from 0.67 at 0.98 to 0.96 at 0.7 with unchanged recall (0.97).
     /// [`BayesConfig::thesis`] keeps 0.98.
     fn default() -> Self {
+        let model = MurphyModel {
+            max_occupied: 0.7,
+            ..MurphyModel::standard()
+        };
         Self {
-            model: MurphyModel {
-                max_occupied: 0.7,
-                ..MurphyModel::standard()
-            },
+            model,
+            ray_model: model.as_ray(),
             min_probability: 0.02,
             max_probability: 0.98,
             neutral_floor: true,
+            guard: FreeGuard {
+                above: 0.8,
+                factor: 0.1,
+            },
+            ray_guard: FreeGuard::OFF,
         }
     }
 }
 
 impl BayesConfig {
+    /// The model for readings of `kind`.
+    pub fn model_for(&self, kind: SonarModelKind) -> MurphyModel {
+        match kind {
+            SonarModelKind::Beam => self.model,
+            SonarModelKind::Ray => self.ray_model,
+        }
+    }
+
     /// The thesis's own parameter set: its fixed regions, the model taken literally.
     pub fn thesis() -> Self {
         Self {
             model: MurphyModel::thesis_regions(),
+            ray_model: MurphyModel::thesis_regions().as_ray(),
             neutral_floor: false,
+            guard: FreeGuard::OFF,
+            ray_guard: FreeGuard::OFF,
             ..Self::default()
         }
     }
@@ -79,6 +106,11 @@ pub fn bayes_update(p: f32, s: f32) -> f32 {
 
 impl BayesUpdater {
     pub fn new(geometry: GridGeometry, config: BayesConfig) -> Self {
+        let mut config = config;
+        config.ray_model.ray_half_width_mm = config
+            .ray_model
+            .ray_half_width_mm
+            .max(0.5 * geometry.resolution_mm());
         // Keep the clamp inside (0, 1) so the update's denominator never vanishes.
         let a = config.min_probability.clamp(1e-6, 1.0 - 1e-6);
         let b = config.max_probability.clamp(1e-6, 1.0 - 1e-6);
@@ -106,7 +138,7 @@ impl BayesUpdater {
 
 impl BeamUpdater for BayesUpdater {
     fn integrate(&mut self, obs: &SonarObservation) {
-        let model = self.config.model;
+        let model = self.config.model_for(obs.kind);
         let Some(plan) = model.plan(obs) else {
             self.stats.count(false);
             return;
@@ -117,7 +149,13 @@ impl BeamUpdater for BayesUpdater {
         } else {
             (0.0, 1.0)
         };
+        let guard = match obs.kind {
+            SonarModelKind::Beam => self.config.guard,
+            SonarModelKind::Ray => self.config.ray_guard,
+        };
         let k = BayesKernel {
+            guard_above: guard.above,
+            guard_factor: guard.factor,
             murphy: MurphyKernel::new(&model, &plan, self.grid.geometry().resolution_mm()),
             max_occ: model.max_occupied as f32,
             occ_floor,
@@ -140,6 +178,8 @@ impl BeamUpdater for BayesUpdater {
 /// Constants of one reading for [`bayes_row`].
 #[derive(Clone, Copy, Debug)]
 struct BayesKernel {
+    guard_above: f32,
+    guard_factor: f32,
     murphy: MurphyKernel,
     max_occ: f32,
     occ_floor: f32,
@@ -163,7 +203,13 @@ fn bayes_row<const NARROW: bool>(
         let s = if region1 {
             fast_max(strength * k.max_occ, k.occ_floor)
         } else {
-            fast_min(1.0 - strength, k.free_ceiling)
+            let free = fast_min(1.0 - strength, k.free_ceiling);
+            // A guarded cell takes the evidence's distance from 0.5 scaled down.
+            if *c > k.guard_above {
+                0.5 + (free - 0.5) * k.guard_factor
+            } else {
+                free
+            }
         };
         let new = fast_min(fast_max(bayes_update(*c, s), k.lo), k.hi);
         *c = if (i >= a) & (i < b) { new } else { *c };
@@ -259,7 +305,11 @@ mod tests {
 
     #[test]
     fn cells_are_clamped_and_stay_revisable() {
-        let mut u = BayesUpdater::new(GridGeometry::default(), BayesConfig::default());
+        let unguarded = BayesConfig {
+            guard: FreeGuard::OFF,
+            ..BayesConfig::default()
+        };
+        let mut u = BayesUpdater::new(GridGeometry::default(), unguarded);
         let o = obs(800.0);
         let hit = u.geometry().world_to_cell(o.axis_point()).unwrap();
         let near = u
@@ -275,6 +325,37 @@ mod tests {
         let far = obs(3000.0);
         for _ in 0..3 {
             u.integrate(&far);
+        }
+        assert!(u.occupancy(hit).unwrap() < 0.5);
+    }
+
+    #[test]
+    fn a_guarded_wall_gives_way_ten_times_slower() {
+        // The same as above with the default guard: three contrary readings leave the
+        // cell occupied, thirty clear it.
+        let mut u = BayesUpdater::new(GridGeometry::default(), BayesConfig::default());
+        let o = obs(800.0);
+        let hit = u.geometry().world_to_cell(o.axis_point()).unwrap();
+        for _ in 0..200 {
+            u.integrate(&o);
+        }
+        let far = obs(3000.0);
+        for _ in 0..3 {
+            u.integrate(&far);
+        }
+        assert!(u.occupancy(hit).unwrap() > 0.8, "{:?}", u.occupancy(hit));
+        for _ in 0..30 {
+            u.integrate(&far);
+        }
+        assert!(u.occupancy(hit).unwrap() < 0.5, "{:?}", u.occupancy(hit));
+        // Ray readings are not guarded by default.
+        let mut u = BayesUpdater::new(GridGeometry::default(), BayesConfig::default());
+        let ray = |r| obs(r).with_kind(SonarModelKind::Ray);
+        for _ in 0..200 {
+            u.integrate(&ray(800.0));
+        }
+        for _ in 0..3 {
+            u.integrate(&ray(3000.0));
         }
         assert!(u.occupancy(hit).unwrap() < 0.5);
     }

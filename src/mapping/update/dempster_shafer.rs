@@ -8,10 +8,12 @@
 use serde::Serialize;
 
 use super::murphy_kernel::MurphyKernel;
-use super::{beam_map_updater, grid_backed_map, sweep, BeamUpdater, Method, UpdateStats};
+use super::{
+    beam_map_updater, grid_backed_map, sweep, BeamUpdater, FreeGuard, Method, UpdateStats,
+};
 use crate::mapping::grid::{GridGeometry, OccupancyGrid};
 use crate::mapping::raster::fast_min;
-use crate::mapping::sensor_model::{MurphyModel, SonarObservation};
+use crate::mapping::sensor_model::{MurphyModel, SonarModelKind, SonarObservation};
 
 /// Belief masses of one cell; m(unknown) = 1 - occupied - empty.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -58,7 +60,13 @@ impl Masses {
     /// Pignistic probability of "occupied": m(occ) + m(unknown)/2, so an untouched cell reads
     /// 0.5 like the other methods' priors.
     pub fn occupancy(&self) -> f32 {
-        (self.occupied + 0.5 * self.unknown()).clamp(0.0, 1.0)
+        self.occupancy_unclamped().clamp(0.0, 1.0)
+    }
+
+    /// [`occupancy`](Self::occupancy) without the clamp (for the kernels: it vectorises).
+    #[inline(always)]
+    pub(crate) fn occupancy_unclamped(&self) -> f32 {
+        0.5 + 0.5 * (self.occupied - self.empty)
     }
 }
 
@@ -120,14 +128,48 @@ fn flush_tiny(m: f32) -> f32 {
 /// Configuration of [`DempsterShaferUpdater`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct DempsterShaferConfig {
+    /// The model for beam readings (real sonar).
     pub model: MurphyModel,
+    /// The model for ray readings (simulators that trace one ray per transducer).
+    pub ray_model: MurphyModel,
+    /// Free evidence on cells already held occupied (pignistic occupancy), beam readings.
+    pub guard: FreeGuard,
+    /// The same for ray readings.
+    pub ray_guard: FreeGuard,
 }
 
 impl Default for DempsterShaferConfig {
-    /// [`MurphyModel::standard`].
+    /// [`MurphyModel::standard`] with MaxOccupied 0.3 for beams, the standard model (0.98)
+    /// for rays.
+    ///
+    /// Why 0.3: Dempster's rule lets a cell's occupied mass grow with every echo and the
+    /// pignistic occupancy passes the map's 0.65 threshold after one strong echo, so at the
+    /// thesis's 0.98 every cell on every arc stayed occupied (precision 0.50-0.66 on the
+    /// bundled worlds with the textbook sonar, 0.39-0.55 with the realistic one); at 0.3 a
+    /// cell needs several agreeing echoes (0.79-0.99 textbook, 0.80-0.90 realistic, recall
+    /// 0.75-1.0; `examples/map_tuning.rs`). A ray's echo is a point, so rays keep 0.98.
     fn default() -> Self {
         Self {
-            model: MurphyModel::standard(),
+            model: MurphyModel {
+                max_occupied: 0.3,
+                ..MurphyModel::standard()
+            },
+            ray_model: MurphyModel::standard().as_ray(),
+            guard: FreeGuard {
+                above: 0.9,
+                factor: 0.1,
+            },
+            ray_guard: FreeGuard::OFF,
+        }
+    }
+}
+
+impl DempsterShaferConfig {
+    /// The model for readings of `kind`.
+    pub fn model_for(&self, kind: SonarModelKind) -> MurphyModel {
+        match kind {
+            SonarModelKind::Beam => self.model,
+            SonarModelKind::Ray => self.ray_model,
         }
     }
 }
@@ -143,6 +185,11 @@ pub struct DempsterShaferUpdater {
 
 impl DempsterShaferUpdater {
     pub fn new(geometry: GridGeometry, config: DempsterShaferConfig) -> Self {
+        let mut config = config;
+        config.ray_model.ray_half_width_mm = config
+            .ray_model
+            .ray_half_width_mm
+            .max(0.5 * geometry.resolution_mm());
         Self {
             grid: OccupancyGrid::new(geometry, Masses::UNKNOWN),
             config,
@@ -165,13 +212,19 @@ impl DempsterShaferUpdater {
 
 impl BeamUpdater for DempsterShaferUpdater {
     fn integrate(&mut self, obs: &SonarObservation) {
-        let model = self.config.model;
+        let model = self.config.model_for(obs.kind);
         let Some(plan) = model.plan(obs) else {
             self.stats.count(false);
             return;
         };
         self.stats.count(true);
+        let guard = match obs.kind {
+            SonarModelKind::Beam => self.config.guard,
+            SonarModelKind::Ray => self.config.ray_guard,
+        };
         let k = DsKernel {
+            guard_above: guard.above,
+            guard_factor: guard.factor,
             murphy: MurphyKernel::new(&model, &plan, self.grid.geometry().resolution_mm()),
             max_occ: model.max_occupied as f32,
         };
@@ -190,6 +243,8 @@ impl BeamUpdater for DempsterShaferUpdater {
 /// Constants of one reading for [`ds_row`].
 #[derive(Clone, Copy, Debug)]
 struct DsKernel {
+    guard_above: f32,
+    guard_factor: f32,
     murphy: MurphyKernel,
     max_occ: f32,
 }
@@ -217,7 +272,14 @@ fn ds_row<const NARROW: bool>(
             MAX_READING_MASS,
         );
         let bo = if region1 { m } else { 0.0 };
-        let be = if region1 { 0.0 } else { m };
+        let guarded = c.occupancy_unclamped() > k.guard_above;
+        let be = if region1 {
+            0.0
+        } else if guarded {
+            m * k.guard_factor
+        } else {
+            m
+        };
         let new = combine_sonar(*c, bo, be);
         *c = if (i >= a) & (i < b) { new } else { *c };
     }
@@ -323,8 +385,12 @@ mod tests {
 
     #[test]
     fn readings_accumulate_occupied_and_empty_mass() {
-        let mut u =
-            DempsterShaferUpdater::new(GridGeometry::default(), DempsterShaferConfig::default());
+        // The thesis's model (MaxOccupied 0.98), as the worked examples use it.
+        let thesis = DempsterShaferConfig {
+            model: MurphyModel::standard(),
+            ..DempsterShaferConfig::default()
+        };
+        let mut u = DempsterShaferUpdater::new(GridGeometry::default(), thesis);
         let o = SonarObservation::new(Isometry2::new(Vector2::new(0.0, 0.0), 1.0), 1000.0, 5000.0);
         let g = *u.grid().geometry();
         let hit = g.world_to_cell(o.axis_point()).unwrap();

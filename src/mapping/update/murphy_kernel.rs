@@ -30,7 +30,12 @@ impl MurphyKernel {
             sin: sin as f32,
             step_forward: (res_mm * cos) as f32,
             step_lateral: (-res_mm * sin) as f32,
-            half_inv_beta: (0.5 / model.half_beam_rad) as f32,
+            // A ray model's angle term is always 1: (0.5 - alpha * 0) per the formula below.
+            half_inv_beta: if model.is_ray() {
+                0.0
+            } else {
+                (0.5 / model.half_beam_rad) as f32
+            },
             half_inv_r_max: (0.5 / model.max_range_mm) as f32,
             // f32::MAX stands in for "no region I" (infinite start).
             region1_start: plan.region1_start_mm.min(f64::from(f32::MAX)) as f32,
