@@ -10,6 +10,11 @@
 //! per second on one core" means on a shared machine; `integrate-wall` is criterion's usual
 //! wall-clock time, lower whenever other processes compete for the cores.
 //!
+//! A third group, `builder-cpu`, measures the whole pipeline a live map runs: frame decoding,
+//! SIP parsing, odometry, reading timing, the artefact detector, the multipath test and the
+//! update, on a 10-minute `p3d demo` session with the realistic sonar (beam model) and on
+//! the real MobileSim recording of world1 (ray model); throughput in readings integrated.
+//!
 //! Run: `cargo bench --bench mapping` (or `-- integrate-cpu` for one group).
 
 use std::hint::black_box;
@@ -204,6 +209,64 @@ fn integrate<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     grp.finish();
 }
 
+/// Data records of a capture.
+fn records(text: &str) -> Vec<p3d_protocol::capture::DataRecord> {
+    p3d_protocol::capture::Capture::parse_jsonl(text)
+        .records
+        .into_iter()
+        .filter_map(|r| match r {
+            p3d_protocol::capture::Record::Data(d) => Some(d),
+            _ => None,
+        })
+        .collect()
+}
+
+fn builder_cpu(c: &mut Criterion<ThreadCpuTime>) {
+    let dir = std::env::temp_dir().join(format!("p3d-bench-mapping-{}", std::process::id()));
+    let demo = p3d::demo::run_demo(&p3d::demo::DemoOptions {
+        world: "world1".into(),
+        out: dir.clone(),
+        ..p3d::demo::DemoOptions::default()
+    })
+    .expect("demo session");
+    let beam = records(&std::fs::read_to_string(&demo.session).expect("session"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let ray = records(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/fixtures/mobilesim/mobilesim098_p3d_wallfollow_world1.jsonl"
+        ))
+        .expect("fixture"),
+    );
+    for (source, recs) in [("beam", &beam), ("ray", &ray)] {
+        for method in [
+            p3d::mapping::Method::LogOdds,
+            p3d::mapping::Method::Bayes,
+            p3d::mapping::Method::DempsterShafer,
+            p3d::mapping::Method::Himm,
+        ] {
+            let cfg = p3d::mapper::MapBuildConfig {
+                method,
+                ..p3d::mapper::MapBuildConfig::default()
+            };
+            let run = || {
+                let mut b = p3d::mapper::MapBuilder::new(cfg.clone()).expect("builder");
+                for r in recs.iter() {
+                    b.on_record(r);
+                }
+                b
+            };
+            let n = run().stats().readings;
+            let mut g = c.benchmark_group("builder-cpu");
+            g.throughput(Throughput::Elements(n));
+            g.bench_function(format!("{source}/{method}"), |bch| {
+                bch.iter(|| black_box(run().stats()))
+            });
+            g.finish();
+        }
+    }
+}
+
 fn integrate_cpu(c: &mut Criterion<ThreadCpuTime>) {
     integrate(c, "integrate-cpu");
 }
@@ -230,4 +293,9 @@ criterion_group! {
     config = config(WallTime);
     targets = integrate_wall
 }
-criterion_main!(cpu, wall);
+criterion_group! {
+    name = builder;
+    config = config(ThreadCpuTime { wall: WallTime });
+    targets = builder_cpu
+}
+criterion_main!(cpu, wall, builder);

@@ -18,7 +18,7 @@ use crate::mapper::builder::{PoseSource, SonarModelChoice};
 use crate::mapper::output::{write_outputs, OutputFiles};
 use crate::mapper::scoring::{pose_deg, score_against_world};
 use crate::mapper::tap::TapWriter;
-use crate::mapper::{HeadingSource, MapBuildConfig, MapBuilder};
+use crate::mapper::{BuildStats, HeadingSource, MapBuildConfig, MapBuilder};
 use crate::mapping::{MapScore, Method};
 use crate::scenario::{run_scenario_recorded, ScenarioConfig, ScenarioError, SonarChoice};
 
@@ -104,6 +104,8 @@ pub struct MethodResult {
     pub score: MapScore,
     /// Its files.
     pub files: OutputFiles,
+    /// What the map builder counted (sensor model used, artefacts and multipath dropped).
+    pub stats: BuildStats,
 }
 
 /// The demo's summary (`--json` prints it; `summary.json` keeps it).
@@ -233,6 +235,7 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
             .collect();
         let score = score_against_world(b.map(), &world, &start, &path);
         methods.push(MethodResult {
+            stats: b.stats(),
             method: b.method(),
             score,
             files,

@@ -308,3 +308,70 @@ fn live_mapping_writes_snapshots_and_equals_the_recording() {
         std::fs::read(again.join("map.pgm")).unwrap()
     );
 }
+
+#[test]
+fn live_mapping_from_the_true_pose_equals_the_recording_mapped_so() {
+    let (_sim, addr) = sim();
+    let dir = tmp("live-map-true");
+    let rec = tmp("live-map-true.jsonl");
+    let out = connect(&[
+        &addr,
+        "--behave",
+        "wallfollow",
+        "--duration",
+        "4",
+        "--map-out",
+        dir.to_str().unwrap(),
+        "--pose",
+        "true",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // `--pose true` asked the simulator for SIMSTAT, and the client asked for SIMINFO,
+    // whose sonar device says which model runs.
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let cap = p3d_protocol::capture::Capture::parse_jsonl(&text);
+    let mut dec = p3d_protocol::FrameDecoder::new();
+    let (mut simstat, mut beam) = (0, false);
+    for r in &cap.records {
+        if let p3d_protocol::capture::Record::Data(d) = r {
+            if d.dir == p3d_protocol::capture::Direction::S2c {
+                dec.push(&d.bytes);
+                while let Some(f) = dec.next_frame() {
+                    match p3d_protocol::ServerPacket::parse(f) {
+                        Ok(p3d_protocol::ServerPacket::SimStat(_)) => simstat += 1,
+                        Ok(p3d_protocol::ServerPacket::SimInfo(i)) => {
+                            beam |= i.devices.iter().any(|d| d.kind == "sonar/beam")
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+    }
+    assert!(simstat > 10, "{simstat} SIMSTAT packets");
+    assert!(beam, "no SIMINFO announcing the beam sonar");
+    let again = tmp("live-map-true-again");
+    let o = Proc::new(env!("CARGO_BIN_EXE_p3d"))
+        .args([
+            "map",
+            rec.to_str().unwrap(),
+            "--pose",
+            "true",
+            "--out",
+            again.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("beam model"));
+    assert_eq!(
+        std::fs::read(dir.join("map.pgm")).unwrap(),
+        std::fs::read(again.join("map.pgm")).unwrap()
+    );
+}

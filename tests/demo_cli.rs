@@ -87,3 +87,121 @@ fn demo_rejects_bad_options() {
     let o = p3d(&["demo", "--method", "magic"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// A robot with the front sonar array only: every beam method maps it, the thesis method
+/// (which needs sonar 8) says why it cannot instead of writing an empty map, and `p3d map`
+/// of the session does the same.
+#[test]
+fn front_only_robot_maps_and_the_thesis_method_says_it_needs_sonar_8() {
+    let out = std::env::temp_dir().join(format!("p3d-demo-front-{}", std::process::id()));
+    let o = p3d(&[
+        "demo",
+        "--world",
+        "world1",
+        "--minutes",
+        "3",
+        "--no-rear-sonar",
+        "--method",
+        "all",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("thesis: no map written") && err.contains("sonar 8"),
+        "{err}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let methods = v["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 4, "{methods:?}");
+    for m in methods {
+        assert_eq!(m["sonar_model"], "beam");
+        assert!(m["precision"].as_f64().unwrap() > 0.8, "{m}");
+        // With no rear array, HIMM (the acoustic axes only) sees the right wall through
+        // sonar 7 alone.
+        let rmin = if m["method"] == "himm" { 0.3 } else { 0.7 };
+        assert!(m["recall"].as_f64().unwrap() > rmin, "{m}");
+    }
+    assert!(!out.join("thesis").join("map.pgm").exists());
+    // Offline, the one method asked for fails with the same sentence and exit code 1.
+    let o = p3d(&[
+        "map",
+        out.join("session.jsonl").to_str().unwrap(),
+        "--method",
+        "thesis",
+        "--out",
+        out.join("again").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no rear sonar"), "{err}");
+    assert!(!out.join("again").join("map.pgm").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `--sonar-model` and `--pose` on `p3d map`, and a recording with nothing to map.
+#[test]
+fn map_options_and_a_recording_without_sips() {
+    let dir = std::env::temp_dir().join(format!("p3d-map-opts-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/mobilesim/mobilesim098_p3d_wallfollow_world1.jsonl"
+    );
+    let world = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/mobilesim/world1.map"
+    );
+    let precision = |args: &[&str]| {
+        let out = dir.join("m");
+        let mut a = vec![
+            "map",
+            fixture,
+            "--world",
+            world,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(args);
+        let o = p3d(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout).to_string();
+        let p: f64 = text
+            .split("precision ")
+            .nth(1)
+            .and_then(|s| s.split_whitespace().next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("{text}"));
+        (p, text)
+    };
+    let (auto, text) = precision(&[]);
+    assert!(text.contains("ray model"), "{text}");
+    assert!(auto > 0.95, "{text}");
+    let (truth, text) = precision(&["--pose", "true"]);
+    assert!(truth > 0.95, "{text}");
+    // Forcing the beam model on MobileSim's rays is what made its maps collapse.
+    let (beam, text) = precision(&["--sonar-model", "beam"]);
+    assert!(text.contains("beam model"), "{text}");
+    assert!(beam < auto, "{beam} vs {auto}");
+    let o = p3d(&["map", fixture, "--sonar-model", "cone"]);
+    assert_eq!(o.status.code(), Some(2));
+    // A capture that holds no SIPs (the handshake only): an error, no 1x1 map.
+    let short = dir.join("short.jsonl");
+    let text = std::fs::read_to_string(fixture).unwrap();
+    let head: Vec<&str> = text.lines().take(8).collect();
+    std::fs::write(&short, head.join("\n")).unwrap();
+    let out = dir.join("empty");
+    let o = p3d(&[
+        "map",
+        short.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no SIPs"), "{err}");
+    assert!(!out.join("map.pgm").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

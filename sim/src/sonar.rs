@@ -17,12 +17,17 @@
 //!   - multipath: a pulse that met a smooth surface at a glancing angle (no direct echo) may
 //!     travel on, mirrored, to another surface and come back along the same way, so the
 //!     reading is the length of that path, longer than the distance to the wall it faced
-//!     (`multipath_probability` of those readings, 0.5);
+//!     (`multipath_probability` of those readings, 0.5). A real P3-DX recording showed such
+//!     echoes without counting them; at 0.5, about 8% of the echoes of a 10-minute wall
+//!     following in mapping-room are multipath (measured against the world's geometry);
 //!   - a fixed-range artefact: `artefact_probability` (5%) of firings read exactly
 //!     `artefact_range` (2,465 mm) whatever is in front. A real P3-DX recording (RosAria, a
 //!     2.3 m corridor and back) had 12% of its echoes under 3 m at exactly 2,465 mm, from
-//!     every transducer and pose; at 5% per firing the bundled worlds' wall following gives
-//!     about that share (`realistic_phenomena_have_their_measured_shares`).
+//!     every transducer and pose; at 5% per firing, 10-11% of the echoes under 3 m of
+//!     `p3d demo` in world1 and mapping-room are artefacts (20% in box10m, where less is
+//!     near), and 6-20% in `realistic_phenomena_have_their_measured_shares`.
+//!
+//! [`RealisticSonar::ideal`] (`--sonar textbook`) is the model without the last two.
 //!
 //! Which arrays fire comes from the robot model: with the front array only (REAR_SONAR 0,
 //! `p3d sim --no-rear-sonar`) one transducer fires every 40 ms, as on such a robot.

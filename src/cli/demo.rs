@@ -136,6 +136,9 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
                 "precision": m.score.precision,
                 "recall": m.score.recall,
                 "free_space_error": m.score.free_space_error,
+                "sonar_model": m.stats.sonar_model,
+                "artefacts": m.stats.artefacts,
+                "multipath": m.stats.contradicted,
                 "png": m.files.png,
             })).collect::<Vec<_>>(),
         });

@@ -107,6 +107,9 @@ pub struct MapBuildConfig {
     /// the tuning never saw (log-odds precision/recall worst 0.946/0.912 realistic and
     /// 0.952/0.988 textbook there; Bayes 0.973/0.917 and 0.970/0.990).
     pub max_trusted_range_mm: f64,
+    /// The same for beam echoes read by HIMM, which uses only the acoustic axis of a beam
+    /// (so no arc to be wrong about; 3000 mm, its limit before the beam limit fell to 2 m).
+    pub max_trusted_axis_range_mm: f64,
     /// The same for ray echoes. A ray's echo is a point, but a heading error of one degree
     /// moves a point 4 m away by 70 mm.
     pub max_trusted_ray_range_mm: f64,
@@ -142,6 +145,7 @@ impl Default for MapBuildConfig {
             calibration: CompassCalibration::identity(),
             sonar_max_range_mm: 5000.0,
             max_trusted_range_mm: 2000.0,
+            max_trusted_axis_range_mm: 3000.0,
             max_trusted_ray_range_mm: 4000.0,
             use_no_echo: false,
             fire_period_s: 0.040,
@@ -439,9 +443,10 @@ impl MapBuilder {
         let snapshot = n >= fitted && n > 0;
         let banks = self.source.banks();
         let firings = n.div_ceil(banks);
-        let trusted = match kind {
-            SonarModelKind::Beam => self.cfg.max_trusted_range_mm,
-            SonarModelKind::Ray => self.cfg.max_trusted_ray_range_mm,
+        let trusted = match (kind, self.cfg.method) {
+            (SonarModelKind::Ray, _) => self.cfg.max_trusted_ray_range_mm,
+            (SonarModelKind::Beam, Method::Himm) => self.cfg.max_trusted_axis_range_mm,
+            (SonarModelKind::Beam, _) => self.cfg.max_trusted_range_mm,
         };
         let mut readings = Vec::with_capacity(n + 2);
         for (i, r) in h.sonar.iter().enumerate() {
@@ -530,7 +535,10 @@ impl MapBuilder {
     /// certain cell well before its echo.
     fn contradicted(&self, obs: &SonarObservation) -> bool {
         let c = self.cfg.contradiction;
-        if !c.enabled || self.cfg.method == Method::Thesis {
+        // Not for the thesis method (its own 200-1500 mm gate) nor HIMM, whose +3/-1 rule
+        // already lets a wall outlast a few crossing echoes: on the textbook sonar the test
+        // cost HIMM 0.01-0.03 precision.
+        if !c.enabled || matches!(self.cfg.method, Method::Thesis | Method::Himm) {
             return false;
         }
         let confirmed = c.confirmed_above.unwrap_or(match self.cfg.method {
