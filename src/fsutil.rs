@@ -1,27 +1,67 @@
-//! Writing files so that a crash never leaves a half-written one behind.
+//! Files in and out: every read has a size limit ([`read_bounded`], shared with the
+//! simulator), and every write is atomic, so a crash or a failed run never leaves a
+//! half-written file or erases an earlier one.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+pub use p3d_sim::limits::{read_bounded, ReadError, MAX_MAP_BYTES};
+
+/// Largest capture (`.jsonl` or `.bin`) read, bytes: days of SIPs.
+pub const MAX_CAPTURE_BYTES: u64 = 1 << 30;
+/// Largest small text file read (ROS YAML, `.p` parameters, TOML, calibration JSON), bytes.
+pub const MAX_TEXT_BYTES: u64 = 4 << 20;
+/// Largest trajectory CSV read, bytes.
+pub const MAX_TRAJECTORY_BYTES: u64 = 256 << 20;
+
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// [`read_bounded`] as UTF-8 text, without a leading byte-order mark (Windows editors add
+/// one, and it would otherwise spoil line 1).
+pub fn read_text_bounded(path: &Path, limit: u64) -> Result<String, ReadError> {
+    let bytes = read_bounded(path, limit)?;
+    let text = String::from_utf8(bytes).map_err(|e| ReadError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "not a text file (byte {} is not UTF-8)",
+                e.utf8_error().valid_up_to()
+            ),
+        ),
+    })?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_owned(),
+        None => text,
+    })
+}
+
+/// A name for a temporary file beside `path` (same directory, so a rename is atomic).
+fn temp_beside(path: &Path, tag: &str) -> PathBuf {
+    let dir = parent_dir(path);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let unique = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    dir.join(format!(".{name}.{}.{unique}.{tag}", std::process::id()))
+}
+
+fn parent_dir(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
 
 /// Writes `bytes` to `path` atomically: into a new temporary file in the same directory (same
 /// file system, so the rename is atomic), fsynced, renamed over `path`, then the directory
 /// fsynced so the rename itself survives a crash. Readers see the old file or the new one,
 /// never a mix; on error the temporary file is removed and `path` is untouched.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let unique = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = dir.join(format!(".{name}.{}.{unique}.tmp", std::process::id()));
+    let dir = parent_dir(path);
+    let tmp = temp_beside(path, "tmp");
     let result = (|| {
         let mut f = OpenOptions::new().write(true).create_new(true).open(&tmp)?;
         f.write_all(bytes)?;
@@ -42,8 +82,95 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
+/// A file written as it goes under a temporary name beside its destination, and renamed
+/// into place by [`StagedFile::commit`] (recordings, traces, calibrations). Until then the
+/// destination keeps whatever an earlier run left there; [`StagedFile::discard`] removes the
+/// temporary (a run that failed before it began), and a crash leaves it, with everything
+/// flushed so far, for the user to look at.
+#[derive(Debug)]
+pub struct StagedFile {
+    tmp: PathBuf,
+    dest: PathBuf,
+    done: bool,
+}
+
+impl StagedFile {
+    /// Creates the temporary file (which checks that the destination's folder is writable)
+    /// and returns it with a handle to write into.
+    pub fn create(dest: &Path) -> std::io::Result<(StagedFile, File)> {
+        if dest.file_name().is_none() || dest.is_dir() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "is a folder, not a file name",
+            ));
+        }
+        let tmp = temp_beside(dest, "partial");
+        let f = OpenOptions::new().write(true).create_new(true).open(&tmp)?;
+        Ok((
+            StagedFile {
+                tmp,
+                dest: dest.to_path_buf(),
+                done: false,
+            },
+            f,
+        ))
+    }
+
+    /// Where the data is until [`StagedFile::commit`].
+    pub fn temp_path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// The destination.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// Renames the temporary over the destination (writers must be done with it).
+    pub fn commit(mut self) -> std::io::Result<()> {
+        self.done = true;
+        if let Ok(f) = File::open(&self.tmp) {
+            let _ = f.sync_all();
+        }
+        fs::rename(&self.tmp, &self.dest)?;
+        if let Ok(d) = File::open(parent_dir(&self.dest)) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+
+    /// Removes the temporary; the destination stays as it was.
+    pub fn discard(mut self) {
+        self.done = true;
+        let _ = fs::remove_file(&self.tmp);
+    }
+}
+
+impl Drop for StagedFile {
+    fn drop(&mut self) {
+        if !self.done {
+            // Neither committed nor discarded: an unexpected exit. Keep the prefix and say
+            // where it is.
+            tracing::warn!(path = %self.tmp.display(), dest = %self.dest.display(),
+                "output left under its temporary name");
+        }
+    }
+}
+
+/// Makes sure `dir` exists and a file can be created in it, before a long run writes there.
+pub fn check_writable_dir(dir: &Path) -> std::io::Result<()> {
+    fs::create_dir_all(dir)?;
+    let probe = temp_beside(&dir.join("probe"), "probe");
+    OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)?;
+    fs::remove_file(&probe)
+}
+
 #[cfg(test)]
 mod tests {
+    use std::io::Write;
     #[test]
     fn replaces_atomically_and_cleans_up() {
         let dir = std::env::temp_dir().join(format!("p3d-fsutil-{}", std::process::id()));
@@ -59,5 +186,42 @@ mod tests {
             .collect();
         assert!(leftovers.is_empty());
         assert!(super::write_atomic(&dir.join("no/such/dir/x"), b"x").is_err());
+    }
+
+    #[test]
+    fn staged_files_keep_the_old_file_until_committed() {
+        let dir = std::env::temp_dir().join(format!("p3d-fsutil-staged-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let dest = dir.join("rec.jsonl");
+        std::fs::write(&dest, b"old run").unwrap();
+        let (staged, mut f) = super::StagedFile::create(&dest).unwrap();
+        f.write_all(b"new run").unwrap();
+        assert_eq!(std::fs::read(&dest).unwrap(), b"old run");
+        assert_eq!(std::fs::read(staged.temp_path()).unwrap(), b"new run");
+        staged.discard();
+        assert_eq!(std::fs::read(&dest).unwrap(), b"old run");
+        let (staged, mut f) = super::StagedFile::create(&dest).unwrap();
+        f.write_all(b"new run").unwrap();
+        drop(f);
+        staged.commit().unwrap();
+        assert_eq!(std::fs::read(&dest).unwrap(), b"new run");
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(names.len(), 1, "no temporaries left");
+        assert!(super::StagedFile::create(&dir).is_err(), "a folder is not a file");
+        assert!(super::StagedFile::create(&dir.join("no/such/x")).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn text_reads_drop_a_byte_order_mark_and_refuse_binary() {
+        let dir = std::env::temp_dir().join(format!("p3d-fsutil-text-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("a.yaml");
+        std::fs::write(&p, b"\xEF\xBB\xBFimage: m.pgm\n").unwrap();
+        assert_eq!(super::read_text_bounded(&p, 100).unwrap(), "image: m.pgm\n");
+        std::fs::write(&p, b"\x89PNG\x00\xff").unwrap();
+        let e = super::read_text_bounded(&p, 100).unwrap_err();
+        assert!(e.to_string().contains("not a text file"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

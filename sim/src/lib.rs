@@ -15,6 +15,7 @@ pub mod config;
 pub mod core;
 pub mod drive;
 pub mod laser;
+pub mod limits;
 pub mod model;
 pub mod odometry_error;
 pub mod robot;

@@ -31,6 +31,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry2, Point2, Vector2};
 use thiserror::Error;
 
+use crate::limits::{read_bounded, ReadError, MAX_MAP_BYTES};
+
 /// The intro line (line 1) of a map file.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum MapFormat {
@@ -145,19 +147,53 @@ pub enum MapError {
     },
     #[error("line {line}: unexpected text before the first LINES/DATA section: {text:?}")]
     UnexpectedLine { line: usize, text: String },
+    #[error("{path} is larger than {limit} bytes, the largest map p3d loads")]
+    TooLarge { path: PathBuf, limit: u64 },
+    #[error("{path} is not a text file (not UTF-8)")]
+    NotText { path: PathBuf },
+    #[error("the map has more than {limit} lines, the most p3d loads")]
+    TooManyLines { limit: usize },
+    #[error("line {line}: coordinate {value} mm is beyond ±{limit} mm, the largest world p3d handles")]
+    OutOfRange { line: usize, value: f64, limit: f64 },
 }
 
 impl MapError {
     /// The 1-based line the error refers to (`None` for I/O errors).
     pub fn line(&self) -> Option<usize> {
         match self {
-            MapError::Io { .. } => None,
+            MapError::Io { .. }
+            | MapError::TooLarge { .. }
+            | MapError::NotText { .. }
+            | MapError::TooManyLines { .. } => None,
             MapError::BadIntro { .. } => Some(1),
             MapError::WrongTokenCount { line, .. }
             | MapError::NotANumber { line, .. }
             | MapError::BadCairn { line, .. }
             | MapError::BadKeyword { line, .. }
-            | MapError::UnexpectedLine { line, .. } => Some(*line),
+            | MapError::UnexpectedLine { line, .. }
+            | MapError::OutOfRange { line, .. } => Some(*line),
+        }
+    }
+
+    /// The error without any text copied from the file, for logs of loads that someone else
+    /// asked for (SIM_CTRL): a file outside the map folders must not leak into the log.
+    pub fn summary(&self) -> String {
+        let at = |what: &str| match self.line() {
+            Some(l) => format!("line {l}: {what}"),
+            None => what.to_owned(),
+        };
+        match self {
+            MapError::Io { source, .. } => format!("cannot read the file: {source}"),
+            MapError::BadIntro { .. } => at("not an ARIA map (no 2D-Map line)"),
+            MapError::NotANumber { .. } => at("a value is not a finite number"),
+            MapError::BadCairn { .. } => at("bad Cairn line"),
+            MapError::BadKeyword { keyword, .. } => at(&format!("bad {keyword} line")),
+            MapError::UnexpectedLine { .. } => at("unexpected text before LINES/DATA"),
+            MapError::WrongTokenCount { .. }
+            | MapError::TooLarge { .. }
+            | MapError::NotText { .. }
+            | MapError::TooManyLines { .. }
+            | MapError::OutOfRange { .. } => self.to_string(),
         }
     }
 }
@@ -168,12 +204,16 @@ impl MapFile {
         grammar::parse(text)
     }
 
-    /// Reads and parses a `.map` file.
+    /// Reads and parses a `.map` file of at most [`MAX_MAP_BYTES`] bytes and
+    /// [`MAX_MAP_LINES`](crate::limits::MAX_MAP_LINES) lines.
     pub fn load(path: impl AsRef<Path>) -> Result<MapFile, MapError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
+        let bytes = read_bounded(path, MAX_MAP_BYTES).map_err(|e| match e {
+            ReadError::Io { path, source } => MapError::Io { path, source },
+            ReadError::TooLarge { path, limit } => MapError::TooLarge { path, limit },
+        })?;
+        let text = String::from_utf8(bytes).map_err(|_| MapError::NotText {
             path: path.to_path_buf(),
-            source,
         })?;
         MapFile::parse(&text)
     }

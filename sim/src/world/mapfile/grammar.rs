@@ -16,6 +16,7 @@ use nom::{IResult, Parser};
 use tracing::debug;
 
 use super::{Cairn, LatLongAlt, MapError, MapFile, MapFormat, MapLine, MetaEntry, SourceSection};
+use crate::limits::{MAX_MAP_LINES, MAX_WORLD_COORD_MM};
 
 /// Longest excerpt of offending text copied into an error, so a binary file gives a readable message.
 const EXCERPT_CHARS: usize = 60;
@@ -48,6 +49,12 @@ enum State {
 }
 
 pub(super) fn parse(text: &str) -> Result<MapFile, MapError> {
+    // Counted before anything is built, so an oversized map costs one pass over its bytes.
+    if text.bytes().filter(|&b| b == b'\n').count() >= MAX_MAP_LINES {
+        return Err(MapError::TooManyLines {
+            limit: MAX_MAP_LINES,
+        });
+    }
     let mut lines = text.lines();
     let intro = lines.next().unwrap_or("");
     let mut map = MapFile {
@@ -176,7 +183,7 @@ fn data_line(map: &mut MapFile, state: State, line: usize, text: &str) -> Result
 }
 
 fn parse_map_line(line: usize, text: &str, section: &str) -> Result<MapLine, MapError> {
-    let [x1, y1, x2, y2] = numbers::<4>(line, text, section)?;
+    let [x1, y1, x2, y2] = coordinates::<4>(line, text, section)?;
     Ok(MapLine {
         a: Point2::new(x1, y1),
         b: Point2::new(x2, y2),
@@ -184,8 +191,35 @@ fn parse_map_line(line: usize, text: &str, section: &str) -> Result<MapLine, Map
 }
 
 fn parse_point(line: usize, text: &str, section: &str) -> Result<Point2<f64>, MapError> {
-    let [x, y] = numbers::<2>(line, text, section)?;
+    let [x, y] = coordinates::<2>(line, text, section)?;
     Ok(Point2::new(x, y))
+}
+
+/// [`numbers`] that are positions: each within the world extent p3d handles.
+fn coordinates<const N: usize>(
+    line: usize,
+    text: &str,
+    section: &str,
+) -> Result<[f64; N], MapError> {
+    let out = numbers::<N>(line, text, section)?;
+    for v in out {
+        in_extent(line, v)?;
+    }
+    Ok(out)
+}
+
+/// A position must lie within ±[`MAX_WORLD_COORD_MM`]: geometry and scoring cost then has a
+/// bound, whatever a file says.
+fn in_extent(line: usize, value: f64) -> Result<f64, MapError> {
+    if value.abs() <= MAX_WORLD_COORD_MM {
+        Ok(value)
+    } else {
+        Err(MapError::OutOfRange {
+            line,
+            value,
+            limit: MAX_WORLD_COORD_MM,
+        })
+    }
 }
 
 /// Exactly `N` whitespace-separated numbers, without allocating (DATA sections can be 100k lines).
@@ -332,8 +366,8 @@ fn parse_cairn(line: usize, value: &str) -> Result<Cairn, MapError> {
     };
     Ok(Cairn {
         kind: (*kind).to_owned(),
-        x_mm: coordinate("X", x)?,
-        y_mm: coordinate("Y", y)?,
+        x_mm: in_extent(line, coordinate("X", x)?)?,
+        y_mm: in_extent(line, coordinate("Y", y)?)?,
         theta_deg: coordinate("Theta", theta)?,
         internal_name: quoted("InternalName", internal_name)?,
         icon: (*icon).to_owned(),

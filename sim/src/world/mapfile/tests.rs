@@ -144,6 +144,48 @@ fn loads_from_disk_and_reports_io_errors() {
     assert!(err.to_string().contains("/nonexistent/x.map"));
 }
 
+#[test]
+fn loads_are_bounded_in_bytes_lines_and_extent() {
+    // An endless device stops at the byte limit, which the message states.
+    let e = MapFile::load("/dev/zero").unwrap_err();
+    assert!(matches!(e, MapError::TooLarge { .. }), "{e}");
+    assert!(e.to_string().contains(&crate::limits::MAX_MAP_BYTES.to_string()), "{e}");
+    // Too many lines: refused before anything is built.
+    let mut text = String::from("2D-Map\nDATA\n");
+    text.push_str(&"0 0\n".repeat(crate::limits::MAX_MAP_LINES));
+    let e = err(&text);
+    assert!(matches!(e, MapError::TooManyLines { .. }), "{e}");
+    assert!(e.to_string().contains("2000000"), "{e}");
+    // A wall 1e20 mm long would make geometry cost grow with its length.
+    for text in [
+        "2D-Map\nLINES\n0 0 1e20 0\n",
+        "2D-Map\nDATA\n-10000001 0\n",
+        "2D-Map\nCairn: RobotHome 1e9 0 0 \"\" ICON \"x\"\n",
+    ] {
+        let e = err(text);
+        assert!(matches!(e, MapError::OutOfRange { .. }), "{text:?}: {e}");
+        assert!(e.to_string().contains("10000000 mm"), "{e}");
+    }
+    assert!(MapFile::parse("2D-Map\nLINES\n-10000000 0 10000000 0\n").is_ok());
+}
+
+#[test]
+fn summaries_never_quote_the_file() {
+    let secret = "root:$6$secret:19000:0:99999:7:::";
+    for text in [
+        secret.to_string(),
+        format!("2D-Map\n# {secret}\n"),
+        format!("2D-Map\nLINES\n1 2 3 {secret}\n"),
+        format!("2D-Map\nDATA\n1 x{secret}\n"),
+        format!("2D-Map\nCairn: Goal {secret} 0 0 \"\" ICON \"x\"\n"),
+        format!("2D-Map\nMinPos: {secret} 1\n"),
+    ] {
+        let e = err(&text);
+        assert!(e.to_string().contains("secret"), "the full message may quote: {e}");
+        assert!(!e.summary().contains("secret"), "{}", e.summary());
+    }
+}
+
 fn err(text: &str) -> MapError {
     MapFile::parse(text).unwrap_err()
 }
