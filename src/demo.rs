@@ -143,7 +143,7 @@ pub struct DemoReport {
 pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     if !(o.minutes.is_finite() && o.minutes > 0.0 && o.minutes <= 24.0 * 60.0) {
         return Err(DemoError::Options(format!(
-            "--minutes must be between 0 and 1440, got {}",
+            "--minutes must be more than 0 and at most 1440, got {}",
             o.minutes
         )));
     }

@@ -98,3 +98,73 @@ async fn a_lost_link_ends_the_loop() {
     assert!(!stats.stopped_cleanly, "nothing to send the stop to");
     assert!(stats.cycles > 40, "{}", stats.cycles);
 }
+
+/// Drives forward, then panics after a few cycles (a bug in a behaviour).
+#[derive(Debug)]
+struct Faulty {
+    cycles: i32,
+}
+
+impl p3d::controller::Behaviour for Faulty {
+    fn name(&self) -> &'static str {
+        "faulty"
+    }
+
+    fn fire(
+        &mut self,
+        _: &p3d::controller::Perception,
+        _: &p3d::controller::Desired,
+        _: f64,
+    ) -> p3d::controller::Desired {
+        self.cycles += 1;
+        assert!(self.cycles < 20, "a behaviour bug");
+        let mut d = p3d::controller::Desired::new();
+        d.set(p3d::controller::ChannelKind::Vel, 300.0, 1.0);
+        d
+    }
+}
+
+fn driving(sim: &Simulator, index: usize) -> (bool, f64) {
+    sim.with_core(|core| {
+        let r = core.robot(index).unwrap();
+        (r.drive.motors_enabled(), r.drive.velocities().0)
+    })
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_panicking_behaviour_stops_the_robot_and_disables_the_motors() {
+    let (sim, index, robot) = setup(SessionKind::MobileSim).await;
+    let mut c = Controller::new([0.0; 6]);
+    c.add(50, Box::new(Faulty { cycles: 0 }));
+    let stats = task::run(&robot, &mut c, None, &mut |_| {}, std::future::pending())
+        .await
+        .unwrap();
+    match &stats.ended {
+        EndReason::Panicked(why) => assert!(why.contains("a behaviour bug"), "{why}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(stats.stopped_cleanly && stats.cycles >= 19, "{stats:?}");
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let (motors, v) = driving(&sim, index);
+    assert!(!motors && v.abs() < 1.0, "motors {motors}, v {v}");
+    robot.disconnect().await.unwrap();
+    sim.shutdown().await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn dropping_the_controller_loop_stops_the_robot() {
+    let (sim, index, robot) = setup(SessionKind::MobileSim).await;
+    let mut c = Controller::new([0.0; 6]);
+    c.add(50, Box::new(Faulty { cycles: -1000 }));
+    // The loop is abandoned mid-run (its caller went away): the robot must not keep driving.
+    let _ = tokio::time::timeout(
+        Duration::from_secs(3),
+        task::run(&robot, &mut c, None, &mut |_| {}, std::future::pending()),
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let (motors, v) = driving(&sim, index);
+    assert!(!motors && v.abs() < 1.0, "motors {motors}, v {v}");
+    robot.disconnect().await.unwrap();
+    sim.shutdown().await;
+}

@@ -32,11 +32,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
             a.sectors
         )));
     }
-    if !(a.rot_vel.is_finite() && a.rot_vel > 0.0 && a.rot_vel <= 90.0) {
-        return Err(CliError::Other(
-            "--rot-vel must be between 0 and 90 deg/s".into(),
-        ));
-    }
+    super::validate::Bound::positive("--rot-vel", 90.0, " deg/s").check(a.rot_vel)?;
     let (target, cfg) = a.link.config()?;
     runtime()?.block_on(async move {
         let mut interrupts = super::signals::Interrupts::new()?;

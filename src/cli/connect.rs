@@ -11,6 +11,7 @@ use crate::transport::{Target, DEFAULT_BAUD};
 use clap::{Args, ValueEnum};
 use p3d_protocol::params::RobotParams;
 
+use super::validate::{Bound, MAX_SECONDS};
 use super::CliError;
 
 /// Options shared by `connect` and `teleop`.
@@ -148,12 +149,7 @@ impl LinkArgs {
         if self.reconnect {
             cfg.reconnect = Some(ReconnectPolicy::default());
         }
-        if !(self.link_timeout.is_finite() && self.link_timeout > 0.0) {
-            return Err(CliError::Other(
-                "--link-timeout must be a positive number of seconds".into(),
-            ));
-        }
-        cfg.link_timeout = Duration::from_secs_f64(self.link_timeout);
+        cfg.link_timeout = Bound::positive("--link-timeout", 3600.0, " s").seconds(self.link_timeout)?;
         if let Some(p) = &self.params {
             let text = std::fs::read_to_string(p).map_err(|source| CliError::Read {
                 path: p.clone(),
@@ -230,12 +226,9 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
     cfg.true_pose = a.true_pose;
     cfg.encoders = a.encoders;
     if let Some(d) = a.duration {
-        if !(d.is_finite() && d >= 0.0) {
-            return Err(CliError::Other(
-                "--duration must be a number of seconds".into(),
-            ));
-        }
+        Bound::positive("--duration", MAX_SECONDS, " s").check(d)?;
     }
+    Bound::closed("--map-every", 1.0, 86_400.0, " s").check(a.map_every)?;
     let trace = match &a.behave.trace {
         Some(path) => Some(TraceWriter::create(path).map_err(|source| CliError::Write {
             what: path.display().to_string(),
@@ -266,7 +259,7 @@ async fn session(
                         .map_err(|e| CliError::Other(e.to_string()))
                 })
                 .collect::<Result<Vec<_>, _>>()?;
-            let every = Duration::from_secs_f64(a.map_every.max(1.0));
+            let every = Duration::from_secs_f64(a.map_every);
             (
                 Some(tx),
                 Some(tokio::spawn(live_map(rx, builders, dir.clone(), every))),
@@ -431,6 +424,9 @@ async fn behave(
     Ok(match stats.ended {
         EndReason::Stopped => None,
         EndReason::LinkLost(why) => Some(CliError::Other(why)),
+        EndReason::Panicked(why) => Some(CliError::Other(format!(
+            "the controller failed ({why}); the robot was stopped"
+        ))),
     })
 }
 

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::map::{parse_method, MethodArg};
+use super::validate::Bound;
 use super::CliError;
 use crate::controller::{Params, Preset};
 use crate::demo::{run_demo, DemoOptions};
@@ -52,6 +53,7 @@ pub struct DemoArgs {
 
 /// Runs `p3d demo`.
 pub fn run(a: DemoArgs) -> Result<(), CliError> {
+    Bound::positive("--minutes", 1440.0, "").check(a.minutes)?;
     let methods = match a.method {
         MethodArg::One(m) => vec![m],
         // The reported method first, then the others.

@@ -9,6 +9,7 @@ mod replay;
 mod signals;
 mod sim;
 mod teleop;
+pub mod validate;
 
 use std::path::PathBuf;
 

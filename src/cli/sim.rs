@@ -12,6 +12,7 @@ use p3d_sim::world::{resolve, World};
 use p3d_sim::{Listeners, SimConfig};
 use tokio::net::TcpListener;
 
+use super::validate::{Bound, MAX_SECONDS};
 use super::CliError;
 use crate::scenario::SonarChoice;
 
@@ -134,11 +135,16 @@ pub(crate) fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
 impl SimArgs {
     /// The simulator configuration these arguments describe.
     pub fn config(&self) -> Result<SimConfig, CliError> {
-        if !(self.speed >= 0.0 && self.speed.is_finite()) {
-            return Err(CliError::Other(format!(
-                "--speed must be 0 (flat out) or a positive factor, got {}",
-                self.speed
-            )));
+        if self.speed != 0.0 {
+            Bound::closed("--speed", 0.001, 10_000.0, " (or 0: flat out)").check(self.speed)?;
+        }
+        if let Some(d) = self.duration {
+            Bound::positive("--duration", MAX_SECONDS, " s").check(d)?;
+        }
+        Bound::closed("--compass-noise", 0.0, 180.0, " degrees").check(self.compass_noise)?;
+        Bound::closed("--watchdog-ms", 1.0, 600_000.0, " ms").check(f64::from(self.watchdog_ms))?;
+        if !self.factory {
+            Bound::closed("--robots", 1.0, 256.0, "").check(f64::from(self.robots))?;
         }
         if self.step_ms == 0 || self.step_ms > 1000 {
             return Err(CliError::Other(format!(
@@ -165,7 +171,7 @@ impl SimArgs {
                         CompassArg::Off => CompassModel::Off,
                         CompassArg::ThesisLab => CompassModel::ThesisLab,
                     },
-                    noise_deg: self.compass_noise.abs(),
+                    noise_deg: self.compass_noise,
                 },
                 bumpers: !self.no_bumpers,
                 ..SimConfig::default()

@@ -9,6 +9,7 @@ use crossterm::event::{Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use tokio::sync::mpsc;
 
 use super::connect::{runtime, status_line, LinkArgs};
+use super::validate::Bound;
 use super::CliError;
 
 /// Arguments of `p3d teleop`.
@@ -71,6 +72,9 @@ fn key(e: KeyEvent) -> Option<Key> {
 
 /// Runs `p3d teleop`.
 pub fn run(a: TeleopArgs) -> Result<(), CliError> {
+    Bound::positive("--step", 1000.0, " mm/s").check(a.step)?;
+    Bound::positive("--turn-step", 100.0, " deg/s").check(a.turn_step)?;
+    Bound::positive("--max-speed", 3000.0, " mm/s").check(a.max_speed)?;
     let (target, cfg) = a.link.config()?;
     runtime()?.block_on(async move {
         let mut interrupts = super::signals::Interrupts::new()?;

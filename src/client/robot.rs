@@ -114,6 +114,18 @@ impl Robot {
         rx.await.map_err(|_| ClientError::Closed)?
     }
 
+    /// Queues VEL 0, RVEL 0 and ENABLE 0 without waiting, for code that cannot await (a
+    /// drop guard): the connection task sends them as soon as it runs. Returns whether both
+    /// requests fit in the command queue.
+    pub fn stop_now(&self) -> bool {
+        let mut queued = true;
+        for req in [Request::Stop, Request::EnableMotors(false)] {
+            let (tx, _rx) = oneshot::channel();
+            queued &= self.cmd.try_send(Cmd::Request(req, tx)).is_ok();
+        }
+        queued
+    }
+
     /// ENABLE 1.
     pub async fn enable_motors(&self) -> Result<(), ClientError> {
         self.request(Request::EnableMotors(true)).await

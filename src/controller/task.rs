@@ -7,9 +7,14 @@
 //! the link lost, a command refused — it stops the robot first (`VEL 0`, `RVEL 0`, sent at
 //! once) and then disables the motors, before anything else. Closing the connection is the
 //! caller's (`Robot::disconnect`).
+//!
+//! A panic in a behaviour (or in the hook) is caught and ends the loop the same way, so a
+//! bug cannot leave the robot driving; and if the loop itself is dropped before it ends (its
+//! caller gave up on it), a guard queues the stop and motors off from its `Drop`.
 
 use std::collections::BTreeMap;
 use std::future::Future;
+use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use p3d_protocol::Command;
 
@@ -37,6 +42,30 @@ pub enum EndReason {
     Stopped,
     /// The link went down or the client refused a command.
     LinkLost(String),
+    /// A behaviour (or the hook) panicked: a bug, reported with its message; the robot was
+    /// stopped as for any other end.
+    Panicked(String),
+}
+
+/// Queues the stop if the loop is dropped before its own stop ran.
+struct StopGuard<'a> {
+    robot: &'a Robot,
+    armed: bool,
+}
+
+impl Drop for StopGuard<'_> {
+    fn drop(&mut self) {
+        if self.armed && !self.robot.stop_now() {
+            tracing::error!("controller abandoned and the stop could not be queued");
+        }
+    }
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a behaviour panicked".to_owned())
 }
 
 /// What a run did.
@@ -81,6 +110,10 @@ pub async fn run(
         ended: EndReason::Stopped,
         stopped_cleanly: false,
     };
+    let mut guard = StopGuard {
+        robot,
+        armed: true,
+    };
     robot
         .enable_motors()
         .await
@@ -108,8 +141,18 @@ pub async fn run(
                     controller.resend();
                 }
                 last_sip = st.link.sips;
-                hook(&st);
-                let cycle = controller.cycle(&Perception::from_state(&st, radius));
+                let ran = catch_unwind(AssertUnwindSafe(|| {
+                    hook(&st);
+                    controller.cycle(&Perception::from_state(&st, radius))
+                }));
+                let cycle = match ran {
+                    Ok(c) => c,
+                    Err(p) => {
+                        let why = panic_message(p.as_ref());
+                        tracing::error!(why, "the controller panicked; stopping the robot");
+                        break Ok(EndReason::Panicked(why));
+                    }
+                };
                 stats.cycles += 1;
                 for f in &cycle.fired {
                     *stats.fired.entry(f.name.to_string()).or_default() += 1;
@@ -150,6 +193,7 @@ pub async fn run(
     // Stop first, then motors off, whatever ended the loop.
     let stopped = robot.stop().await;
     let off = robot.disable_motors().await;
+    guard.armed = false;
     stats.stopped_cleanly = stopped.is_ok() && off.is_ok();
     if let Some(t) = trace {
         if let Err(e) = t.flush() {
