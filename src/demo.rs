@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use crate::client::Recorder;
 use crate::controller::Params;
+use crate::fsutil::StagingDir;
 use crate::mapper::output::{write_outputs, OutputFiles};
 use crate::mapper::scoring::{pose_deg, score_against_world};
 use crate::mapper::tap::TapWriter;
@@ -139,7 +140,18 @@ pub struct DemoReport {
     pub session: PathBuf,
 }
 
-/// Runs the demo.
+/// Reads the world a demo would run in, with the error the demo would give.
+pub fn load_world(spec: &str) -> Result<p3d_sim::world::World, DemoError> {
+    let (map, _) = p3d_sim::world::resolve(spec).map_err(|source| ScenarioError::World {
+        world: spec.to_string(),
+        source,
+    })?;
+    Ok(p3d_sim::world::World::from_map(&map))
+}
+
+/// Runs the demo. Every option and the world are checked before anything is written; the
+/// files go into a staging folder inside `out` and replace the previous run's only when
+/// everything is written (see [`StagingDir`]), so a failed run leaves `out` as it was.
 pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     if !(o.minutes.is_finite() && o.minutes > 0.0 && o.minutes <= 24.0 * 60.0) {
         return Err(DemoError::Options(format!(
@@ -151,25 +163,6 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
         .methods
         .first()
         .ok_or_else(|| DemoError::Options("no mapping method".into()))?;
-    let werr = |path: &PathBuf| {
-        let path = path.clone();
-        move |source| DemoError::Write { path, source }
-    };
-    std::fs::create_dir_all(&o.out).map_err(werr(&o.out))?;
-    let session = o.out.join("session.jsonl");
-    let file = std::fs::File::create(&session).map_err(werr(&session))?;
-    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
-    let recorder = Recorder::new(
-        Box::new(TapWriter::new(tx, Some(Box::new(file)))),
-        Instant::now(),
-    );
-    let mut cfg = ScenarioConfig::new(&o.world, o.sonar, o.params.clone());
-    cfg.duration_s = o.minutes * 60.0;
-    cfg.seed = o.seed;
-    cfg.odometry_error = o.odometry_error;
-    let started = Instant::now();
-    let report = run_scenario_recorded(&cfg, &mut |_| {}, Some(recorder))?;
-    // The session is over and the recorder gone: every record is in the channel.
     let mut builders = o
         .methods
         .iter()
@@ -183,6 +176,27 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
             .map_err(|e| DemoError::Options(e.to_string()))
         })
         .collect::<Result<Vec<_>, _>>()?;
+    let world = load_world(&o.world)?;
+    let werr = |path: &PathBuf| {
+        let path = path.clone();
+        move |source| DemoError::Write { path, source }
+    };
+    let staging = StagingDir::create(&o.out).map_err(werr(&o.out))?;
+    let stage = staging.path().to_path_buf();
+    let session_tmp = stage.join("session.jsonl");
+    let file = std::fs::File::create(&session_tmp).map_err(werr(&session_tmp))?;
+    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+    let recorder = Recorder::new(
+        Box::new(TapWriter::new(tx, Some(Box::new(file)))),
+        Instant::now(),
+    );
+    let mut cfg = ScenarioConfig::new(&o.world, o.sonar, o.params.clone());
+    cfg.duration_s = o.minutes * 60.0;
+    cfg.seed = o.seed;
+    cfg.odometry_error = o.odometry_error;
+    let started = Instant::now();
+    let report = run_scenario_recorded(&cfg, &mut |_| {}, Some(recorder))?;
+    // The session is over and the recorder gone: every record is in the channel.
     while let Ok(r) = rx.try_recv() {
         if let Record::Data(d) = r {
             for b in &mut builders {
@@ -190,9 +204,6 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
             }
         }
     }
-    let (map, _) = p3d_sim::world::resolve(&o.world)
-        .map_err(|e| DemoError::Options(format!("{}: {e}", o.world)))?;
-    let world = p3d_sim::world::World::from_map(&map);
     let start = report
         .trajectory
         .first()
@@ -201,11 +212,11 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     let mut methods = Vec::new();
     for b in &builders {
         let dir = if o.methods.len() > 1 {
-            o.out.join(b.method().to_string())
+            stage.join(b.method().to_string())
         } else {
-            o.out.clone()
+            stage.clone()
         };
-        let files = write_outputs(&dir, b)?;
+        let files = rebase(write_outputs(&dir, b)?, &staging);
         let path: Vec<Point2<f64>> = b
             .path()
             .iter()
@@ -231,7 +242,7 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
             u8::from(p.bumped)
         ));
     }
-    let truth_path = o.out.join("true_trajectory.csv");
+    let truth_path = stage.join("true_trajectory.csv");
     crate::fsutil::write_atomic(&truth_path, truth.as_bytes()).map_err(werr(&truth_path))?;
     let main = methods
         .first()
@@ -260,10 +271,23 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
         min_clearance_mm: m.min_clearance_mm,
         travelled_m: m.travelled_mm / 1000.0,
         methods,
-        session,
+        session: staging.final_path(&session_tmp),
     };
-    let summary = o.out.join("summary.json");
+    let summary = stage.join("summary.json");
     let text = serde_json::to_string_pretty(&out).map_err(|e| DemoError::Options(e.to_string()))?;
     crate::fsutil::write_atomic(&summary, text.as_bytes()).map_err(werr(&summary))?;
+    staging.commit("p3d demo").map_err(werr(&o.out))?;
     Ok(out)
+}
+
+/// The files' names once the staging folder is committed.
+fn rebase(f: OutputFiles, staging: &StagingDir) -> OutputFiles {
+    OutputFiles {
+        png: staging.final_path(&f.png),
+        yaml: staging.final_path(&f.yaml),
+        pgm: staging.final_path(&f.pgm),
+        aria: staging.final_path(&f.aria),
+        trajectory: staging.final_path(&f.trajectory),
+        thesis_log: f.thesis_log.map(|p| staging.final_path(&p)),
+    }
 }

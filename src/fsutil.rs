@@ -157,6 +157,140 @@ impl Drop for StagedFile {
     }
 }
 
+/// Name of the list of files a run wrote into its output folder.
+pub const MANIFEST: &str = "manifest.json";
+
+/// An output folder written as a whole: a run writes into a fresh staging folder inside it,
+/// and [`StagingDir::commit`] moves the files into place, removes the files of the previous
+/// run (listed in its [`MANIFEST`]) that this run did not write, and writes the new manifest
+/// last. A run that fails before the commit leaves the folder as it was; nothing ever leaves
+/// one run's files beside another's. Files p3d did not write are never touched.
+#[derive(Debug)]
+pub struct StagingDir {
+    dir: PathBuf,
+    tmp: PathBuf,
+    done: bool,
+}
+
+impl StagingDir {
+    /// Creates `dir` if needed and a staging folder inside it.
+    pub fn create(dir: &Path) -> std::io::Result<StagingDir> {
+        fs::create_dir_all(dir)?;
+        let unique = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".p3d-staging-{}-{unique}", std::process::id()));
+        fs::create_dir(&tmp)?;
+        Ok(StagingDir {
+            dir: dir.to_path_buf(),
+            tmp,
+            done: false,
+        })
+    }
+
+    /// Where the run writes.
+    pub fn path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// The output folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// `p` (inside the staging folder) as it will be named after the commit.
+    pub fn final_path(&self, p: &Path) -> PathBuf {
+        match p.strip_prefix(&self.tmp) {
+            Ok(rel) => self.dir.join(rel),
+            Err(_) => p.to_path_buf(),
+        }
+    }
+
+    /// Moves the run's files into place (see the type's documentation); returns them,
+    /// relative to the folder.
+    pub fn commit(mut self, written_by: &str) -> std::io::Result<Vec<PathBuf>> {
+        self.done = true;
+        let mut files = Vec::new();
+        collect_files(&self.tmp, Path::new(""), &mut files)?;
+        files.sort();
+        for old in previous_manifest(&self.dir) {
+            if files.contains(&old) {
+                continue;
+            }
+            let p = self.dir.join(&old);
+            if p.is_file() {
+                fs::remove_file(&p)?;
+                // Folders the previous run made (one per method) go when they are empty.
+                let mut d = p.parent();
+                while let Some(parent) = d.filter(|d| *d != self.dir && d.starts_with(&self.dir)) {
+                    if fs::remove_dir(parent).is_err() {
+                        break;
+                    }
+                    d = parent.parent();
+                }
+            }
+        }
+        for rel in &files {
+            let to = self.dir.join(rel);
+            if let Some(parent) = to.parent() {
+                fs::create_dir_all(parent)?;
+            }
+            fs::rename(self.tmp.join(rel), &to)?;
+        }
+        let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+        let manifest = serde_json::json!({ "written_by": written_by, "files": names });
+        write_atomic(
+            &self.dir.join(MANIFEST),
+            format!("{manifest:#}\n").as_bytes(),
+        )?;
+        let _ = fs::remove_dir_all(&self.tmp);
+        Ok(files)
+    }
+}
+
+impl Drop for StagingDir {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = fs::remove_dir_all(&self.tmp);
+        }
+    }
+}
+
+fn collect_files(root: &Path, rel: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+    for e in fs::read_dir(root.join(rel))? {
+        let e = e?;
+        let r = rel.join(e.file_name());
+        if e.file_type()?.is_dir() {
+            collect_files(root, &r, out)?;
+        } else {
+            out.push(r);
+        }
+    }
+    Ok(())
+}
+
+/// The relative paths the previous run's manifest lists; only plain relative paths inside
+/// the folder count, so an edited manifest cannot make p3d delete anything else.
+fn previous_manifest(dir: &Path) -> Vec<PathBuf> {
+    let Ok(text) = read_text_bounded(&dir.join(MANIFEST), MAX_TEXT_BYTES) else {
+        return Vec::new();
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Vec::new();
+    };
+    v.get("files")
+        .and_then(|f| f.as_array())
+        .map(|a| {
+            a.iter()
+                .filter_map(|x| x.as_str())
+                .map(PathBuf::from)
+                .filter(|p| {
+                    p.components()
+                        .all(|c| matches!(c, std::path::Component::Normal(_)))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Makes sure `dir` exists and a file can be created in it, before a long run writes there.
 pub fn check_writable_dir(dir: &Path) -> std::io::Result<()> {
     fs::create_dir_all(dir)?;
@@ -207,8 +341,53 @@ mod tests {
         assert_eq!(std::fs::read(&dest).unwrap(), b"new run");
         let names: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
         assert_eq!(names.len(), 1, "no temporaries left");
-        assert!(super::StagedFile::create(&dir).is_err(), "a folder is not a file");
+        assert!(
+            super::StagedFile::create(&dir).is_err(),
+            "a folder is not a file"
+        );
         assert!(super::StagedFile::create(&dir.join("no/such/x")).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn staging_dirs_swap_whole_runs_and_keep_foreign_files() {
+        let dir = std::env::temp_dir().join(format!("p3d-fsutil-swap-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("notes.txt"), b"mine").unwrap();
+        let run = |files: &[&str], commit: bool| {
+            let st = super::StagingDir::create(&dir).unwrap();
+            for f in files {
+                let p = st.path().join(f);
+                std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+                std::fs::write(&p, f.as_bytes()).unwrap();
+            }
+            if commit {
+                st.commit("test").unwrap();
+            }
+        };
+        run(&["a/map.png", "b/map.png", "summary.json"], true);
+        assert!(dir.join("a/map.png").exists() && dir.join("b/map.png").exists());
+        run(&["map.png", "summary.json"], false);
+        assert!(
+            dir.join("a/map.png").exists(),
+            "a failed run changes nothing"
+        );
+        assert!(!dir.join("map.png").exists());
+        run(&["map.png", "summary.json"], true);
+        assert!(
+            !dir.join("a").exists() && !dir.join("b").exists(),
+            "old run gone"
+        );
+        assert!(dir.join("map.png").exists() && dir.join("notes.txt").exists());
+        let m = std::fs::read_to_string(dir.join(super::MANIFEST)).unwrap();
+        assert!(m.contains("map.png") && !m.contains("a/map.png"), "{m}");
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().starts_with(".p3d-staging"))
+            .collect();
+        assert!(left.is_empty());
         let _ = std::fs::remove_dir_all(&dir);
     }
 

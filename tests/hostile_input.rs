@@ -27,7 +27,12 @@ fn stderr(o: &Output) -> String {
 /// Fails unless `p3d` refused with exit 1 and one line mentioning `needle`, without a panic.
 fn refused(o: &Output, needle: &str) {
     let err = stderr(o);
-    assert_eq!(o.status.code(), Some(1), "exit {:?}: {err}", o.status.code());
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "exit {:?}: {err}",
+        o.status.code()
+    );
     assert!(!err.contains("panicked"), "{err}");
     assert!(err.contains(needle), "expected {needle:?} in: {err}");
     assert_eq!(err.trim_end().lines().count(), 1, "one sentence: {err}");
@@ -78,12 +83,26 @@ fn huge_or_meaningless_times_are_refused_with_a_sentence() {
     }
     for v in ["1e300", "NaN", "0.5"] {
         refused(
-            &p3d(&["connect", CLOSED, "--map-out", "/tmp", &format!("--map-every={v}")]),
+            &p3d(&[
+                "connect",
+                CLOSED,
+                "--map-out",
+                "/tmp",
+                &format!("--map-every={v}"),
+            ]),
             "--map-every must be",
         );
     }
     refused(
-        &p3d(&["sim", "--port", "0", "--speed", "1e-300", "--duration", "10"]),
+        &p3d(&[
+            "sim",
+            "--port",
+            "0",
+            "--speed",
+            "1e-300",
+            "--duration",
+            "10",
+        ]),
         "--speed must be",
     );
     refused(
@@ -94,11 +113,114 @@ fn huge_or_meaningless_times_are_refused_with_a_sentence() {
         &p3d(&["sim", "--port", "0", "--watchdog-ms", "0"]),
         "--watchdog-ms must be",
     );
-    for (opt, v) in [("--step", "inf"), ("--turn-step", "NaN"), ("--max-speed", "1e300")] {
+    for (opt, v) in [
+        ("--step", "inf"),
+        ("--turn-step", "NaN"),
+        ("--max-speed", "1e300"),
+    ] {
         refused(&p3d(&["teleop", CLOSED, opt, v]), &format!("{opt} must be"));
     }
     refused(
         &p3d(&["demo", "--minutes", "0", "--out", "/nonexistent/x"]),
         "--minutes must be more than 0 and at most 1440, got 0",
     );
+}
+
+// 2. A failed run erased the previous one: the demo truncated D/session.jsonl before finding
+// out that its world did not exist; `--record` and `--trace` truncated before connecting.
+
+fn listing(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            let bytes = std::fs::read(e.path()).unwrap_or_default();
+            (e.file_name().to_string_lossy().into_owned(), bytes)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_failed_run_leaves_earlier_output_intact() {
+    let d = TempDir::new("failed-run");
+    let out = d.path("demo");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("session.jsonl"), b"the previous run\n").unwrap();
+    std::fs::write(out.join("map.png"), b"previous map").unwrap();
+    let before = listing(&out);
+    refused(
+        &p3d(&["demo", "--out", s(&out), "--world", "/no/such.map"]),
+        "/no/such.map",
+    );
+    assert_eq!(listing(&out), before, "the demo folder is untouched");
+
+    let rec = d.path("old.jsonl");
+    let trace = d.path("old-trace.jsonl");
+    std::fs::write(&rec, b"old recording\n").unwrap();
+    std::fs::write(&trace, b"old trace\n").unwrap();
+    let before = listing(&d.0);
+    let o = p3d(&["connect", CLOSED, "--record", s(&rec)]);
+    refused(&o, "cannot open");
+    let o = p3d(&[
+        "connect",
+        CLOSED,
+        "--behave",
+        "wallfollow",
+        "--record",
+        s(&rec),
+        "--trace",
+        s(&trace),
+    ]);
+    refused(&o, "cannot open");
+    let o = p3d(&["calibrate-compass", CLOSED, "--record", s(&rec)]);
+    refused(&o, "cannot open");
+    assert_eq!(listing(&d.0), before, "recordings and traces are untouched");
+}
+
+#[test]
+fn a_demo_run_replaces_the_whole_previous_run() {
+    let d = TempDir::new("demo-swap");
+    let out = d.path("demo");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("my-notes.txt"), b"not p3d's").unwrap();
+    let o = p3d(&[
+        "demo",
+        "--minutes",
+        "0.1",
+        "--method",
+        "all",
+        "--out",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("himm/map.png").exists() && out.join("session.jsonl").exists());
+    let o = p3d(&["demo", "--minutes", "0.1", "--out", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for method in ["log-odds", "bayes", "dempster-shafer", "himm", "thesis"] {
+        assert!(
+            !out.join(method).exists(),
+            "{method}/ of the previous run is gone"
+        );
+    }
+    let manifest = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    for f in [
+        "map.png",
+        "session.jsonl",
+        "summary.json",
+        "true_trajectory.csv",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+        assert!(manifest.contains(f), "{manifest}");
+    }
+    assert!(
+        out.join("my-notes.txt").exists(),
+        "files p3d did not write stay"
+    );
+    let staging = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .any(|e| e.file_name().to_string_lossy().starts_with(".p3d-"));
+    assert!(!staging, "no staging folder left");
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::connect::{runtime, LinkArgs};
+use super::connect::{runtime, stage, LinkArgs, Staged};
 use super::CliError;
 use crate::mapper::calibrate::{calibrate, CalibrateOptions};
 
@@ -34,9 +34,27 @@ pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
     }
     super::validate::Bound::positive("--rot-vel", 90.0, " deg/s").check(a.rot_vel)?;
     let (target, cfg) = a.link.config()?;
-    runtime()?.block_on(async move {
+    let rt = runtime()?;
+    // The calibration's file is made before the 20 s turn, so an unwritable --out fails
+    // first; it replaces an earlier calibration only once the new one is complete.
+    let (out, out_file) = stage(&a.out)?;
+    drop(out_file);
+    let mut staged = Staged::default();
+    let record = match a.link.stage_record() {
+        Ok(r) => r.map(|(f, file)| {
+            staged.add(Some(f));
+            file
+        }),
+        Err(e) => {
+            out.discard();
+            return Err(e);
+        }
+    };
+    let mut connected = false;
+    let r = rt.block_on(async {
         let mut interrupts = super::signals::Interrupts::new()?;
-        let robot = a.link.connect(cfg, &target).await?;
+        let robot = a.link.connect(cfg, &target, record).await?;
+        connected = true;
         eprintln!(
             "p3d: turning in place at {} deg/s through a full circle; keep 1 m clear around the robot",
             a.rot_vel
@@ -58,11 +76,25 @@ pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
             Some(r) => r.map_err(|e| CliError::Other(e.to_string()))?,
             None => return Err(CliError::Other("interrupted; nothing saved".into())),
         };
-        cal.save(&a.out).map_err(|source| CliError::Write {
+        Ok((cal, samples))
+    });
+    let kept = staged.finish(connected);
+    let (cal, samples) = match r.and_then(|v| kept.map(|_| v)) {
+        Ok(v) => v,
+        Err(e) => {
+            out.discard();
+            return Err(e);
+        }
+    };
+    let saved = cal
+        .save(out.temp_path())
+        .and_then(|_| out.commit())
+        .map_err(|source| CliError::Write {
             what: a.out.display().to_string(),
             source,
-        })?;
-        println!(
+        });
+    saved?;
+    println!(
             "compass calibration: {} sectors from {} readings, fit residual max {:.1}° mean {:.1}° -> {}",
             cal.sectors,
             samples.len(),
@@ -70,9 +102,12 @@ pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
             cal.residual_mean_deg,
             a.out.display()
         );
-        for k in &cal.knots {
-            println!("  raw {:6.1}° -> {:6.1}°", k.raw_deg.rem_euclid(360.0), k.calibrated_deg.rem_euclid(360.0));
-        }
-        Ok(())
-    })
+    for k in &cal.knots {
+        println!(
+            "  raw {:6.1}° -> {:6.1}°",
+            k.raw_deg.rem_euclid(360.0),
+            k.calibrated_deg.rem_euclid(360.0)
+        );
+    }
+    Ok(())
 }

@@ -7,6 +7,7 @@ use std::time::Duration;
 use crate::client::config::{ReconnectPolicy, SerialHandshake};
 use crate::client::{ClientConfig, Recorder, Robot, RobotState};
 use crate::controller::{task, Controller, EndReason, Params, Preset, TraceWriter};
+use crate::fsutil::StagedFile;
 use crate::transport::{Target, DEFAULT_BAUD};
 use clap::{Args, ValueEnum};
 use p3d_protocol::params::RobotParams;
@@ -149,7 +150,8 @@ impl LinkArgs {
         if self.reconnect {
             cfg.reconnect = Some(ReconnectPolicy::default());
         }
-        cfg.link_timeout = Bound::positive("--link-timeout", 3600.0, " s").seconds(self.link_timeout)?;
+        cfg.link_timeout =
+            Bound::positive("--link-timeout", 3600.0, " s").seconds(self.link_timeout)?;
         if let Some(p) = &self.params {
             let text = std::fs::read_to_string(p).map_err(|source| CliError::Read {
                 path: p.clone(),
@@ -164,9 +166,20 @@ impl LinkArgs {
         Ok((target, cfg))
     }
 
-    /// Connects, with the recorder if asked for.
-    pub async fn connect(&self, cfg: ClientConfig, target: &Target) -> Result<Robot, CliError> {
-        self.connect_tapped(cfg, target, None).await
+    /// Creates the `--record` file under a temporary name (so a session that never starts
+    /// leaves an earlier recording alone); see [`Staged`].
+    pub fn stage_record(&self) -> Result<Option<(StagedFile, std::fs::File)>, CliError> {
+        self.record.as_deref().map(stage).transpose()
+    }
+
+    /// Connects, recording into `record` if given.
+    pub async fn connect(
+        &self,
+        cfg: ClientConfig,
+        target: &Target,
+        record: Option<std::fs::File>,
+    ) -> Result<Robot, CliError> {
+        self.connect_tapped(cfg, target, record, None).await
     }
 
     /// Connects; every recorded line also goes to `tap` (live mapping), whether or not the
@@ -175,17 +188,11 @@ impl LinkArgs {
         &self,
         cfg: ClientConfig,
         target: &Target,
+        record: Option<std::fs::File>,
         tap: Option<tokio::sync::mpsc::UnboundedSender<p3d_protocol::capture::Record>>,
     ) -> Result<Robot, CliError> {
-        let file: Option<Box<dyn Write + Send>> = match &self.record {
-            Some(path) => Some(Box::new(std::fs::File::create(path).map_err(|source| {
-                CliError::Write {
-                    what: path.display().to_string(),
-                    source,
-                }
-            })?)),
-            None => None,
-        };
+        let file: Option<Box<dyn Write + Send>> =
+            record.map(|f| Box::new(f) as Box<dyn Write + Send>);
         let start = tokio::time::Instant::now().into_std();
         let recorder = match (tap, file) {
             (Some(tx), file) => Some(Recorder::new(
@@ -198,6 +205,45 @@ impl LinkArgs {
         Robot::connect(target, self.baud, cfg, recorder)
             .await
             .map_err(|e| CliError::Other(e.to_string()))
+    }
+}
+
+/// A file for `path` under a temporary name beside it, or the reason it cannot be written.
+pub(super) fn stage(path: &std::path::Path) -> Result<(StagedFile, std::fs::File), CliError> {
+    StagedFile::create(path).map_err(|source| CliError::Write {
+        what: path.display().to_string(),
+        source,
+    })
+}
+
+/// Files a session writes as it goes (`--record`, `--trace`): renamed into place when a
+/// session that connected ends, however it ends; removed if it never connected, so an
+/// earlier file of the same name survives a run that failed to start.
+#[derive(Debug, Default)]
+pub(super) struct Staged(Vec<StagedFile>);
+
+impl Staged {
+    pub(super) fn add(&mut self, f: Option<StagedFile>) {
+        self.0.extend(f);
+    }
+
+    /// Commits (the session connected) or discards every file.
+    pub(super) fn finish(self, connected: bool) -> Result<(), CliError> {
+        let mut first_err = None;
+        for f in self.0 {
+            if !connected {
+                f.discard();
+                continue;
+            }
+            let dest = f.dest().to_path_buf();
+            if let Err(source) = f.commit() {
+                first_err.get_or_insert(CliError::Write {
+                    what: dest.display().to_string(),
+                    source,
+                });
+            }
+        }
+        first_err.map_or(Ok(()), Err)
     }
 }
 
@@ -229,14 +275,39 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
         Bound::positive("--duration", MAX_SECONDS, " s").check(d)?;
     }
     Bound::closed("--map-every", 1.0, 86_400.0, " s").check(a.map_every)?;
+    let rt = runtime()?;
+    let mut staged = Staged::default();
     let trace = match &a.behave.trace {
-        Some(path) => Some(TraceWriter::create(path).map_err(|source| CliError::Write {
-            what: path.display().to_string(),
-            source,
-        })?),
+        Some(path) => {
+            let (f, file) = stage(path)?;
+            staged.add(Some(f));
+            Some(TraceWriter::new(std::io::BufWriter::new(file)))
+        }
         None => None,
     };
-    runtime()?.block_on(session(a, target, cfg, params, trace))
+    let record = match a.link.stage_record() {
+        Ok(r) => r,
+        Err(e) => {
+            staged.finish(false)?;
+            return Err(e);
+        }
+    };
+    let record = record.map(|(f, file)| {
+        staged.add(Some(f));
+        file
+    });
+    let mut connected = false;
+    let r = rt.block_on(session(
+        a,
+        target,
+        cfg,
+        params,
+        trace,
+        record,
+        &mut connected,
+    ));
+    let kept = staged.finish(connected);
+    r.and(kept)
 }
 
 async fn session(
@@ -245,6 +316,8 @@ async fn session(
     cfg: ClientConfig,
     params: Option<Params>,
     trace: Option<TraceWriter>,
+    record: Option<std::fs::File>,
+    connected: &mut bool,
 ) -> Result<(), CliError> {
     let mut interrupts = super::signals::Interrupts::new()?;
     let (tap, mapper) = match &a.map_out {
@@ -268,9 +341,10 @@ async fn session(
         None => (None, None),
     };
     let mut robot = tokio::select! {
-        r = a.link.connect_tapped(cfg, &target, tap) => r?,
+        r = a.link.connect_tapped(cfg, &target, record, tap) => r?,
         _ = interrupts.recv() => return Err(CliError::Other("interrupted while connecting".into())),
     };
+    *connected = true;
     let info = robot.info();
     eprintln!(
         "p3d: connected to {} ({} {} \"{}\"{}{}) in {:.2} s",

@@ -86,6 +86,7 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
         heading: a.heading,
         resolution_mm: a.resolution,
     };
+    crate::demo::load_world(&a.world).map_err(|e| CliError::Other(e.to_string()))?;
     if !a.json {
         eprintln!(
             "p3d demo: {} simulated minutes of right-wall following in {} ({} sonar, {} preset), mapping with {}…",

@@ -104,7 +104,8 @@ pub struct MapArgs {
     pub start: Option<(f64, f64, f64)>,
 }
 
-/// Runs `p3d map`.
+/// Runs `p3d map`. Everything is checked before anything is written, and the maps replace
+/// the previous run's in `--out` as a whole (see [`crate::fsutil::StagingDir`]).
 pub fn run(a: MapArgs) -> Result<(), CliError> {
     let cap = load_capture(&a.recording, RawDir::S2c)?;
     let methods = a.map.methods();
@@ -112,27 +113,40 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
         Some(w) => Some(super::sim::load_world(w)?),
         None => None,
     };
-    for method in &methods {
-        let mut b = MapBuilder::new(a.map.build_config(*method)?)
-            .map_err(|e| CliError::Other(e.to_string()))?;
+    let mut builders = methods
+        .iter()
+        .map(|m| {
+            MapBuilder::new(a.map.build_config(*m)?).map_err(|e| CliError::Other(e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    for b in &mut builders {
         for r in &cap.records {
             if let Record::Data(d) = r {
                 b.on_record(d);
             }
         }
+    }
+    let werr = |source| CliError::Write {
+        what: a.out.display().to_string(),
+        source,
+    };
+    let staging = crate::fsutil::StagingDir::create(&a.out).map_err(werr)?;
+    let mut lines = Vec::new();
+    for b in &builders {
+        let method = b.method();
         let dir = if methods.len() > 1 {
-            a.out.join(method.to_string())
+            staging.path().join(method.to_string())
         } else {
-            a.out.clone()
+            staging.path().to_path_buf()
         };
-        let files = write_outputs(&dir, &b).map_err(|e| CliError::Other(e.to_string()))?;
+        let files = write_outputs(&dir, b).map_err(|e| CliError::Other(e.to_string()))?;
         let st = b.stats();
-        println!(
+        lines.push(format!(
             "{method}: {} SIPs, {} sonar readings -> {}",
             st.sips,
             st.readings,
-            files.png.display()
-        );
+            staging.final_path(&files.png).display()
+        ));
         if let Some(world) = &world {
             let start = match a.start {
                 Some((x, y, th)) => pose_deg(x, y, th),
@@ -144,8 +158,12 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
                 .map(|p| Point2::new(p.x_mm, p.y_mm))
                 .collect();
             let score = score_against_world(b.map(), world, &start, &path);
-            println!("  {score}");
+            lines.push(format!("  {score}"));
         }
+    }
+    staging.commit("p3d map").map_err(werr)?;
+    for l in lines {
+        println!("{l}");
     }
     Ok(())
 }

@@ -8,7 +8,7 @@ use clap::Args;
 use crossterm::event::{Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use tokio::sync::mpsc;
 
-use super::connect::{runtime, status_line, LinkArgs};
+use super::connect::{runtime, status_line, LinkArgs, Staged};
 use super::validate::Bound;
 use super::CliError;
 
@@ -76,9 +76,17 @@ pub fn run(a: TeleopArgs) -> Result<(), CliError> {
     Bound::positive("--turn-step", 100.0, " deg/s").check(a.turn_step)?;
     Bound::positive("--max-speed", 3000.0, " mm/s").check(a.max_speed)?;
     let (target, cfg) = a.link.config()?;
-    runtime()?.block_on(async move {
+    let rt = runtime()?;
+    let mut staged = Staged::default();
+    let record = a.link.stage_record()?.map(|(f, file)| {
+        staged.add(Some(f));
+        file
+    });
+    let mut connected = false;
+    let r = rt.block_on(async {
         let mut interrupts = super::signals::Interrupts::new()?;
-        let robot = a.link.connect(cfg, &target).await?;
+        let robot = a.link.connect(cfg, &target, record).await?;
+        connected = true;
         let r = drive(&robot, &a, &mut interrupts).await;
         let _ = robot.stop().await;
         let _ = robot.disable_motors().await;
@@ -86,7 +94,9 @@ pub fn run(a: TeleopArgs) -> Result<(), CliError> {
         eprintln!("\r\np3d: motors disabled, robot closed");
         r?;
         closed.map_err(|e| CliError::Other(e.to_string()))
-    })
+    });
+    let kept = staged.finish(connected);
+    r.and(kept)
 }
 
 async fn drive(

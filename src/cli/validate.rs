@@ -98,7 +98,15 @@ mod tests {
     #[test]
     fn every_non_finite_or_outside_value_is_a_sentence() {
         let b = Bound::positive("--duration", MAX_SECONDS, " s");
-        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e20, 1e300] {
+        for bad in [
+            0.0,
+            -1.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e20,
+            1e300,
+        ] {
             let e = b.seconds(bad).unwrap_err().to_string();
             assert!(
                 e.starts_with("--duration must be more than 0 s and at most 31536000 s, got"),
@@ -112,6 +120,10 @@ mod tests {
             ..Bound::positive("--thesis-threshold", 1.0, "")
         };
         assert!(r.check(1.0).is_err() && r.check(0.95).is_ok());
-        assert!(r.check(1.0).unwrap_err().to_string().contains("less than 1"));
+        assert!(r
+            .check(1.0)
+            .unwrap_err()
+            .to_string()
+            .contains("less than 1"));
     }
 }

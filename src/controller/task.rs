@@ -110,10 +110,7 @@ pub async fn run(
         ended: EndReason::Stopped,
         stopped_cleanly: false,
     };
-    let mut guard = StopGuard {
-        robot,
-        armed: true,
-    };
+    let mut guard = StopGuard { robot, armed: true };
     robot
         .enable_motors()
         .await

@@ -153,7 +153,9 @@ pub enum MapError {
     NotText { path: PathBuf },
     #[error("the map has more than {limit} lines, the most p3d loads")]
     TooManyLines { limit: usize },
-    #[error("line {line}: coordinate {value} mm is beyond ±{limit} mm, the largest world p3d handles")]
+    #[error(
+        "line {line}: coordinate {value} mm is beyond ±{limit} mm, the largest world p3d handles"
+    )]
     OutOfRange { line: usize, value: f64, limit: f64 },
 }
 

@@ -149,7 +149,11 @@ fn loads_are_bounded_in_bytes_lines_and_extent() {
     // An endless device stops at the byte limit, which the message states.
     let e = MapFile::load("/dev/zero").unwrap_err();
     assert!(matches!(e, MapError::TooLarge { .. }), "{e}");
-    assert!(e.to_string().contains(&crate::limits::MAX_MAP_BYTES.to_string()), "{e}");
+    assert!(
+        e.to_string()
+            .contains(&crate::limits::MAX_MAP_BYTES.to_string()),
+        "{e}"
+    );
     // Too many lines: refused before anything is built.
     let mut text = String::from("2D-Map\nDATA\n");
     text.push_str(&"0 0\n".repeat(crate::limits::MAX_MAP_LINES));
@@ -181,7 +185,10 @@ fn summaries_never_quote_the_file() {
         format!("2D-Map\nMinPos: {secret} 1\n"),
     ] {
         let e = err(&text);
-        assert!(e.to_string().contains("secret"), "the full message may quote: {e}");
+        assert!(
+            e.to_string().contains("secret"),
+            "the full message may quote: {e}"
+        );
         assert!(!e.summary().contains("secret"), "{}", e.summary());
     }
 }
