@@ -224,3 +224,26 @@ fn a_demo_run_replaces_the_whole_previous_run() {
         .any(|e| e.file_name().to_string_lossy().starts_with(".p3d-"));
     assert!(!staging, "no staging folder left");
 }
+
+// 7. Errors that came too late: after the 20 s turn, after the whole session, after
+// connecting.
+
+#[test]
+fn outputs_and_the_terminal_are_checked_before_connecting() {
+    let d = TempDir::new("late-errors");
+    let file = d.path("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let under_a_file = file.join("cal.json");
+    refused(
+        &p3d(&["calibrate-compass", CLOSED, "--out", s(&under_a_file)]),
+        s(&under_a_file),
+    );
+    let map_dir = file.join("maps");
+    let o = p3d(&["connect", CLOSED, "--map-out", s(&map_dir)]);
+    refused(&o, s(&map_dir));
+    // Standard input is not a terminal here: teleop says so instead of connecting.
+    refused(
+        &p3d(&["teleop", CLOSED]),
+        "teleop needs a terminal",
+    );
+}

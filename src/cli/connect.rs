@@ -275,6 +275,26 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
         Bound::positive("--duration", MAX_SECONDS, " s").check(d)?;
     }
     Bound::closed("--map-every", 1.0, 86_400.0, " s").check(a.map_every)?;
+    // The map's options and folder are checked now, not after a whole session.
+    let builders = match &a.map_out {
+        Some(dir) => {
+            let b = a
+                .map
+                .methods()
+                .into_iter()
+                .map(|m| {
+                    crate::mapper::MapBuilder::new(a.map.build_config(m)?)
+                        .map_err(|e| CliError::Other(e.to_string()))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            crate::fsutil::check_writable_dir(dir).map_err(|source| CliError::Write {
+                what: format!("maps into {}", dir.display()),
+                source,
+            })?;
+            Some(b)
+        }
+        None => None,
+    };
     let rt = runtime()?;
     let mut staged = Staged::default();
     let trace = match &a.behave.trace {
@@ -297,17 +317,21 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
         file
     });
     let mut connected = false;
-    let r = rt.block_on(session(
-        a,
-        target,
-        cfg,
-        params,
+    let outputs = Outputs {
         trace,
         record,
-        &mut connected,
-    ));
+        builders,
+    };
+    let r = rt.block_on(session(a, target, cfg, params, outputs, &mut connected));
     let kept = staged.finish(connected);
     r.and(kept)
+}
+
+/// What a session writes, opened and checked before connecting.
+struct Outputs {
+    trace: Option<TraceWriter>,
+    record: Option<std::fs::File>,
+    builders: Option<Vec<crate::mapper::MapBuilder>>,
 }
 
 async fn session(
@@ -315,30 +339,25 @@ async fn session(
     target: Target,
     cfg: ClientConfig,
     params: Option<Params>,
-    trace: Option<TraceWriter>,
-    record: Option<std::fs::File>,
+    outputs: Outputs,
     connected: &mut bool,
 ) -> Result<(), CliError> {
+    let Outputs {
+        trace,
+        record,
+        builders,
+    } = outputs;
     let mut interrupts = super::signals::Interrupts::new()?;
-    let (tap, mapper) = match &a.map_out {
-        Some(dir) => {
+    let (tap, mapper) = match (&a.map_out, builders) {
+        (Some(dir), Some(builders)) => {
             let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
-            let builders = a
-                .map
-                .methods()
-                .into_iter()
-                .map(|m| {
-                    crate::mapper::MapBuilder::new(a.map.build_config(m)?)
-                        .map_err(|e| CliError::Other(e.to_string()))
-                })
-                .collect::<Result<Vec<_>, _>>()?;
             let every = Duration::from_secs_f64(a.map_every);
             (
                 Some(tx),
                 Some(tokio::spawn(live_map(rx, builders, dir.clone(), every))),
             )
         }
-        None => (None, None),
+        _ => (None, None),
     };
     let mut robot = tokio::select! {
         r = a.link.connect_tapped(cfg, &target, record, tap) => r?,

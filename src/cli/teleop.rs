@@ -1,7 +1,7 @@
 //! `p3d teleop TARGET`: drive with the arrow keys. Motors are enabled at start and disabled
 //! (and the robot closed) at exit, whatever the exit.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::time::Duration;
 
 use clap::Args;
@@ -76,6 +76,11 @@ pub fn run(a: TeleopArgs) -> Result<(), CliError> {
     Bound::positive("--turn-step", 100.0, " deg/s").check(a.turn_step)?;
     Bound::positive("--max-speed", 3000.0, " mm/s").check(a.max_speed)?;
     let (target, cfg) = a.link.config()?;
+    if !std::io::stdin().is_terminal() {
+        return Err(CliError::Other(
+            "teleop needs a terminal for the keys, and standard input is not one".into(),
+        ));
+    }
     let rt = runtime()?;
     let mut staged = Staged::default();
     let record = a.link.stage_record()?.map(|(f, file)| {
