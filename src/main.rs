@@ -1,5 +1,6 @@
 //! The `p3d` binary.
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::Parser;
@@ -22,7 +23,8 @@ fn main() -> ExitCode {
     match cli.run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("p3d: error: {e}");
+            // Not eprintln!: with the terminal gone (SIGHUP) it would panic.
+            let _ = writeln!(std::io::stderr(), "p3d: error: {e}");
             ExitCode::FAILURE
         }
     }

@@ -242,8 +242,151 @@ fn outputs_and_the_terminal_are_checked_before_connecting() {
     let o = p3d(&["connect", CLOSED, "--map-out", s(&map_dir)]);
     refused(&o, s(&map_dir));
     // Standard input is not a terminal here: teleop says so instead of connecting.
-    refused(
-        &p3d(&["teleop", CLOSED]),
-        "teleop needs a terminal",
+    refused(&p3d(&["teleop", CLOSED]), "teleop needs a terminal");
+}
+
+// 6. SIGHUP (a dropped ssh session) killed `connect --behave` at once: no stop, no `closed`
+// event in the recording, no final map; the simulator lost its --trajectory.
+
+struct Child(std::process::Child);
+
+impl Drop for Child {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// `p3d sim` at ten times real time on a free port; its first stdout line says where.
+fn sim(extra: &[&str]) -> (Child, String) {
+    use std::io::BufRead;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_p3d"))
+        .args(["sim", "--port", "0", "--speed", "10", "--map", "world1"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start p3d sim");
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.as_mut().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .split("listening on ")
+        .nth(1)
+        .and_then(|r| r.split(',').next())
+        .unwrap_or_else(|| panic!("no address in {line:?}"))
+        .to_string();
+    (Child(child), addr)
+}
+
+fn hangup(pid: u32) {
+    let ok = Command::new("kill")
+        .args(["-HUP", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+}
+
+/// The commands a client sent, from its recording.
+fn sent(capture: &Path) -> Vec<p3d_protocol::Command> {
+    use p3d_protocol::capture::{Capture, Direction};
+    let cap = Capture::parse_jsonl(&std::fs::read_to_string(capture).unwrap());
+    let (frames, _) = p3d_protocol::decode_all(&cap.stream(Direction::C2s, None));
+    frames
+        .iter()
+        .map(|f| {
+            p3d_protocol::Command::parse(p3d_protocol::FrameRef {
+                id: f.id,
+                payload: &f.payload,
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn sighup_stops_the_robot_closes_the_recording_and_writes_the_map() {
+    use std::io::{BufRead, Read};
+    let d = TempDir::new("sighup");
+    let traj = d.path("truth.jsonl");
+    let (sim, addr) = sim(&["--trajectory", s(&traj)]);
+    let rec = d.path("rec.jsonl");
+    let maps = d.path("maps");
+    let mut child = Child(
+        Command::new(env!("CARGO_BIN_EXE_p3d"))
+            .args([
+                "connect",
+                &addr,
+                "--behave",
+                "wallfollow",
+                "--record",
+                s(&rec),
+            ])
+            .args(["--map-out", s(&maps)])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    // The status line (once a second without a terminal) shows when the robot drives.
+    let mut out = std::io::BufReader::new(child.0.stdout.take().unwrap());
+    let mut line = String::new();
+    loop {
+        line.clear();
+        assert!(
+            out.read_line(&mut line).unwrap() > 0,
+            "p3d connect ended early"
+        );
+        let v = line
+            .split("| v ")
+            .nth(1)
+            .and_then(|r| r.split_whitespace().next())
+            .and_then(|v| v.parse::<f64>().ok());
+        if v.is_some_and(|v| v.abs() > 50.0) {
+            break;
+        }
+    }
+    hangup(child.0.id());
+    let status = child.0.wait().unwrap();
+    let mut err = String::new();
+    child
+        .0
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert_eq!(status.code(), Some(0), "{err}");
+    assert!(err.contains("robot stopped, motors disabled"), "{err}");
+    assert!(
+        err.contains("map written") && maps.join("map.png").exists(),
+        "{err}"
+    );
+    let text = std::fs::read_to_string(&rec).unwrap();
+    assert!(text.contains("\"ev\": \"closed\""), "no closed event");
+    let cmds = sent(&rec);
+    use p3d_protocol::Command as C;
+    let tail: Vec<&C> = cmds
+        .iter()
+        .rev()
+        .take_while(|c| !matches!(c, C::Vel(v) if *v != 0))
+        .collect();
+    let pos = |want: &C| tail.iter().rposition(|c| *c == want);
+    let (stop, off, close) = (pos(&C::Vel(0)), pos(&C::Enable(false)), pos(&C::Close));
+    assert!(
+        stop.is_some() && off.is_some() && close.is_some() && stop > off && off > close,
+        "VEL 0, ENABLE 0, CLOSE in that order at the end: {tail:?}"
+    );
+    // The simulator: SIGHUP too ends it cleanly, with its trajectory.
+    let mut sim = sim;
+    hangup(sim.0.id());
+    let status = sim.0.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+    let truth = std::fs::read_to_string(&traj).unwrap();
+    assert!(
+        truth.lines().count() > 10,
+        "{} lines",
+        truth.lines().count()
     );
 }

@@ -55,7 +55,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
         let mut interrupts = super::signals::Interrupts::new()?;
         let robot = a.link.connect(cfg, &target, record).await?;
         connected = true;
-        eprintln!(
+        note!(
             "p3d: turning in place at {} deg/s through a full circle; keep 1 m clear around the robot",
             a.rot_vel
         );
@@ -94,7 +94,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
             source,
         });
     saved?;
-    println!(
+    say!(
             "compass calibration: {} sectors from {} readings, fit residual max {:.1}° mean {:.1}° -> {}",
             cal.sectors,
             samples.len(),
@@ -103,7 +103,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
             a.out.display()
         );
     for k in &cal.knots {
-        println!(
+        say!(
             "  raw {:6.1}° -> {:6.1}°",
             k.raw_deg.rem_euclid(360.0),
             k.calibrated_deg.rem_euclid(360.0)

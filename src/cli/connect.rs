@@ -264,7 +264,8 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
         Behave::None => None,
     };
     if a.behave.print_params {
-        print!("{}", params.map(|p| p.to_toml()).unwrap_or_default());
+        let toml = params.map(|p| p.to_toml()).unwrap_or_default();
+        let _ = std::io::Write::write_all(&mut std::io::stdout(), toml.as_bytes());
         return Ok(());
     }
     let (target, mut cfg) = a.link.config()?;
@@ -365,7 +366,7 @@ async fn session(
     };
     *connected = true;
     let info = robot.info();
-    eprintln!(
+    note!(
         "p3d: connected to {} ({} {} \"{}\"{}{}) in {:.2} s",
         target,
         info.robot.class,
@@ -420,7 +421,7 @@ async fn session(
                 .disconnect()
                 .await
                 .map_err(|e| CliError::Other(e.to_string()))?;
-            eprintln!("p3d: disconnected (motors disabled, robot closed)");
+            note!("p3d: disconnected (motors disabled, robot closed)");
             Ok(())
         }
     }
@@ -465,7 +466,7 @@ async fn behave(
     sleep: impl std::future::Future<Output = ()>,
 ) -> Result<Option<CliError>, CliError> {
     let mut controller = Controller::from_params(&params);
-    eprintln!(
+    note!(
         "p3d: running wallfollow ({} preset): {}",
         params.preset,
         controller.names().join(", ")
@@ -500,7 +501,7 @@ async fn behave(
         return Err(e);
     }
     let fired: Vec<String> = stats.won.iter().map(|(k, v)| format!("{k} {v}")).collect();
-    eprintln!(
+    note!(
         "p3d: robot stopped{} after {} cycles (moved the robot: {})",
         if stats.stopped_cleanly {
             ", motors disabled"
@@ -695,9 +696,9 @@ async fn finish_map(
         .await
         .map_err(|e| CliError::Other(format!("the mapper failed: {e}")))?;
     if let Err(e) = &mapped {
-        eprintln!("p3d: {e}");
+        note!("p3d: {e}");
     } else {
-        eprintln!("p3d: map written");
+        note!("p3d: map written");
     }
     match (ended, closed) {
         (Err(e), _) => Err(e),

@@ -88,7 +88,7 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
     };
     crate::demo::load_world(&a.world).map_err(|e| CliError::Other(e.to_string()))?;
     if !a.json {
-        eprintln!(
+        note!(
             "p3d demo: {} simulated minutes of right-wall following in {} ({} sonar, {} preset), mapping with {}…",
             a.minutes,
             a.world,
@@ -129,10 +129,10 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
                 "png": m.files.png,
             })).collect::<Vec<_>>(),
         });
-        println!("{v}");
+        say!("{v}");
         return Ok(());
     }
-    println!(
+    say!(
         "ran {:.0} simulated minutes in {:.1} s: {:.1} m travelled, {} circuits, {} collisions, \
          {:.0}% of wall following in the 350-450 mm band, closest approach {:.0} mm",
         r.sim_minutes,
@@ -144,7 +144,7 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
         r.min_clearance_mm
     );
     for m in &r.methods {
-        println!(
+        say!(
             "{:>15}: precision {:.3}, recall {:.3}, free-space error {:.3}  -> {}",
             m.method.to_string(),
             m.score.precision,
@@ -153,7 +153,7 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
             m.files.png.display()
         );
     }
-    println!(
+    say!(
         "files in {}: map.png, map.pgm + map.yaml (ROS), map.map (ARIA), trajectory.csv, \
          true_trajectory.csv, session.jsonl (re-map with `p3d map`), summary.json",
         r.out.display()

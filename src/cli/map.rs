@@ -163,7 +163,7 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
     }
     staging.commit("p3d map").map_err(werr)?;
     for l in lines {
-        println!("{l}");
+        say!("{l}");
     }
     Ok(())
 }
@@ -232,13 +232,13 @@ pub fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
     };
     let score = score_against_world(&map, &world, &start, &traj);
     if a.json {
-        println!(
+        say!(
             "{}",
             serde_json::to_string(&score).map_err(|e| CliError::Other(e.to_string()))?
         );
     } else {
-        println!("map {} against world {}:", a.map.display(), a.world);
-        println!("{score}");
+        say!("map {} against world {}:", a.map.display(), a.world);
+        say!("{score}");
     }
     Ok(())
 }

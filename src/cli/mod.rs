@@ -1,6 +1,31 @@
 //! The `p3d` command line: argument types and dispatch. Each subcommand lives in its own
 //! module; `main.rs` only installs logging and turns errors into a message and exit code.
 
+/// `eprintln!` that cannot panic: after a hangup the terminal is gone, and a failed write to
+/// it must not turn a clean shutdown into a crash.
+macro_rules! note {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
+/// `println!` that cannot panic (`p3d … | head` closes the pipe early).
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `eprint!` that cannot panic.
+macro_rules! note_inline {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stderr(), $($t)*);
+    }};
+}
+
 mod calibrate;
 mod connect;
 mod demo;

@@ -74,7 +74,7 @@ pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError
         });
     }
     for b in &cap.bad_lines {
-        eprintln!("p3d: warning: {}: skipped {b}", path.display());
+        note!("p3d: warning: {}: skipped {b}", path.display());
     }
     Ok(cap)
 }

@@ -1,4 +1,7 @@
-//! Ctrl-C (SIGINT) and SIGTERM for the long-running commands.
+//! Ctrl-C (SIGINT), SIGTERM and SIGHUP for the long-running commands: all three mean "stop
+//! cleanly" (robot stopped, motors off, CLOSE, recording and map finished). SIGHUP is what a
+//! dropped ssh session sends; its default action would kill the process with the robot
+//! still driving.
 //!
 //! The handlers are installed when [`Interrupts::new`] runs, at the start of a command, so a
 //! signal that arrives at any later moment is seen: a `tokio::signal::ctrl_c()` future made
@@ -11,6 +14,7 @@ use tokio::signal::unix::{signal, Signal, SignalKind};
 pub struct Interrupts {
     int: Signal,
     term: Signal,
+    hup: Signal,
 }
 
 impl Interrupts {
@@ -23,14 +27,16 @@ impl Interrupts {
         Ok(Self {
             int: install(SignalKind::interrupt())?,
             term: install(SignalKind::terminate())?,
+            hup: install(SignalKind::hangup())?,
         })
     }
 
-    /// Waits for the next SIGINT or SIGTERM.
+    /// Waits for the next SIGINT, SIGTERM or SIGHUP.
     pub async fn recv(&mut self) {
         tokio::select! {
             _ = self.int.recv() => {}
             _ = self.term.recv() => {}
+            _ = self.hup.recv() => {}
         }
     }
 }

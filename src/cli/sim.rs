@@ -240,7 +240,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
     };
     let stop = async {
         tokio::select! {
-            _ = interrupts.recv() => eprintln!("p3d sim: interrupted, shutting down"),
+            _ = interrupts.recv() => note!("p3d sim: interrupted, shutting down"),
             _ = sim_duration => {}
         }
     };
@@ -248,7 +248,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
         let sim = p3d_sim::Simulator::start(cfg, world);
         let robot = p3d_sim::serial::SerialRobot::open(&sim, path, a.baud)
             .map_err(|e| CliError::Other(e.to_string()))?;
-        println!(
+        say!(
             "p3d sim: robot ({}) on serial link {} -> {} at {} baud, map {}",
             a.model,
             path.display(),
@@ -300,7 +300,7 @@ async fn bind(a: &SimArgs) -> Result<Listeners, CliError> {
     };
     if a.factory {
         let l = bind_one(a.port).await?;
-        println!(
+        say!(
             "p3d sim: robot factory ({}) listening on {}, map {}",
             a.model,
             l.local_addr().map(|x| x.to_string()).unwrap_or_default(),
@@ -314,7 +314,7 @@ async fn bind(a: &SimArgs) -> Result<Listeners, CliError> {
             CliError::Other(format!("--port {} + {} robots overflows", a.port, a.robots))
         })?;
         let l = bind_one(port).await?;
-        println!(
+        say!(
             "p3d sim: robot {} ({}) listening on {}, map {}",
             k + 1,
             a.model,

@@ -96,7 +96,7 @@ pub fn run(a: TeleopArgs) -> Result<(), CliError> {
         let _ = robot.stop().await;
         let _ = robot.disable_motors().await;
         let closed = robot.disconnect().await;
-        eprintln!("\r\np3d: motors disabled, robot closed");
+        note!("\r\np3d: motors disabled, robot closed");
         r?;
         closed.map_err(|e| CliError::Other(e.to_string()))
     });
@@ -112,7 +112,7 @@ async fn drive(
     let other = |e: crate::client::ClientError| CliError::Other(e.to_string());
     robot.enable_motors().await.map_err(other)?;
     let _raw = RawMode::on()?;
-    eprint!("arrows (or WASD) drive, space stops, q quits\r\n");
+    note_inline!("arrows (or WASD) drive, space stops, q quits\r\n");
     // Keys are read on a plain thread (crossterm blocks) and forwarded.
     let (tx, mut keys) = mpsc::channel(16);
     std::thread::spawn(move || loop {
