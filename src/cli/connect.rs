@@ -12,6 +12,7 @@ use crate::transport::{Target, DEFAULT_BAUD};
 use clap::{Args, ValueEnum};
 use p3d_protocol::params::RobotParams;
 
+use super::status::status_line;
 use super::validate::{Bound, MAX_SECONDS};
 use super::CliError;
 
@@ -562,7 +563,8 @@ impl Monitor {
             return self.line(&l);
         }
         if self.tty {
-            return write!(self.out, "\r\x1b[2K{}", status_line(st))
+            let line = status_line(st, Some(super::status::terminal_width()));
+            return write!(self.out, "\r\x1b[2K{line}")
                 .and_then(|_| self.out.flush())
                 .map_err(write_err);
         }
@@ -571,7 +573,7 @@ impl Monitor {
             .is_none_or(|t| t.elapsed() >= Duration::from_secs(1));
         if due {
             self.last_line = Some(tokio::time::Instant::now());
-            return self.line(&status_line(st));
+            return self.line(&status_line(st, None));
         }
         Ok(())
     }
@@ -588,60 +590,6 @@ fn write_err(source: std::io::Error) -> CliError {
         what: "to standard output".into(),
         source,
     }
-}
-
-/// One character per transducer: fuller = closer (█ at 250 mm or less, space at 5 m).
-pub fn sonar_bar(st: &RobotState) -> String {
-    const LEVELS: [char; 9] = [' ', '▁', '▂', '▃', '▄', '▅', '▆', '▇', '█'];
-    st.sonar
-        .iter()
-        .map(|s| match s.range_mm {
-            None => '·',
-            Some(r) => {
-                let closeness = ((5000.0 - r.clamp(250.0, 5000.0)) / 4750.0 * 8.0).round();
-                LEVELS.get(closeness as usize).copied().unwrap_or('?')
-            }
-        })
-        .collect()
-}
-
-fn segments(mask: u8, n: u8) -> String {
-    if n == 0 {
-        return "none".into();
-    }
-    (0..n)
-        .map(|i| if mask & (1 << i) != 0 { 'X' } else { '-' })
-        .collect()
-}
-
-/// The live status line.
-pub fn status_line(st: &RobotState) -> String {
-    let link = if st.link.stale {
-        "LINK DOWN".to_string()
-    } else {
-        format!(
-            "{:.1} Hz, {} bad ck, {} resync",
-            st.link.sip_rate_hz, st.link.bad_checksums, st.link.resyncs
-        )
-    };
-    format!(
-        "x {:7.0} y {:7.0} th {:6.1}° | v {:5.0} mm/s w {:5.1}°/s | {:4.1} V | M{} S{}{} | sonar [{}] | bump F {} R {} | stall {}{} | {}",
-        st.pose.x_mm,
-        st.pose.y_mm,
-        st.pose.th_deg,
-        st.vel_mm_s,
-        st.rot_vel_deg_s,
-        st.battery_v,
-        u8::from(st.motors_enabled),
-        u8::from(st.sonar_enabled),
-        if st.estop_pressed { " ESTOP" } else { "" },
-        sonar_bar(st),
-        segments(st.bumpers.front, st.bumpers.front_segments),
-        segments(st.bumpers.rear, st.bumpers.rear_segments),
-        if st.stall_left { 'L' } else { '-' },
-        if st.stall_right { 'R' } else { '-' },
-        link
-    )
 }
 
 /// Maps from the recording tap while the session runs, writing snapshots; the last one when

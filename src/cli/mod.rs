@@ -33,6 +33,7 @@ mod map;
 mod replay;
 mod signals;
 mod sim;
+mod status;
 mod teleop;
 pub mod validate;
 

@@ -8,7 +8,8 @@ use clap::Args;
 use crossterm::event::{Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use tokio::sync::mpsc;
 
-use super::connect::{runtime, status_line, LinkArgs, Staged};
+use super::connect::{runtime, LinkArgs, Staged};
+use super::status::status_line;
 use super::validate::Bound;
 use super::CliError;
 
@@ -162,8 +163,10 @@ async fn drive(
                 if r.is_err() {
                     return Err(CliError::Other("the connection to the robot has ended".into()));
                 }
-                let line = status_line(&state.borrow_and_update());
-                let _ = write!(out, "\r\x1b[2K cmd v {v:4.0} w {w:4.0} | {line}");
+                let head = format!(" cmd v {v:4.0} w {w:4.0} | ");
+                let room = super::status::terminal_width().saturating_sub(head.chars().count());
+                let line = status_line(&state.borrow_and_update(), Some(room));
+                let _ = write!(out, "\r\x1b[2K{head}{line}");
                 let _ = out.flush();
             }
             _ = interrupts.recv() => return Ok(()),
