@@ -1,9 +1,10 @@
 //! ARIA `.map` files of the occupied cells, so a built map can be loaded as a simulator world.
 //!
 //! Layout (`../shared/reference/protocol.md` section 7.1): the `2D-Map` intro line, metadata
-//! (`MinPos`, `MaxPos`, `NumPoints`, `PointsAreSorted`, `Resolution`, and the line keywords
-//! with zero lines), an empty `LINES` section, then `DATA` with one `x y` line (integer mm) per
-//! occupied cell centre. Points are sorted by x then y so the file is reproducible; the header
+//! (`MinPos`, `MaxPos`, `NumPoints`, `PointsAreSorted`, `Resolution`, only when there are
+//! points, because ARIA's loader refuses `NumPoints: 0`; no line keywords, because there are
+//! no lines and it refuses `NumLines: 0` too), then `DATA` with one `x y` line (integer mm)
+//! per occupied cell centre. Points are sorted by x then y so the file is reproducible; the header
 //! still says `PointsAreSorted: false` because ARIA's own sort order is not documented there,
 //! and "false" is never wrong.
 
@@ -26,26 +27,25 @@ pub fn encode_aria_map<M: OccupancyMap + ?Sized>(map: &M, thresholds: &Threshold
         .collect();
     points.sort_unstable();
     points.dedup();
-    let (min, max) = points
+    let bounds = points
         .iter()
         .fold(None, |acc: Option<((i64, i64), (i64, i64))>, &(x, y)| {
             Some(acc.map_or(((x, y), (x, y)), |(lo, hi)| {
                 ((lo.0.min(x), lo.1.min(y)), (hi.0.max(x), hi.1.max(y)))
             }))
-        })
-        .unwrap_or(((0, 0), (0, 0)));
+        });
+    let (min, max) = (bounds.map(|b| b.0), bounds.map(|b| b.1));
     let mut s = String::with_capacity(160 + points.len() * 12);
     let _ = writeln!(s, "2D-Map");
-    let _ = writeln!(s, "MinPos: {} {}", min.0, min.1);
-    let _ = writeln!(s, "MaxPos: {} {}", max.0, max.1);
-    let _ = writeln!(s, "NumPoints: {}", points.len());
-    let _ = writeln!(s, "PointsAreSorted: false");
-    let _ = writeln!(s, "Resolution: {}", geom.resolution_mm().round() as i64);
-    let _ = writeln!(s, "LineMinPos: 0 0");
-    let _ = writeln!(s, "LineMaxPos: 0 0");
-    let _ = writeln!(s, "NumLines: 0");
-    let _ = writeln!(s, "LinesAreSorted: false");
-    let _ = writeln!(s, "LINES");
+    // ARIA's loader refuses `NumPoints: 0` and `NumLines: 0`: the point keywords only when
+    // there are points, and no line keywords at all (an occupancy map has no lines).
+    if let (Some(min), Some(max)) = (min, max) {
+        let _ = writeln!(s, "MinPos: {} {}", min.0, min.1);
+        let _ = writeln!(s, "MaxPos: {} {}", max.0, max.1);
+        let _ = writeln!(s, "NumPoints: {}", points.len());
+        let _ = writeln!(s, "PointsAreSorted: false");
+        let _ = writeln!(s, "Resolution: {}", geom.resolution_mm().round() as i64);
+    }
     let _ = writeln!(s, "DATA");
     for (x, y) in points {
         let _ = writeln!(s, "{x} {y}");
@@ -78,11 +78,16 @@ mod tests {
         g.set(CellIndex::new(6, 5), 0.5); // unknown: not a point
         let text = encode_aria_map(&Fixed(g.clone()), &Thresholds::default());
         let expected = "2D-Map\nMinPos: -75 -25\nMaxPos: 2025 175\nNumPoints: 2\nPointsAreSorted: false\nResolution: 50\n\
-                        LineMinPos: 0 0\nLineMaxPos: 0 0\nNumLines: 0\nLinesAreSorted: false\nLINES\nDATA\n-75 175\n2025 -25\n";
+                        DATA\n-75 175\n2025 -25\n";
         assert_eq!(text, expected);
         let dir = TempDir::new("aria");
         let p = dir.0.join("built.map");
         write_aria_map(&p, &Fixed(g), &Thresholds::default()).unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), expected);
+        let empty = OccupancyGrid::new(GridGeometry::default(), -1.0);
+        assert_eq!(
+            encode_aria_map(&Fixed(empty), &Thresholds::default()),
+            "2D-Map\nDATA\n"
+        );
     }
 }

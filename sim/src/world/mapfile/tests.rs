@@ -465,8 +465,12 @@ fn map_file() -> impl Strategy<Value = MapFile> {
 
 proptest! {
     #[test]
-    fn any_map_round_trips(m in map_file()) {
+    fn any_map_round_trips(mut m in map_file()) {
         let text = m.to_map_string();
+        // `Resolution` only sizes points, and ARIA's tools leave it out without them.
+        if m.points.is_empty() {
+            m.resolution_mm = None;
+        }
         prop_assert_eq!(MapFile::parse(&text).unwrap(), m);
     }
 

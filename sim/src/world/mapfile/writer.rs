@@ -1,7 +1,9 @@
 //! Writes a [`MapFile`] in ARIA's `.map` format (protocol.md §7.1).
 //!
 //! Derived header lines (`MinPos`, `NumPoints`, `LineMinPos`, `NumLines`) are computed from the data
-//! so they are always right. Numbers use Rust's shortest exact decimal form, which is a plain integer
+//! so they are always right, and only written for data that is there: ARIA refuses `NumPoints: 0`
+//! and `NumLines: 0`, so a map without points carries no point keywords (`Resolution` included,
+//! which only sizes the points) and a map without lines no line keywords. Numbers use Rust's shortest exact decimal form, which is a plain integer
 //! for integral millimetres (what ARIA tools expect) and never an exponent, so the grammar reads back
 //! exactly the same `f64`.
 
@@ -51,15 +53,19 @@ pub(super) fn write(map: &MapFile) -> String {
         let _ = writeln!(out, "MinPos: {} {}", N(lo.x), N(lo.y));
         let _ = writeln!(out, "MaxPos: {} {}", N(hi.x), N(hi.y));
     }
-    let _ = writeln!(out, "NumPoints: {}", map.points.len());
-    if let Some(resolution) = map.resolution_mm {
-        let _ = writeln!(out, "Resolution: {}", N(resolution.max(0.0)));
+    // ARIA's loader refuses a count of 0 ("bad argument, should be one integer"), and its
+    // tools write no point keywords without points and no line keywords without lines.
+    if !map.points.is_empty() {
+        let _ = writeln!(out, "NumPoints: {}", map.points.len());
+        if let Some(resolution) = map.resolution_mm {
+            let _ = writeln!(out, "Resolution: {}", N(resolution.max(0.0)));
+        }
     }
     if let Some((lo, hi)) = map.lines_bounds() {
         let _ = writeln!(out, "LineMinPos: {} {}", N(lo.x), N(lo.y));
         let _ = writeln!(out, "LineMaxPos: {} {}", N(hi.x), N(hi.y));
+        let _ = writeln!(out, "NumLines: {}", map.lines.len());
     }
-    let _ = writeln!(out, "NumLines: {}", map.lines.len());
     if let Some(o) = map.origin {
         let _ = writeln!(
             out,
