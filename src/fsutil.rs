@@ -9,8 +9,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 pub use p3d_sim::limits::{read_bounded, ReadError, MAX_MAP_BYTES};
 
-/// Largest capture (`.jsonl` or `.bin`) read, bytes: days of SIPs.
-pub const MAX_CAPTURE_BYTES: u64 = 1 << 30;
+/// Largest capture (`.jsonl` or `.bin`) read, bytes: a day of SIPs is under 40 MB.
+pub const MAX_CAPTURE_BYTES: u64 = 256 << 20;
+/// Largest PGM image read, bytes: the largest image the map reader accepts, 2^28 pixels.
+pub const MAX_PGM_BYTES: u64 = (1 << 28) + 4096;
 /// Largest small text file read (ROS YAML, `.p` parameters, TOML, calibration JSON), bytes.
 pub const MAX_TEXT_BYTES: u64 = 4 << 20;
 /// Largest trajectory CSV read, bytes.
@@ -36,6 +38,27 @@ pub fn read_text_bounded(path: &Path, limit: u64) -> Result<String, ReadError> {
         Some(rest) => rest.to_owned(),
         None => text,
     })
+}
+
+/// [`read_bounded`] for callers whose errors carry an `io::Error` (the path is theirs to add):
+/// a file over the limit reads as an `InvalidData` error that states the limit.
+pub fn read_bytes_io(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    read_bounded(path, limit).map_err(into_io)
+}
+
+/// [`read_text_bounded`] with an `io::Error`, as [`read_bytes_io`].
+pub fn read_text_io(path: &Path, limit: u64) -> std::io::Result<String> {
+    read_text_bounded(path, limit).map_err(into_io)
+}
+
+fn into_io(e: ReadError) -> std::io::Error {
+    match e {
+        ReadError::Io { source, .. } => source,
+        ReadError::TooLarge { limit, .. } => std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than {limit} bytes, the most p3d reads for this kind of file"),
+        ),
+    }
 }
 
 /// A name for a temporary file beside `path` (same directory, so a rename is atomic).

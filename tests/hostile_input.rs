@@ -390,3 +390,229 @@ fn sighup_stops_the_robot_closes_the_recording_and_writes_the_map() {
         truth.lines().count()
     );
 }
+
+// 5. Huge coordinates hung the scorer (a line `0 0 1e20 0`: over 60 s and 2.5 GB), and
+// files were read whole, whatever their size (`image: /dev/zero` took 10 GB in 5 s).
+
+const FIXTURE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/fixtures/amrisim_b_driveSonar.jsonl"
+);
+
+fn yaml(dir: &TempDir, image: &str) -> PathBuf {
+    let p = dir.path(&format!("map-{}.yaml", image.replace('/', "_")));
+    std::fs::write(
+        &p,
+        format!("image: {image}\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"),
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn world_extents_are_bounded() {
+    let d = TempDir::new("extent");
+    let far = d.path("far.map");
+    std::fs::write(&far, "2D-Map\nLINES\n0 0 1e20 0\n-5000 -5000 5000 -5000\n").unwrap();
+    let o = p3d(&["map", FIXTURE, "--out", s(&d.path("m")), "--world", s(&far)]);
+    refused(&o, "10000000 mm");
+    let o = p3d(&["demo", "--world", s(&far), "--out", s(&d.path("demo"))]);
+    refused(&o, "10000000 mm");
+    std::fs::write(d.path("m.pgm"), b"P5\n2 2\n255\n\x00\xfe\xcd\x00").unwrap();
+    let y = yaml(&d, "m.pgm");
+    let o = p3d(&["map-score", "--map", s(&y), "--world", s(&far)]);
+    refused(&o, "10000000 mm");
+    // Within the extent, a 20 km wall costs no more to score than a short one.
+    let long = d.path("long.map");
+    std::fs::write(&long, "2D-Map\nLINES\n-10000000 100 10000000 100\n").unwrap();
+    let o = p3d(&["map-score", "--map", s(&y), "--world", s(&long), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["wall_length_mm"], 2e7);
+}
+
+#[test]
+fn every_file_read_has_a_size_limit() {
+    let d = TempDir::new("limits");
+    let zero = "/dev/zero";
+    let y = yaml(&d, zero);
+    refused(
+        &p3d(&["map-score", "--map", s(&y), "--world", "box10m"]),
+        "larger than",
+    );
+    refused(
+        &p3d(&["map-score", "--map", zero, "--world", "box10m"]),
+        "larger than",
+    );
+    refused(&p3d(&["sim", "--port", "0", "--map", zero]), "larger than");
+    refused(&p3d(&["connect", CLOSED, "--params", zero]), "larger than");
+    refused(
+        &p3d(&[
+            "connect",
+            CLOSED,
+            "--behave",
+            "wallfollow",
+            "--param-file",
+            zero,
+        ]),
+        "larger than",
+    );
+    refused(&p3d(&["replay", zero]), "larger than");
+    refused(
+        &p3d(&[
+            "map",
+            FIXTURE,
+            "--calibration",
+            zero,
+            "--out",
+            s(&d.path("o")),
+        ]),
+        "larger than",
+    );
+    std::fs::write(d.path("m.pgm"), b"P5\n2 2\n255\n\x00\xfe\xcd\x00").unwrap();
+    let y = yaml(&d, "m.pgm");
+    refused(
+        &p3d(&[
+            "map-score",
+            "--map",
+            s(&y),
+            "--world",
+            "box10m",
+            "--trajectory",
+            zero,
+        ]),
+        "larger than",
+    );
+}
+
+// 8. Accepted nonsense, and the smaller things.
+
+#[test]
+fn nonsense_values_are_refused() {
+    let d = TempDir::new("nonsense");
+    refused(
+        &p3d(&[
+            "connect",
+            CLOSED,
+            "--behave",
+            "wallfollow",
+            "--param",
+            "parallel.target_mm=inf",
+        ]),
+        "not a finite number",
+    );
+    for v in ["NaN", "5", "0", "1"] {
+        let o = p3d(&[
+            "map",
+            FIXTURE,
+            "--method",
+            "thesis",
+            "--out",
+            s(&d.path("t")),
+            &format!("--thesis-threshold={v}"),
+        ]);
+        refused(&o, "--thesis-threshold must be more than 0 and less than 1");
+    }
+    std::fs::write(d.path("m.pgm"), b"P5\n2 2\n255\n\x00\xfe\xcd\x00").unwrap();
+    for (key, bad) in [
+        ("resolution", "1e300"),
+        ("resolution", "1e-9"),
+        ("origin", "[1e300, 0, 0]"),
+    ] {
+        let good = yaml(&d, "m.pgm");
+        let text = std::fs::read_to_string(&good).unwrap();
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(key))
+            .unwrap()
+            .to_string();
+        let y = d.path("bad.yaml");
+        std::fs::write(&y, text.replace(&line, &format!("{key}: {bad}"))).unwrap();
+        refused(
+            &p3d(&["map-score", "--map", s(&y), "--world", "box10m"]),
+            key,
+        );
+    }
+    let p3dx = include_str!("../protocol/params/p3dx.p");
+    for bad in ["0", "-0.485"] {
+        let f = d.path("bad.p");
+        std::fs::write(
+            &f,
+            p3dx.replace("DistConvFactor 0.485", &format!("DistConvFactor {bad}")),
+        )
+        .unwrap();
+        refused(
+            &p3d(&["connect", CLOSED, "--params", s(&f)]),
+            "DistConvFactor expects a positive number",
+        );
+    }
+    refused(
+        &p3d(&["sim", "--port", "0", "--robots", "0"]),
+        "--robots must be at least 1",
+    );
+}
+
+#[test]
+fn file_errors_read_well() {
+    let d = TempDir::new("file-errors");
+    // The path once, not twice.
+    let missing = d.path("nope.yaml");
+    let o = p3d(&["map-score", "--map", s(&missing), "--world", "box10m"]);
+    refused(&o, "nope.yaml");
+    assert_eq!(stderr(&o).matches("nope.yaml").count(), 1, "{}", stderr(&o));
+    // Not a map YAML at all: say so, not "missing required key `image`".
+    let o = p3d(&["map-score", "--map", FIXTURE, "--world", "box10m"]);
+    refused(&o, "not a ROS map YAML file");
+    // A byte-order mark does not cost line 1.
+    let cap = d.path("bom.jsonl");
+    let text = std::fs::read_to_string(FIXTURE).unwrap();
+    std::fs::write(&cap, format!("\u{feff}{text}")).unwrap();
+    let plain = p3d(&["replay", FIXTURE, "--summary-json"]);
+    let bom = p3d(&["replay", s(&cap), "--summary-json"]);
+    assert!(
+        bom.status.success() && plain.status.success(),
+        "{}",
+        stderr(&bom)
+    );
+    assert_eq!(bom.stdout, plain.stdout);
+    assert!(!stderr(&bom).contains("skipped"), "{}", stderr(&bom));
+    let y = d.path("bom.yaml");
+    std::fs::write(d.path("m.pgm"), b"P5\n2 2\n255\n\x00\xfe\xcd\x00").unwrap();
+    let good = std::fs::read_to_string(yaml(&d, "m.pgm")).unwrap();
+    std::fs::write(&y, format!("\u{feff}{good}")).unwrap();
+    let o = p3d(&["map-score", "--map", s(&y), "--world", "box10m"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let p = d.path("bom.p");
+    std::fs::write(&p, format!("\u{feff}Class Pioneer\nSubclass p3dx\n")).unwrap();
+    let o = p3d(&["connect", CLOSED, "--params", s(&p)]);
+    refused(&o, "cannot open"); // the file read; the robot is not there
+                                // 100 000 bad lines: a few warnings and a count, not 100 000 lines.
+    let noisy = d.path("noisy.jsonl");
+    let mut t = text.clone();
+    t.push_str(&"not json\n".repeat(100_000));
+    std::fs::write(&noisy, t).unwrap();
+    let o = p3d(&["replay", s(&noisy), "--summary-json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.lines().count() <= 12, "{} lines", err.lines().count());
+    assert!(err.contains("100000 lines skipped"), "{err}");
+}
+
+#[test]
+fn logs_have_no_colour_codes_when_stderr_is_not_a_terminal() {
+    let o = Command::new(env!("CARGO_BIN_EXE_p3d"))
+        .args(["connect", CLOSED])
+        .env("RUST_LOG", "trace")
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert!(
+        err.contains("TRACE"),
+        "trace logging produced output: {err}"
+    );
+    assert!(
+        !err.contains('\u{1b}'),
+        "escape codes in: {}",
+        &err[..err.len().min(300)]
+    );
+}

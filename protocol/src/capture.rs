@@ -99,6 +99,8 @@ pub struct Capture {
 impl Capture {
     /// Parses JSON-lines text. Never fails: bad lines are collected in `bad_lines`.
     pub fn parse_jsonl(text: &str) -> Capture {
+        // A byte-order mark (Windows editors) is not part of line 1.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut cap = Capture::default();
         for (i, raw) in text.lines().enumerate() {
             let line = i + 1;

@@ -154,10 +154,12 @@ impl LinkArgs {
         cfg.link_timeout =
             Bound::positive("--link-timeout", 3600.0, " s").seconds(self.link_timeout)?;
         if let Some(p) = &self.params {
-            let text = std::fs::read_to_string(p).map_err(|source| CliError::Read {
-                path: p.clone(),
-                source,
-            })?;
+            let text = crate::fsutil::read_text_io(p, crate::fsutil::MAX_TEXT_BYTES).map_err(
+                |source| CliError::Read {
+                    path: p.clone(),
+                    source,
+                },
+            )?;
             let params = RobotParams::parse(&text).map_err(|e| CliError::BadFile {
                 path: p.clone(),
                 reason: e.to_string(),

@@ -62,6 +62,11 @@ impl MapOptions {
                 self.resolution
             )));
         }
+        super::validate::Bound {
+            max_inclusive: false,
+            ..super::validate::Bound::positive("--thesis-threshold", 1.0, "")
+        }
+        .check(self.thesis_threshold)?;
         let calibration = match &self.calibration {
             Some(p) => CompassCalibration::load(p).map_err(|e| CliError::Other(e.to_string()))?,
             None => CompassCalibration::identity(),
@@ -190,10 +195,12 @@ pub struct MapScoreArgs {
 }
 
 fn read_trajectory(path: &Path) -> Result<Vec<Point2<f64>>, CliError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CliError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::fsutil::read_text_io(path, crate::fsutil::MAX_TRAJECTORY_BYTES).map_err(
+        |source| CliError::Read {
+            path: path.to_path_buf(),
+            source,
+        },
+    )?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         let v: Vec<&str> = line.split(',').collect();
@@ -213,10 +220,9 @@ fn read_trajectory(path: &Path) -> Result<Vec<Point2<f64>>, CliError> {
 
 /// Runs `p3d map-score`.
 pub fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
-    let map = crate::mapping::output::read_ros_map(&a.map).map_err(|e| CliError::BadFile {
-        path: a.map.clone(),
-        reason: e.to_string(),
-    })?;
+    // The reader's errors name the file already.
+    let map =
+        crate::mapping::output::read_ros_map(&a.map).map_err(|e| CliError::Other(e.to_string()))?;
     let world = super::sim::load_world(&a.world)?;
     let start = match a.start {
         Some((x, y, th)) => pose_deg(x, y, th),

@@ -41,10 +41,13 @@ pub enum RawDir {
 
 /// Loads a capture file, telling the user about skipped lines on stderr.
 pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError> {
-    let bytes = std::fs::read(path).map_err(|source| CliError::Read {
-        path: path.clone(),
-        source,
-    })?;
+    let bytes =
+        crate::fsutil::read_bytes_io(path, crate::fsutil::MAX_CAPTURE_BYTES).map_err(|source| {
+            CliError::Read {
+                path: path.clone(),
+                source,
+            }
+        })?;
     let is_bin = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("bin"));
@@ -73,8 +76,18 @@ pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError
             reason,
         });
     }
-    for b in &cap.bad_lines {
+    // A few examples and a count: a damaged file must not bury the output in warnings.
+    const SHOWN: usize = 5;
+    for b in cap.bad_lines.iter().take(SHOWN) {
         note!("p3d: warning: {}: skipped {b}", path.display());
+    }
+    if cap.bad_lines.len() > SHOWN {
+        note!(
+            "p3d: warning: {}: {} lines skipped in all ({} more not shown)",
+            path.display(),
+            cap.bad_lines.len(),
+            cap.bad_lines.len() - SHOWN
+        );
     }
     Ok(cap)
 }

@@ -76,7 +76,8 @@ pub fn status_line(st: &RobotState, width: Option<usize>) -> String {
             segments(st.bumpers.rear, st.bumpers.rear_segments)
         ),
     ));
-    fields.push((5, format!("{:.1} V", st.battery_v)));
+    let doubt = if st.implausible.battery { "?" } else { "" };
+    fields.push((5, format!("{:.1} V{doubt}", st.battery_v)));
     fields.push((
         6,
         format!(

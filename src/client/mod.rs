@@ -52,4 +52,4 @@ pub use record::Recorder;
 pub use robot::Robot;
 pub use session::{Request, Session};
 pub use sonar::Closest;
-pub use state::{RobotEvent, RobotState};
+pub use state::{Implausible, RobotEvent, RobotState};

@@ -112,6 +112,20 @@ pub struct TruePose {
     pub t_s: f64,
 }
 
+/// Largest battery voltage a Pioneer-family robot reports, V (12 V lead-acid packs, 24 V and
+/// 48 V on the bigger platforms); anything above is a corrupt or foreign field.
+pub const MAX_PLAUSIBLE_BATTERY_V: f64 = 60.0;
+
+/// Values the robot sent that no P3-DX can have. They are kept as sent (the raw byte is
+/// evidence), flagged here, and warned about once; consumers should not trust them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Implausible {
+    /// The compass byte is past 179 (2-degree units: more than 358 degrees).
+    pub compass: bool,
+    /// The battery reads above [`MAX_PLAUSIBLE_BATTERY_V`].
+    pub battery: bool,
+}
+
 /// Everything known about the robot. Published on a `watch` after every SIP.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RobotState {
@@ -155,6 +169,8 @@ pub struct RobotState {
     pub compass_raw: u8,
     /// Compass heading, degrees.
     pub compass_deg: f64,
+    /// Fields of the latest SIP that cannot be right.
+    pub implausible: Implausible,
     /// Motors enabled.
     pub motors_enabled: bool,
     /// Any sonar array enabled.
@@ -217,6 +233,7 @@ impl RobotState {
             temperature_c: None,
             compass_raw: 0,
             compass_deg: 0.0,
+            implausible: Implausible::default(),
             motors_enabled: false,
             sonar_enabled: false,
             estop_pressed: false,
@@ -339,6 +356,7 @@ pub struct Tracker {
     laser: LaserAssembler,
     first: bool,
     warned_sonar: bool,
+    warned_implausible: Implausible,
     last_sip_s: Option<f64>,
 }
 
@@ -390,6 +408,7 @@ impl Tracker {
             laser: LaserAssembler::default(),
             first: true,
             warned_sonar: false,
+            warned_implausible: Implausible::default(),
             last_sip_s: None,
         }
     }
@@ -490,6 +509,11 @@ impl Tracker {
         state.temperature_c = sip.tail.temperature_c.filter(|t| *t > -127);
         state.compass_raw = sip.compass_raw;
         state.compass_deg = compass_deg(sip.compass_raw);
+        state.implausible = Implausible {
+            compass: state.compass_deg >= 360.0,
+            battery: state.battery_v > MAX_PLAUSIBLE_BATTERY_V,
+        };
+        self.warn_implausible(state);
         if let Some(io) = sip.tail.io {
             state.dig_in = io.dig_in;
             state.dig_out = io.dig_out;
@@ -510,6 +534,25 @@ impl Tracker {
             }
         }
         self.first = false;
+    }
+
+    /// One warning per kind of impossible value and session.
+    fn warn_implausible(&mut self, state: &RobotState) {
+        let (now, warned) = (state.implausible, &mut self.warned_implausible);
+        if now.compass && !warned.compass {
+            warned.compass = true;
+            tracing::warn!(
+                compass_deg = state.compass_deg,
+                "the robot reports an impossible compass heading; ignoring the compass"
+            );
+        }
+        if now.battery && !warned.battery {
+            warned.battery = true;
+            tracing::warn!(
+                battery_v = state.battery_v,
+                "the robot reports an impossible battery voltage"
+            );
+        }
     }
 
     fn flags(&mut self, sip: &Sip, state: &mut RobotState, events: &mut VecDeque<RobotEvent>) {

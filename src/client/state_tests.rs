@@ -251,3 +251,28 @@ fn simstat_laser_encoder_io_land_in_state() {
         Some(vec![100, 200])
     );
 }
+
+#[test]
+fn impossible_compass_and_battery_values_are_flagged() {
+    let (mut t, mut s, mut ev) = tracker(None);
+    let mut sip = sip_with(0);
+    t.on_sip(0.0, &sip, &mut s, &mut ev);
+    assert_eq!(s.implausible, Implausible::default());
+    // 2-degree compass units: 255 would be 510 degrees.
+    sip.compass_raw = 255;
+    sip.tail.battery_x10 = Some(65535);
+    t.on_sip(0.1, &sip, &mut s, &mut ev);
+    assert_eq!(s.compass_deg, 510.0, "the value is kept as sent");
+    assert_eq!(s.battery_v, 6553.5);
+    assert!(
+        s.implausible.compass && s.implausible.battery,
+        "{:?}",
+        s.implausible
+    );
+    let json = serde_json::to_value(&s).unwrap();
+    assert_eq!(json["implausible"]["compass"], true);
+    sip.compass_raw = 179;
+    sip.tail.battery_x10 = Some(128);
+    t.on_sip(0.2, &sip, &mut s, &mut ev);
+    assert_eq!(s.implausible, Implausible::default());
+}

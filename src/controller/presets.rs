@@ -263,10 +263,13 @@ impl Params {
     /// Reads a parameter file: its `preset` (else `base`; always `base` when `base_wins`,
     /// for an explicit `--preset`) overlaid with its other keys.
     pub fn from_file(path: &Path, base: Preset, base_wins: bool) -> Result<Self, ParamsError> {
-        let body = std::fs::read_to_string(path).map_err(|source| ParamsError::Read {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let body =
+            crate::fsutil::read_text_io(path, crate::fsutil::MAX_TEXT_BYTES).map_err(|source| {
+                ParamsError::Read {
+                    path: path.display().to_string(),
+                    source,
+                }
+            })?;
         Self::from_toml(&body, base, base_wins).map_err(|e| match e {
             ParamsError::BadFile { reason, .. } => ParamsError::BadFile {
                 path: path.display().to_string(),

@@ -71,7 +71,9 @@ pub async fn calibrate(
             turned += fix_angle_deg(st.pose.th_deg - l);
         }
         last_th = Some(st.pose.th_deg);
-        samples.push((st.compass_deg, st.pose.th_deg));
+        if !st.implausible.compass {
+            samples.push((st.compass_deg, st.pose.th_deg));
+        }
         if turned.abs() >= 360.0 + opts.overlap_deg {
             break Ok(());
         }

@@ -220,10 +220,13 @@ impl CompassCalibration {
     /// Loads a saved calibration.
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Read {
-            path: p.clone(),
-            source,
-        })?;
+        let text =
+            crate::fsutil::read_text_io(path, crate::fsutil::MAX_TEXT_BYTES).map_err(|source| {
+                CalibrationError::Read {
+                    path: p.clone(),
+                    source,
+                }
+            })?;
         let cal: Self = serde_json::from_str(&text).map_err(|e| CalibrationError::Bad {
             path: p.clone(),
             reason: e.to_string(),

@@ -52,6 +52,15 @@ pub enum MapIoError {
         key: &'static str,
         value: String,
     },
+    #[error("{path} is not a ROS map YAML file (no `image:`, `resolution:`, `origin:` … keys)")]
+    NotYaml { path: PathBuf },
+    #[error("{path}: `{key}` is {value}, outside {range}")]
+    OutOfRange {
+        path: PathBuf,
+        key: &'static str,
+        value: String,
+        range: String,
+    },
     #[error("{path}: not a usable PGM image: {message}")]
     Pgm { path: PathBuf, message: String },
     #[error("PNG encoding failed: {0}")]

@@ -121,7 +121,26 @@ pub fn score_map<M: OccupancyMap + ?Sized>(
                 .all(|v| v.is_finite())
         })
         .collect();
-    let index = WallIndex::new(&walls, tol.max(res));
+    let traj = thin(trajectory, config.trajectory_spacing_mm);
+    let step = if config.sample_step_mm > 0.0 {
+        config.sample_step_mm
+    } else {
+        25.0
+    };
+    // Only the part of each wall near the map or within reach of the path can count, so the
+    // walls are clipped to that box first: the cost then depends on the map and the path, not
+    // on how far the walls run (a 20 km wall costs what a 20 m one does).
+    let roi = region_of_interest(map, &traj, tol + res + step, config.reach_mm + step);
+    let clipped: Vec<(usize, Wall, f64, f64)> = walls
+        .iter()
+        .enumerate()
+        .filter_map(|(i, (a, b))| {
+            let (t0, t1) = clip(roi?, *a, *b)?;
+            Some((i, (a + (b - a) * t0, a + (b - a) * t1), t0, t1))
+        })
+        .collect();
+    let near: Vec<Wall> = clipped.iter().map(|c| c.1).collect();
+    let index = WallIndex::new(&near, tol.max(res));
     let (mut occupied, mut occ_near, mut free, mut free_on_wall) = (0u64, 0u64, 0u64, 0u64);
     for (c, p) in map.known_occupancy() {
         let centre = geom.cell_center(c);
@@ -137,26 +156,36 @@ pub fn score_map<M: OccupancyMap + ?Sized>(
             CellState::Unknown => {}
         }
     }
-    let traj = thin(trajectory, config.trajectory_spacing_mm);
-    let step = if config.sample_step_mm > 0.0 {
-        config.sample_step_mm
-    } else {
-        25.0
-    };
     let (mut total, mut reachable, mut covered) = (0.0, 0.0, 0.0);
     let mut scratch = Vec::new();
+    let mut next = clipped.iter().enumerate().peekable();
     for (wi, (a, b)) in walls.iter().enumerate() {
         let len = (b - a).norm();
         total += len;
-        let n = (len / step).ceil().max(1.0) as usize;
-        let piece = len / n as f64;
-        for k in 0..n {
-            let s = a + (b - a) * ((k as f64 + 0.5) / n as f64);
+        let n = (len / step).ceil().max(1.0);
+        let piece = len / n;
+        // Sample k sits at (k + 0.5) / n along the wall; those outside the clipped range are
+        // neither within reach nor near an occupied cell.
+        let (own, k0, k1) = match next.next_if(|(_, c)| c.0 == wi) {
+            Some((own, &(_, _, t0, t1))) => (
+                own,
+                (t0 * n - 0.5).ceil().clamp(0.0, n),
+                ((t1 * n - 0.5).floor() + 1.0).clamp(0.0, n),
+            ),
+            None => (usize::MAX, 0.0, 0.0),
+        };
+        if traj.is_empty() {
+            reachable += piece * (n - (k1 - k0).max(0.0));
+        }
+        let mut k = k0;
+        while k < k1 {
+            let s = a + (b - a) * ((k + 0.5) / n);
+            k += 1.0;
             let in_reach = traj.is_empty()
                 || traj.iter().any(|q| {
                     (s - q).norm() <= config.reach_mm
                         && (!config.line_of_sight
-                            || index.clear_view(*q, s, step, wi, &mut scratch))
+                            || index.clear_view(*q, s, step, own, &mut scratch))
                 });
             if !in_reach {
                 continue;
@@ -180,6 +209,71 @@ pub fn score_map<M: OccupancyMap + ?Sized>(
         covered_wall_mm: covered,
         tolerance_mm: tol,
     }
+}
+
+/// Axis-aligned box, mm: (min, max).
+type Aabb = (Point2<f64>, Point2<f64>);
+
+/// The box outside which no wall sample can be covered or within reach: the map's known
+/// cells grown by `map_pad`, and the path grown by `path_pad`.
+fn region_of_interest<M: OccupancyMap + ?Sized>(
+    map: &M,
+    traj: &[Point2<f64>],
+    map_pad: f64,
+    path_pad: f64,
+) -> Option<Aabb> {
+    let geom = map.geometry();
+    let grow = |(lo, hi): Aabb, d: f64| {
+        (
+            Point2::new(lo.x - d, lo.y - d),
+            Point2::new(hi.x + d, hi.y + d),
+        )
+    };
+    let union = |a: Option<Aabb>, b: Aabb| match a {
+        None => b,
+        Some((lo, hi)) => (
+            Point2::new(lo.x.min(b.0.x), lo.y.min(b.0.y)),
+            Point2::new(hi.x.max(b.1.x), hi.y.max(b.1.y)),
+        ),
+    };
+    let mut roi = map.known_bounds().map(|r| {
+        let lo = geom.cell_corner(r.min);
+        let hi = geom.cell_corner(CellIndex::new(
+            r.max.x.saturating_add(1),
+            r.max.y.saturating_add(1),
+        ));
+        grow((lo, hi), map_pad)
+    });
+    for q in traj {
+        roi = Some(union(roi, grow((*q, *q), path_pad)));
+    }
+    roi
+}
+
+/// The parameter range `[t0, t1]` of segment `ab` inside `roi` (Liang-Barsky), if any.
+fn clip((lo, hi): Aabb, a: Point2<f64>, b: Point2<f64>) -> Option<(f64, f64)> {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-d.x, a.x - lo.x),
+        (d.x, hi.x - a.x),
+        (-d.y, a.y - lo.y),
+        (d.y, hi.y - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then_some((t0, t1))
 }
 
 fn thin(trajectory: &[Point2<f64>], spacing: f64) -> Vec<Point2<f64>> {
@@ -459,6 +553,59 @@ mod tests {
             hidden.reachable_wall_mm < no_los.reachable_wall_mm - 1000.0,
             "{hidden} / {no_los}"
         );
+    }
+
+    #[test]
+    fn walls_far_beyond_the_map_only_add_length() {
+        let walls = square_room();
+        let map = Fixed(perfect_map(&walls));
+        let mut far = walls.clone();
+        // A wall through the room's floor that runs 10 km each way, and one far away.
+        far.push((Point2::new(-1e7, 2000.0), Point2::new(1e7, 2000.0)));
+        far.push((Point2::new(9e6, 9e6), Point2::new(-9e6, 9e6)));
+        for traj in [vec![], vec![Point2::new(2000.0, 1000.0)]] {
+            let near = score_map(
+                &map,
+                &[
+                    walls.clone(),
+                    vec![(Point2::new(-1e7, 2000.0), Point2::new(1e7, 2000.0))],
+                ]
+                .concat(),
+                &traj,
+                &ScoreConfig::default(),
+            );
+            let s = score_map(&map, &far, &traj, &ScoreConfig::default());
+            assert_eq!(s.precision, near.precision);
+            assert_eq!(s.free_space_error, near.free_space_error);
+            assert!(
+                (s.covered_wall_mm - near.covered_wall_mm).abs() < 1e-6,
+                "{s}"
+            );
+            assert!(
+                (s.wall_length_mm - 16_000.0 - 2e7 - 1.8e7).abs() < 1e-3,
+                "{s}"
+            );
+            if traj.is_empty() {
+                // Everything is within reach without a path; nothing far is covered.
+                assert!((s.reachable_wall_mm - s.wall_length_mm).abs() < 1e-3, "{s}");
+            } else {
+                assert_eq!(s.reachable_wall_mm, near.reachable_wall_mm, "{s}");
+                assert!(s.reachable_wall_mm < 20_000.0, "{s}");
+            }
+        }
+    }
+
+    #[test]
+    fn clipping_keeps_the_sampled_part_exactly() {
+        let p = Point2::new;
+        let roi = (p(0.0, 0.0), p(10.0, 10.0));
+        assert_eq!(
+            clip(roi, p(-10.0, 5.0), p(20.0, 5.0)),
+            Some((1.0 / 3.0, 2.0 / 3.0))
+        );
+        assert_eq!(clip(roi, p(2.0, 2.0), p(3.0, 3.0)), Some((0.0, 1.0)));
+        assert_eq!(clip(roi, p(-10.0, -1.0), p(20.0, -1.0)), None);
+        assert_eq!(clip(roi, p(11.0, 0.0), p(11.0, 10.0)), None);
     }
 
     #[test]

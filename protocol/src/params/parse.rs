@@ -98,6 +98,8 @@ pub(super) fn parse(text: &str) -> Result<RobotParams, ParamsError> {
 }
 
 pub(super) fn parse_onto(mut p: RobotParams, text: &str) -> Result<RobotParams, ParamsError> {
+    // A byte-order mark (Windows editors) is not part of line 1.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut sonar_seen = false;
     for (idx, raw) in text.lines().enumerate() {
         let n = idx + 1;
@@ -132,6 +134,19 @@ pub(super) fn parse_onto(mut p: RobotParams, text: &str) -> Result<RobotParams, 
                     expected: "true or false",
                     value: value.to_string(),
                 }),
+            }
+        };
+        let positive = || -> Result<f64, ParamsError> {
+            let v = num("a positive number")?;
+            if v > 0.0 {
+                Ok(v)
+            } else {
+                Err(ParamsError::BadValue {
+                    line: n,
+                    keyword: keyword.to_string(),
+                    expected: "a positive number",
+                    value: value.to_string(),
+                })
             }
         };
         let small = |expected| -> Result<u8, ParamsError> {
@@ -176,12 +191,14 @@ pub(super) fn parse_onto(mut p: RobotParams, text: &str) -> Result<RobotParams, 
                     });
                 }
             }
-            "angleconvfactor" => p.angle_conv_factor = num("a number")?,
-            "distconvfactor" => p.dist_conv_factor = num("a number")?,
-            "velconvfactor" => p.vel_conv_factor = num("a number")?,
-            "rangeconvfactor" => p.range_conv_factor = num("a number")?,
-            "diffconvfactor" => p.diff_conv_factor = num("a number")?,
-            "vel2divisor" => p.vel2_divisor = num("a number")?,
+            // A zero or negative factor turns every pose and range into nonsense (0 * ticks,
+            // or a division by zero further on): refused.
+            "angleconvfactor" => p.angle_conv_factor = positive()?,
+            "distconvfactor" => p.dist_conv_factor = positive()?,
+            "velconvfactor" => p.vel_conv_factor = positive()?,
+            "rangeconvfactor" => p.range_conv_factor = positive()?,
+            "diffconvfactor" => p.diff_conv_factor = positive()?,
+            "vel2divisor" => p.vel2_divisor = positive()?,
             "gyroscaler" => p.gyro_scaler = num("a number")?,
             "frontbumpers" => p.front_bumpers = boolean()?,
             "numfrontbumpers" => p.num_front_bumpers = small("a segment count")?,

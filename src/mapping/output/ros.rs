@@ -17,6 +17,21 @@ use super::{write_atomic, MapIoError, StateRaster, MAX_IMAGE_PIXELS, MAX_IMAGE_S
 use crate::mapping::grid::{CellIndex, CellRect, GridGeometry};
 use crate::mapping::update::{CellState, OccupancyMap, Thresholds};
 
+/// Keys of a map_server YAML file.
+const KEYS: [&str; 7] = [
+    "image",
+    "resolution",
+    "origin",
+    "negate",
+    "occupied_thresh",
+    "free_thresh",
+    "mode",
+];
+/// Finest pixel accepted, m (1 mm).
+pub const MIN_RESOLUTION_M: f64 = 0.001;
+/// Coarsest pixel accepted, m (10 m: a pixel bigger than a room is no map).
+pub const MAX_RESOLUTION_M: f64 = 10.0;
+
 pub const PGM_FREE: u8 = 254;
 pub const PGM_OCCUPIED: u8 = 0;
 pub const PGM_UNKNOWN: u8 = 205;
@@ -86,17 +101,24 @@ impl RosMapYaml {
         };
         let (mut image, mut resolution, mut origin, mut negate) = (None, None, None, None);
         let (mut occ, mut free, mut mode) = (None, None, RosMapMode::Trinary);
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let mut known_keys = 0usize;
         for (i, raw) in text.lines().enumerate() {
             let line = strip_comment(raw).trim();
             if line.is_empty() || line == "---" {
                 continue;
             }
             let Some((key, value)) = line.split_once(':') else {
-                return Err(yaml_err(
-                    i + 1,
-                    format!("expected `key: value`, found {line:?}"),
-                ));
+                if known_keys == 0 {
+                    return Err(MapIoError::NotYaml {
+                        path: path.to_owned(),
+                    });
+                }
+                return Err(yaml_err(i + 1, "expected `key: value`".to_owned()));
             };
+            if KEYS.contains(&key.trim()) {
+                known_keys += 1;
+            }
             let value = unquote(value.trim());
             let number = |key| {
                 value
@@ -110,13 +132,28 @@ impl RosMapYaml {
                 "image" => return Err(invalid("image", value)),
                 "resolution" => {
                     let r = number("resolution")?;
-                    if r <= 0.0 {
-                        return Err(invalid("resolution", value));
+                    if !(MIN_RESOLUTION_M..=MAX_RESOLUTION_M).contains(&r) {
+                        return Err(MapIoError::OutOfRange {
+                            path: path.to_owned(),
+                            key: "resolution",
+                            value: value.to_owned(),
+                            range: format!("{MIN_RESOLUTION_M} to {MAX_RESOLUTION_M} m per pixel"),
+                        });
                     }
                     resolution = Some(r);
                 }
                 "origin" => {
-                    origin = Some(parse_origin(value).ok_or_else(|| invalid("origin", value))?)
+                    let o = parse_origin(value).ok_or_else(|| invalid("origin", value))?;
+                    let limit = p3d_sim::limits::MAX_WORLD_COORD_MM / 1000.0;
+                    if o[0].abs() > limit || o[1].abs() > limit {
+                        return Err(MapIoError::OutOfRange {
+                            path: path.to_owned(),
+                            key: "origin",
+                            value: value.to_owned(),
+                            range: format!("x and y within ±{limit} m"),
+                        });
+                    }
+                    origin = Some(o)
                 }
                 "negate" => {
                     negate = Some(match value {
@@ -137,6 +174,11 @@ impl RosMapYaml {
                 }
                 _ => {}
             }
+        }
+        if known_keys == 0 {
+            return Err(MapIoError::NotYaml {
+                path: path.to_owned(),
+            });
         }
         let missing = |key| MapIoError::MissingKey {
             path: path.to_owned(),
@@ -272,19 +314,23 @@ pub struct RosMap {
 
 /// Read a map_server YAML and the image it names.
 pub fn read_ros_map(yaml_path: &Path) -> Result<RosMap, MapIoError> {
-    let text = std::fs::read_to_string(yaml_path).map_err(|source| MapIoError::Read {
-        path: yaml_path.to_owned(),
-        source,
-    })?;
+    let text = crate::fsutil::read_text_io(yaml_path, crate::fsutil::MAX_TEXT_BYTES).map_err(
+        |source| MapIoError::Read {
+            path: yaml_path.to_owned(),
+            source,
+        },
+    )?;
     let yaml = RosMapYaml::parse(&text, yaml_path)?;
     let image_path = match Path::new(&yaml.image) {
         p if p.is_absolute() => p.to_owned(),
         p => yaml_path.parent().unwrap_or(Path::new(".")).join(p),
     };
-    let bytes = std::fs::read(&image_path).map_err(|source| MapIoError::Read {
-        path: image_path.clone(),
-        source,
-    })?;
+    let bytes = crate::fsutil::read_bytes_io(&image_path, crate::fsutil::MAX_PGM_BYTES).map_err(
+        |source| MapIoError::Read {
+            path: image_path.clone(),
+            source,
+        },
+    )?;
     let (width, height, pixels) = parse_pgm(&bytes).map_err(|message| MapIoError::Pgm {
         path: image_path,
         message,
@@ -523,7 +569,7 @@ mod tests {
         assert!(
             matches!(
                 e,
-                MapIoError::InvalidValue {
+                MapIoError::OutOfRange {
                     key: "resolution",
                     ..
                 }
