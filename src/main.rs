@@ -10,6 +10,9 @@ use tracing_subscriber::EnvFilter;
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let level = match cli.verbose {
+        // A server's log is its output: where robots are placed, who connects and leaves,
+        // maps loaded or refused, SIM_EXIT.
+        0 if matches!(cli.command, p3d::cli::Commands::Sim(_)) => "warn,p3d_sim=info",
         0 => "warn",
         1 => "info",
         2 => "debug",

@@ -6,13 +6,15 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use bytes::{Bytes, BytesMut};
-use nalgebra::{Isometry2, Vector2};
+use nalgebra::{Isometry2, Point2};
 use p3d_protocol::packet::{ServerPacket, SimMapChanged};
 use p3d_protocol::{DecoderStats, FrameDecoder};
 
 use crate::config::SimConfig;
+use crate::model::RobotModel;
 use crate::robot::{SimRobot, TrajectoryPoint};
 use crate::session::{Action, Session, SessionConfig, SessionKind};
+use crate::spawn::SpawnArea;
 use crate::world::{MapFile, World};
 
 /// Index of a robot in the simulation.
@@ -56,6 +58,9 @@ pub enum AttachError {
     /// No such robot.
     #[error("no robot {0}")]
     NoRobot(RobotIndex),
+    /// Every free place reachable from the start is taken.
+    #[error("no free place left for another robot")]
+    NoRoom,
 }
 
 /// The simulation.
@@ -69,6 +74,8 @@ pub struct SimCore {
     steps: u64,
     exit: Option<i32>,
     placed: usize,
+    /// Free space reachable from the start, computed at the first placement in a world.
+    spawn: Option<Arc<SpawnArea>>,
 }
 
 impl SimCore {
@@ -83,6 +90,7 @@ impl SimCore {
             steps: 0,
             exit: None,
             placed: 0,
+            spawn: None,
         }
     }
 
@@ -111,15 +119,71 @@ impl SimCore {
         self.exit
     }
 
-    /// Adds a robot at the world's start pose, each further robot 1 m further in −y (as
-    /// MobileSim places them), or at `--start` when configured.
+    /// Adds a robot in free space (see [`crate::spawn`]): the start pose (the world's, or
+    /// `--start`), else 1 m further in −y per robot as MobileSim places them, else the free
+    /// place nearest the start. If every place is taken it goes to the start anyway (a fleet
+    /// of fixed robots must have all its members; [`SimCore::try_add_robot`] refuses instead).
     pub fn add_robot(&mut self, kind: SessionKind, transient: bool) -> RobotIndex {
-        let base = self.cfg.start.unwrap_or_else(|| self.world.start_pose());
-        let pose = Isometry2::new(
-            base.translation.vector - Vector2::new(0.0, 1000.0 * self.placed as f64),
-            base.rotation.angle(),
+        match self.try_add_robot(kind, transient) {
+            Ok(i) => i,
+            Err(_) => {
+                let base = self.base_pose();
+                tracing::warn!(
+                    x_mm = base.translation.x,
+                    y_mm = base.translation.y,
+                    "no free place for another robot; it starts at the start pose, overlapping"
+                );
+                let i = self.add_robot_at(kind, transient, base);
+                tracing::info!(robot = i, "robot placed at the start pose");
+                i
+            }
+        }
+    }
+
+    /// [`SimCore::add_robot`], or [`AttachError::NoRoom`] when no free place is left.
+    pub fn try_add_robot(
+        &mut self,
+        kind: SessionKind,
+        transient: bool,
+    ) -> Result<RobotIndex, AttachError> {
+        let base = self.base_pose();
+        let radius = RobotModel::for_subclass(&self.cfg.model)
+            .params
+            .robot_radius;
+        let area = match &self.spawn {
+            Some(a) => Arc::clone(a),
+            None => {
+                let a = Arc::new(SpawnArea::new(
+                    &self.world,
+                    base.translation.vector.into(),
+                    radius,
+                ));
+                self.spawn = Some(Arc::clone(&a));
+                a
+            }
+        };
+        let others: Vec<Point2<f64>> = self
+            .slots
+            .iter()
+            .flatten()
+            .map(|s| s.robot.true_pose.translation.vector.into())
+            .collect();
+        let pose = area
+            .choose(base.rotation.angle(), &others, radius)
+            .ok_or(AttachError::NoRoom)?;
+        let i = self.add_robot_at(kind, transient, pose);
+        tracing::info!(
+            robot = i,
+            x_mm = pose.translation.x,
+            y_mm = pose.translation.y,
+            th_deg = pose.rotation.angle().to_degrees(),
+            "robot placed"
         );
-        self.add_robot_at(kind, transient, pose)
+        Ok(i)
+    }
+
+    fn base_pose(&self) -> Isometry2<f64> {
+        self.cfg.start.unwrap_or_else(|| self.world.start_pose())
     }
 
     /// Adds a robot at a given true pose.
@@ -447,6 +511,7 @@ impl SimCore {
             Ok(world) => {
                 tracing::info!(path, "map loaded");
                 self.world = Arc::new(world);
+                self.spawn = None;
                 self.master_map = master;
                 let start = self.world.start_pose();
                 for slot in self.slots.iter_mut().flatten() {

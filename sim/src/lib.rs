@@ -23,6 +23,7 @@ pub mod serial;
 pub mod server;
 pub mod session;
 pub mod sonar;
+pub mod spawn;
 pub mod world;
 
 pub use config::SimConfig;

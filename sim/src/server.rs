@@ -122,7 +122,7 @@ impl Simulator {
             let mut g = self.lock();
             let index = match robot {
                 Some(i) => i,
-                None => g.core.add_robot(SessionKind::MobileSim, true),
+                None => g.core.try_add_robot(SessionKind::MobileSim, true)?,
             };
             if let Err(e) = g.core.attach(index) {
                 if robot.is_none() {

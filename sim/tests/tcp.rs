@@ -171,3 +171,55 @@ async fn full_session_config_motion_watchdog_close() {
     assert!(c.eof);
     stop.cancel();
 }
+
+/// The robots of a factory, by true position.
+fn positions(sim: &p3d_sim::Simulator) -> Vec<(f64, f64)> {
+    sim.with_core(|c| {
+        c.robots()
+            .into_iter()
+            .filter_map(|i| c.robot(i))
+            .map(|r| (r.true_pose.translation.x, r.true_pose.translation.y))
+            .collect()
+    })
+}
+
+#[tokio::test(start_paused = true)]
+async fn factory_robots_spawn_in_free_space_inside_the_walls_and_reuse_places() {
+    let l = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = l.local_addr().unwrap();
+    let sim = p3d_sim::Simulator::start(SimConfig::default(), world());
+    let _accept = p3d_sim::server::spawn_listeners(&sim, Listeners::Factory(l));
+    // One at a time: each new robot takes the start again, since the last one left.
+    for round in 0..8 {
+        let mut c = Client::new(TcpStream::connect(addr).await.unwrap());
+        c.handshake().await;
+        assert_eq!(positions(&sim), vec![(0.0, 0.0)], "round {round}");
+        c.send(Command::Close).await;
+        c.pump(Duration::from_millis(300)).await;
+    }
+    // Twelve at once in the 10 m box: inside, clear of the walls and of each other.
+    let mut clients = Vec::new();
+    for _ in 0..12 {
+        let mut c = Client::new(TcpStream::connect(addr).await.unwrap());
+        c.handshake().await;
+        clients.push(c);
+    }
+    let ps = positions(&sim);
+    assert_eq!(ps.len(), 12);
+    let w = world();
+    for (i, &(x, y)) in ps.iter().enumerate() {
+        assert!(
+            x.abs() < 4700.0 && y.abs() < 4700.0,
+            "robot {i} at ({x}, {y})"
+        );
+        assert!(
+            w.nearest_surface(nalgebra::Point2::new(x, y), 300.0)
+                .is_none(),
+            "robot {i} at ({x}, {y}) touches a wall"
+        );
+        for &(u, v) in &ps[i + 1..] {
+            assert!((x - u).hypot(y - v) >= 600.0, "({x}, {y}) and ({u}, {v})");
+        }
+    }
+    sim.shutdown().await;
+}
