@@ -260,8 +260,14 @@ impl Drop for Child {
 /// `p3d sim` at ten times real time on a free port; its first stdout line says where.
 fn sim(extra: &[&str]) -> (Child, String) {
     use std::io::BufRead;
+    let map: &[&str] = if extra.contains(&"--map") {
+        &[]
+    } else {
+        &["--map", "world1"]
+    };
     let mut child = Command::new(env!("CARGO_BIN_EXE_p3d"))
-        .args(["sim", "--port", "0", "--speed", "10", "--map", "world1"])
+        .args(["sim", "--port", "0", "--speed", "10"])
+        .args(map)
         .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -615,4 +621,123 @@ fn logs_have_no_colour_codes_when_stderr_is_not_a_terminal() {
         "escape codes in: {}",
         &err[..err.len().min(300)]
     );
+}
+
+/// Connects to a simulator and completes the handshake (blocking reads; the read timeout is
+/// only a guard against a hang, nothing waits on it).
+fn handshake(addr: &str) -> std::net::TcpStream {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(30)))
+        .unwrap();
+    for c in [
+        p3d_protocol::Command::Pulse,
+        p3d_protocol::Command::Sync1,
+        p3d_protocol::Command::Sync2,
+    ] {
+        s.write_all(&c.to_bytes().unwrap()).unwrap();
+    }
+    let mut d = p3d_protocol::FrameDecoder::new();
+    let mut buf = [0u8; 1024];
+    loop {
+        let n = s.read(&mut buf).unwrap();
+        assert!(n > 0, "the simulator closed the connection");
+        d.push(&buf[..n]);
+        while let Some(f) = d.next_frame() {
+            if matches!(
+                p3d_protocol::ServerPacket::parse(f),
+                Ok(p3d_protocol::ServerPacket::RobotId(_))
+            ) {
+                return s;
+            }
+        }
+    }
+}
+
+#[test]
+fn sim_exit_from_a_factory_client_is_logged() {
+    use std::io::{Read, Write};
+    let (mut sim, addr) = sim(&["--factory"]);
+    let _bystander = handshake(&addr);
+    let mut s = handshake(&addr);
+    s.write_all(&p3d_protocol::Command::SimExit(3).to_bytes().unwrap())
+        .unwrap();
+    let status = sim.0.wait().unwrap();
+    assert_eq!(status.code(), Some(3));
+    let mut err = String::new();
+    sim.0
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(
+        err.contains("sent SIM_EXIT 3; exiting with code 3"),
+        "{err}"
+    );
+    // Where the two robots were placed is in the log too.
+    assert_eq!(err.matches("robot placed").count(), 2, "{err}");
+}
+
+// 4. SIM_CTRL map loads: only from the allowed folders, and the log never shows the file.
+
+/// Sends SIM_CTRL load map and returns SIM_MAP_CHANGED's `loaded`.
+fn load_map(s: &mut std::net::TcpStream, path: &str) -> i8 {
+    use std::io::{Read, Write};
+    let c = p3d_protocol::Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap { path: path.into() });
+    s.write_all(&c.to_bytes().unwrap()).unwrap();
+    let mut d = p3d_protocol::FrameDecoder::new();
+    let mut buf = [0u8; 4096];
+    loop {
+        let n = s.read(&mut buf).unwrap();
+        assert!(n > 0, "closed");
+        d.push(&buf[..n]);
+        while let Some(f) = d.next_frame() {
+            if let Ok(p3d_protocol::ServerPacket::SimMapChanged(m)) =
+                p3d_protocol::ServerPacket::parse(f)
+            {
+                return m.loaded;
+            }
+        }
+    }
+}
+
+#[test]
+fn sim_ctrl_loads_only_from_the_starting_maps_folder() {
+    use std::io::Read;
+    let d = TempDir::new("map-dir");
+    let maps = d.path("maps");
+    std::fs::create_dir_all(&maps).unwrap();
+    let start = maps.join("start.map");
+    std::fs::write(&start, bundled_world1()).unwrap();
+    std::fs::write(maps.join("other.map"), bundled_world1()).unwrap();
+    let secret = d.path("secret.txt");
+    std::fs::write(&secret, "root:$6$TOPSECRET:19000\n").unwrap();
+    let inside_secret = maps.join("notes.map");
+    std::fs::write(&inside_secret, "TOPSECRET line one\n").unwrap();
+    let (mut sim, addr) = sim(&["--map", s(&start)]);
+    let mut c = handshake(&addr);
+    assert_eq!(load_map(&mut c, s(&maps.join("other.map"))), 1);
+    assert_eq!(load_map(&mut c, s(&secret)), 0, "outside the folder");
+    assert_eq!(load_map(&mut c, "/dev/zero"), 0);
+    assert_eq!(load_map(&mut c, s(&inside_secret)), 0, "not a map");
+    drop(c);
+    hangup(sim.0.id());
+    sim.0.wait().unwrap();
+    let mut err = String::new();
+    sim.0
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(err.contains("map load refused"), "{err}");
+    assert!(
+        !err.contains("TOPSECRET"),
+        "file contents in the log: {err}"
+    );
+}
+
+fn bundled_world1() -> &'static str {
+    p3d_sim::world::bundled("world1").unwrap()
 }

@@ -41,6 +41,8 @@ pub struct SimConfig {
     pub battery_dv: u16,
     /// MobileSim's timing quirks, for parity runs (see [`SimConfig::mobilesim`]).
     pub mobilesim_timing: bool,
+    /// Folders SIM_CTRL may load maps from (`--map-dir`); empty: none.
+    pub map_dirs: Vec<std::path::PathBuf>,
 }
 
 impl Default for SimConfig {
@@ -64,6 +66,7 @@ impl Default for SimConfig {
             keep_trajectory: false,
             battery_dv: 130,
             mobilesim_timing: false,
+            map_dirs: Vec::new(),
         }
     }
 }

@@ -2,7 +2,6 @@
 //! Sans-IO: bytes in, bytes out, one fixed physics step at a time; [`crate::server`] owns
 //! sockets, pseudo-terminals and timers around it.
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use bytes::{Bytes, BytesMut};
@@ -11,11 +10,12 @@ use p3d_protocol::packet::{ServerPacket, SimMapChanged};
 use p3d_protocol::{DecoderStats, FrameDecoder};
 
 use crate::config::SimConfig;
+use crate::maps::{MapLoadError, MapRequest};
 use crate::model::RobotModel;
 use crate::robot::{SimRobot, TrajectoryPoint};
 use crate::session::{Action, Session, SessionConfig, SessionKind};
 use crate::spawn::SpawnArea;
-use crate::world::{MapFile, World};
+use crate::world::World;
 
 /// Index of a robot in the simulation.
 pub type RobotIndex = usize;
@@ -47,6 +47,9 @@ struct Slot {
     conn: Option<Conn>,
     /// Created for one client (factory mode) and removed when it leaves.
     transient: bool,
+    /// Counts the clients attached, so a displaced client's task can tell it is no longer
+    /// the robot's (see [`SimCore::attach`]).
+    generation: u64,
 }
 
 /// Why a client could not be attached.
@@ -76,6 +79,12 @@ pub struct SimCore {
     placed: usize,
     /// Free space reachable from the start, computed at the first placement in a world.
     spawn: Option<Arc<SpawnArea>>,
+    /// SIM_CTRL loads asked for and not yet taken by the server.
+    map_requests: Vec<MapRequest>,
+    /// A load is being read; the robots run on the old map meanwhile.
+    map_loading: bool,
+    /// Which robot's client sent SIM_EXIT.
+    exit_by: Option<RobotIndex>,
 }
 
 impl SimCore {
@@ -91,6 +100,9 @@ impl SimCore {
             exit: None,
             placed: 0,
             spawn: None,
+            map_requests: Vec::new(),
+            map_loading: false,
+            exit_by: None,
         }
     }
 
@@ -207,6 +219,7 @@ impl SimCore {
             kind,
             conn: None,
             transient,
+            generation: 0,
         };
         match self.slots.iter().position(Option::is_none) {
             Some(i) => {
@@ -254,9 +267,12 @@ impl SimCore {
             .unwrap_or_default()
     }
 
-    /// Attaches a new client to robot `i`. A firmware robot keeps its session state across
-    /// clients (it may still be open); a MobileSim robot gets a fresh session.
-    pub fn attach(&mut self, i: RobotIndex) -> Result<(), AttachError> {
+    /// Attaches a new client to robot `i` and returns its generation (see
+    /// [`SimCore::generation`]). A firmware robot keeps its session state across clients (it
+    /// may still be open); a MobileSim robot gets a fresh session. A MobileSim robot whose
+    /// client has not completed the handshake goes to the new client: one silent connection
+    /// must not hold a robot's port (MobileSim served nobody else for 10 s).
+    pub fn attach(&mut self, i: RobotIndex) -> Result<u64, AttachError> {
         let now = self.time;
         let scfg = self.session_config();
         let slot = self.slot_mut(i).ok_or(AttachError::NoRobot(i))?;
@@ -265,10 +281,18 @@ impl SimCore {
                 // The line is the same; the new client inherits whatever state it is in.
                 c.closing = None;
                 c.decoder = FrameDecoder::new();
-                return Ok(());
+                return Ok(slot.generation);
             }
-            return Err(AttachError::Busy(i));
+            if c.session.connected() && c.closing.is_none() {
+                return Err(AttachError::Busy(i));
+            }
+            tracing::info!(
+                robot = i,
+                "a new client takes the robot from one that never completed the handshake"
+            );
+            c.session.on_disconnect(&mut slot.robot);
         }
+        slot.generation += 1;
         let mut scfg = scfg;
         scfg.kind = slot.kind;
         slot.conn = Some(Conn {
@@ -281,7 +305,12 @@ impl SimCore {
             pending_baud: None,
             deferred: Vec::new(),
         });
-        Ok(())
+        Ok(slot.generation)
+    }
+
+    /// Which client robot `i` is serving: the value [`SimCore::attach`] returned to it.
+    pub fn generation(&self, i: RobotIndex) -> Option<u64> {
+        self.slot(i).map(|s| s.generation)
     }
 
     fn session_config(&self) -> SessionConfig {
@@ -483,8 +512,13 @@ impl SimCore {
                     }
                 }
                 Action::Exit(code) => {
-                    tracing::info!(code, "SIM_EXIT: the simulator will exit");
+                    tracing::warn!(
+                        robot = i,
+                        code,
+                        "a client sent SIM_EXIT: the simulator exits"
+                    );
                     self.exit = Some(code);
+                    self.exit_by = Some(i);
                 }
                 Action::SetBaud(b) => {
                     if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
@@ -492,39 +526,66 @@ impl SimCore {
                     }
                 }
                 Action::ClearMasterMap => self.master_map = false,
-                Action::LoadMap { path, master } => self.load_map(i, &path, master),
+                Action::LoadMap { path, master } => self.request_map(i, path, master),
             }
         }
     }
 
-    /// SIM_CTRL map loading: replaces the world for every robot, moves the robots to the new
-    /// map's start, and tells the requesting client with SIM_MAP_CHANGED.
-    fn load_map(&mut self, requester: RobotIndex, path: &str, master: bool) {
+    /// SIM_CTRL map loading, first half: the request waits for the server, which reads the
+    /// file off the simulation thread ([`crate::maps::load_requested`]) and hands the result
+    /// to [`SimCore::finish_map_load`]. Until then every robot runs on the current map.
+    fn request_map(&mut self, requester: RobotIndex, path: String, master: bool) {
         if self.master_map && !master {
-            tracing::info!(path, "map load ignored: master-map mode");
-            self.send_map_changed(requester, path, 0);
+            tracing::info!(robot = requester, path = ?path, "map load ignored: master-map mode");
+            self.send_map_changed(requester, &path, 0);
             return;
         }
-        let file = PathBuf::from(path);
-        let loaded = MapFile::load(&file).map(|m| World::from_map(&m));
+        if self.map_loading {
+            let e = MapLoadError::Busy { path: path.clone() };
+            tracing::warn!(robot = requester, "map load refused: {e}");
+            self.send_map_changed(requester, &path, 0);
+            return;
+        }
+        self.map_loading = true;
+        self.map_requests.push(MapRequest {
+            requester,
+            path,
+            master,
+        });
+    }
+
+    /// The map loads asked for since the last call (the server starts reading them).
+    pub fn take_map_requests(&mut self) -> Vec<MapRequest> {
+        std::mem::take(&mut self.map_requests)
+    }
+
+    /// SIM_CTRL map loading, second half: installs the new world for every robot (each goes
+    /// to the new start) or keeps the old one, and tells the requester with SIM_MAP_CHANGED.
+    pub fn finish_map_load(&mut self, req: MapRequest, loaded: Result<World, MapLoadError>) {
+        self.map_loading = false;
         match loaded {
             Ok(world) => {
-                tracing::info!(path, "map loaded");
+                tracing::info!(robot = req.requester, path = ?req.path, "map loaded");
                 self.world = Arc::new(world);
                 self.spawn = None;
-                self.master_map = master;
+                self.master_map = req.master;
                 let start = self.world.start_pose();
                 for slot in self.slots.iter_mut().flatten() {
                     slot.robot.home = start;
                     slot.robot.teleport(start);
                 }
-                self.send_map_changed(requester, path, 1);
+                self.send_map_changed(req.requester, &req.path, 1);
             }
             Err(e) => {
-                tracing::warn!(path, error = %e, "map load failed");
-                self.send_map_changed(requester, path, 0);
+                tracing::warn!(robot = req.requester, "map load refused: {e}");
+                self.send_map_changed(req.requester, &req.path, 0);
             }
         }
+    }
+
+    /// The robot whose client sent SIM_EXIT, if one did.
+    pub fn exit_requested_by(&self) -> Option<RobotIndex> {
+        self.exit_by
     }
 
     fn send_map_changed(&mut self, i: RobotIndex, path: &str, loaded: i8) {

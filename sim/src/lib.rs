@@ -16,6 +16,7 @@ pub mod core;
 pub mod drive;
 pub mod laser;
 pub mod limits;
+pub mod maps;
 pub mod model;
 pub mod odometry_error;
 pub mod robot;

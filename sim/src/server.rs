@@ -20,6 +20,7 @@ use tokio_util::sync::CancellationToken;
 
 use crate::config::SimConfig;
 use crate::core::{AttachError, RobotIndex, SimCore};
+use crate::maps::{load_requested, MapLoadError, MapRequest};
 use crate::session::SessionKind;
 use crate::world::World;
 
@@ -118,40 +119,63 @@ impl Simulator {
     where
         S: AsyncRead + AsyncWrite + Unpin,
     {
-        let (index, waker) = {
+        let (index, generation, waker) = {
             let mut g = self.lock();
             let index = match robot {
                 Some(i) => i,
                 None => g.core.try_add_robot(SessionKind::MobileSim, true)?,
             };
-            if let Err(e) = g.core.attach(index) {
-                if robot.is_none() {
-                    g.core.detach(index);
+            let generation = match g.core.attach(index) {
+                Ok(n) => n,
+                Err(e) => {
+                    if robot.is_none() {
+                        g.core.detach(index);
+                    }
+                    return Err(e.into());
                 }
-                return Err(e.into());
-            }
+            };
             let waker = Arc::new(Notify::new());
-            g.wakers.insert(index, Arc::clone(&waker));
-            (index, waker)
+            // A client this one displaced wakes up, sees it is no longer the robot's, and goes.
+            if let Some(old) = g.wakers.insert(index, Arc::clone(&waker)) {
+                old.notify_one();
+            }
+            (index, generation, waker)
         };
-        let result = self.pump(stream, index, &waker).await;
+        let result = self.pump(stream, index, generation, &waker).await;
         let mut g = self.lock();
-        g.wakers.remove(&index);
-        g.core.detach(index);
+        if g.core.generation(index) == Some(generation) {
+            g.wakers.remove(&index);
+            g.core.detach(index);
+        }
         result.map_err(ServeError::from)
     }
 
-    async fn pump<S>(&self, stream: S, index: RobotIndex, waker: &Notify) -> std::io::Result<()>
+    async fn pump<S>(
+        &self,
+        stream: S,
+        index: RobotIndex,
+        generation: u64,
+        waker: &Notify,
+    ) -> std::io::Result<()>
     where
         S: AsyncRead + AsyncWrite + Unpin,
     {
         let (mut rd, mut wr) = tokio::io::split(stream);
         let mut buf = vec![0u8; 4096];
         loop {
-            let (out, closing) = {
+            let (out, closing, displaced) = {
                 let mut g = self.lock();
-                (g.core.take_output(index), g.core.closing(index))
+                if g.core.generation(index) != Some(generation) {
+                    (Default::default(), None, true)
+                } else {
+                    (g.core.take_output(index), g.core.closing(index), false)
+                }
             };
+            if displaced {
+                tracing::debug!(robot = index, "connection displaced by a new client");
+                let _ = wr.shutdown().await;
+                return Ok(());
+            }
             if !out.is_empty() {
                 wr.write_all(&out).await?;
                 wr.flush().await?;
@@ -166,6 +190,9 @@ impl Simulator {
                     Ok(0) => return Ok(()),
                     Ok(n) => {
                         let mut g = self.lock();
+                        if g.core.generation(index) != Some(generation) {
+                            continue;
+                        }
                         if let Some(bytes) = buf.get(..n) {
                             g.core.feed(index, bytes);
                         }
@@ -194,6 +221,7 @@ impl Simulator {
 
 /// The clock: one physics step per tick, then wake the clients that have output.
 async fn tick(sim: Simulator, step: f64, speed: f64) {
+    let map_dirs = sim.lock().core.config().map_dirs.clone();
     let flat_out = speed <= 0.0;
     let period = Duration::from_secs_f64(if flat_out { step } else { step / speed }.max(1e-6));
     let mut iv = tokio::time::interval(period);
@@ -210,19 +238,23 @@ async fn tick(sim: Simulator, step: f64, speed: f64) {
                 _ = sim.cancel.cancelled() => return,
             }
         }
-        let (wake, exit) = {
+        let (wake, exit, loads) = {
             let mut g = sim.lock();
             g.core.step();
+            let loads = g.core.take_map_requests();
             let wake: Vec<Arc<Notify>> = g
                 .wakers
                 .iter()
                 .filter(|(i, _)| g.core.has_output(**i) || g.core.closing(**i).is_some())
                 .map(|(_, w)| Arc::clone(w))
                 .collect();
-            (wake, g.core.exit_requested())
+            (wake, g.core.exit_requested(), loads)
         };
         for w in wake {
             w.notify_one();
+        }
+        for req in loads {
+            spawn_map_load(&sim, req, map_dirs.clone());
         }
         if exit.is_some() {
             // SIM_EXIT: MobileSim waits 1.5 s so the reply gets out, then exits.
@@ -231,6 +263,23 @@ async fn tick(sim: Simulator, step: f64, speed: f64) {
             return;
         }
     }
+}
+
+/// Reads a SIM_CTRL map on a blocking thread, so the clock keeps ticking (and every robot
+/// keeps running on the old map) however long the file takes; then installs it.
+fn spawn_map_load(sim: &Simulator, req: MapRequest, dirs: Vec<std::path::PathBuf>) {
+    let sim = sim.clone();
+    tokio::spawn(async move {
+        let path = req.path.clone();
+        let read = tokio::task::spawn_blocking(move || load_requested(&path, &dirs)).await;
+        let loaded = read.unwrap_or_else(|e| {
+            Err(MapLoadError::Io {
+                path: req.path.clone(),
+                reason: format!("the loader failed: {e}"),
+            })
+        });
+        sim.lock().core.finish_map_load(req, loaded);
+    });
 }
 
 /// How `run` serves its listeners.

@@ -223,3 +223,84 @@ async fn factory_robots_spawn_in_free_space_inside_the_walls_and_reuse_places() 
     }
     sim.shutdown().await;
 }
+
+#[tokio::test(start_paused = true)]
+async fn sim_ctrl_loads_only_allowed_maps_and_the_others_keep_running() {
+    let dir = std::env::temp_dir().join(format!("p3d-tcp-maps-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let room = dir.join("room.map");
+    std::fs::write(
+        &room,
+        "2D-Map\nCairn: RobotHome 1000 1000 0 \"\" ICON \"h\"\nLINES\n0 0 3000 0\n",
+    )
+    .unwrap();
+    let l = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = l.local_addr().unwrap();
+    let cfg = SimConfig {
+        map_dirs: vec![dir.clone()],
+        ..SimConfig::default()
+    };
+    let sim = p3d_sim::Simulator::start(cfg, world());
+    let _accept = p3d_sim::server::spawn_listeners(&sim, Listeners::Factory(l));
+    let mut other = Client::new(TcpStream::connect(addr).await.unwrap());
+    other.handshake().await;
+    let mut asker = Client::new(TcpStream::connect(addr).await.unwrap());
+    asker.handshake().await;
+    let changed = |loaded: i8| move |p: &p3d_protocol::ServerPacket| matches!(p, p3d_protocol::ServerPacket::SimMapChanged(m) if m.loaded == loaded);
+    for refused in ["/etc/passwd", "/dev/zero", "relative/../../x.map"] {
+        asker
+            .send(Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap {
+                path: refused.into(),
+            }))
+            .await;
+        assert!(
+            asker.wait_for(Duration::from_secs(2), changed(0)).await,
+            "{refused}"
+        );
+    }
+    assert_eq!(
+        sim.with_core(|c| c.world().segments().len()),
+        world().segments().len()
+    );
+    asker
+        .send(Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap {
+            path: room.to_str().unwrap().into(),
+        }))
+        .await;
+    assert!(asker.wait_for(Duration::from_secs(2), changed(1)).await);
+    assert_eq!(sim.with_core(|c| c.world().segments().len()), 1);
+    other.packets.clear();
+    assert!(
+        other
+            .wait_for(Duration::from_secs(1), |p| p.id() == 0x32)
+            .await
+    );
+    assert!(!other.eof);
+    sim.shutdown().await;
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_silent_connection_does_not_hold_a_robot_port() {
+    let l = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = l.local_addr().unwrap();
+    let stop = start(Listeners::Robots(vec![l])).await;
+    // Connects and says nothing (a port scanner, a stuck client).
+    let mut silent = Client::new(TcpStream::connect(addr).await.unwrap());
+    silent.pump(Duration::from_millis(100)).await;
+    // A real client right after it gets the robot at once, not 10 s later.
+    let mut c = Client::new(TcpStream::connect(addr).await.unwrap());
+    c.handshake().await;
+    assert!(
+        c.wait_for(Duration::from_secs(1), |p| p.id() == 0x32).await,
+        "the robot is served"
+    );
+    silent.pump(Duration::from_millis(300)).await;
+    assert!(silent.eof, "the silent connection is closed");
+    // A client that has completed the handshake is not displaced.
+    let mut late = Client::new(TcpStream::connect(addr).await.unwrap());
+    late.pump(Duration::from_millis(300)).await;
+    assert!(late.eof, "a busy robot closes a new client");
+    assert!(c.wait_for(Duration::from_secs(1), |p| p.id() == 0x32).await);
+    stop.cancel();
+}

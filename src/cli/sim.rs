@@ -89,6 +89,10 @@ pub struct SimArgs {
     /// Write each robot's true trajectory (JSON lines) here at exit.
     #[arg(long)]
     pub trajectory: Option<PathBuf>,
+    /// A folder clients may load maps from with SIM_CTRL (repeatable). Default: the folder
+    /// of the --map file; none for a bundled world. Any TCP client can send SIM_CTRL.
+    #[arg(long, value_name = "DIR")]
+    pub map_dir: Vec<PathBuf>,
 }
 
 /// Compass model names.
@@ -195,6 +199,20 @@ impl SimArgs {
             .start
             .map(|(x, y, th)| Isometry2::new(Vector2::new(x, y), th.to_radians()));
         cfg.keep_trajectory = self.trajectory.is_some();
+        cfg.map_dirs = if !self.map_dir.is_empty() {
+            self.map_dir.clone()
+        } else if p3d_sim::world::bundled(&self.map).is_some() {
+            Vec::new()
+        } else {
+            let p = PathBuf::from(&self.map);
+            let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+            vec![dir.map_or_else(|| PathBuf::from("."), PathBuf::from)]
+        };
+        if cfg.map_dirs.is_empty() {
+            tracing::info!("SIM_CTRL map loads are refused (no --map-dir)");
+        } else {
+            tracing::info!(dirs = ?cfg.map_dirs, "SIM_CTRL may load maps from these folders");
+        }
         Ok(cfg)
     }
 }
@@ -263,6 +281,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
             _ = cancel.cancelled() => {}
         }
         let code = sim.exit_requested();
+        report_exit(&sim);
         write_trajectory(&a.trajectory, &sim)?;
         sim.shutdown().await;
         let _ = task.await;
@@ -281,6 +300,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
         _ = cancel.cancelled() => {}
     }
     let code = sim.exit_requested();
+    report_exit(&sim);
     write_trajectory(&traj, &sim)?;
     sim.shutdown().await;
     for t in accepts {
@@ -324,6 +344,15 @@ async fn bind(a: &SimArgs) -> Result<Listeners, CliError> {
         ls.push(l);
     }
     Ok(Listeners::Robots(ls))
+}
+
+/// Says that a client ended the simulator, and which (any TCP client may send SIM_EXIT).
+fn report_exit(sim: &p3d_sim::Simulator) {
+    let (code, by) = sim.with_core(|c| (c.exit_requested(), c.exit_requested_by()));
+    if let Some(code) = code {
+        let who = by.map_or_else(String::new, |r| format!(" of robot {}", r + 1));
+        note!("p3d sim: the client{who} sent SIM_EXIT {code}; exiting with code {code}");
+    }
 }
 
 fn write_trajectory(path: &Option<PathBuf>, sim: &p3d_sim::Simulator) -> Result<(), CliError> {

@@ -388,7 +388,7 @@ fn reset_stops_and_announces() {
 }
 
 #[test]
-fn sim_ctrl_loads_a_map_and_reports_it() {
+fn sim_ctrl_loads_a_map_off_the_clock_and_reports_it() {
     let (mut c, r) = core(SessionKind::MobileSim);
     handshake(&mut c, r);
     let dir = std::env::temp_dir().join(format!("p3d-simctrl-{}", std::process::id()));
@@ -400,13 +400,40 @@ fn sim_ctrl_loads_a_map_and_reports_it() {
     )
     .unwrap();
     let p = path.to_string_lossy().to_string();
-    send(
-        &mut c,
-        r,
-        &[Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap {
-            path: p.as_str().into(),
-        })],
+    let load = |c: &mut SimCore, p: &str| {
+        send(
+            c,
+            r,
+            &[Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap {
+                path: p.into(),
+            })],
+        )
+    };
+    load(&mut c, &p);
+    // The request waits for the loader; meanwhile the robot runs on the old map.
+    let old = c.world().segments().len();
+    run(&mut c, 1.0);
+    assert_eq!(c.world().segments().len(), old);
+    assert!(
+        sips(&packets(&mut c, r)) >= 9,
+        "SIPs keep coming while the map loads"
     );
+    // A second request while one is loading is refused at once.
+    load(&mut c, &p);
+    let out = packets(&mut c, r);
+    assert!(
+        matches!(&out[0], ServerPacket::SimMapChanged(m) if m.loaded == 0),
+        "{out:?}"
+    );
+    let reqs = c.take_map_requests();
+    assert_eq!(reqs.len(), 1);
+    let req = reqs.into_iter().next().unwrap();
+    assert_eq!(
+        (req.requester, req.path.as_str(), req.master),
+        (r, p.as_str(), false)
+    );
+    let world = crate::maps::load_requested(&req.path, std::slice::from_ref(&dir));
+    c.finish_map_load(req, world);
     let out = packets(&mut c, r);
     let ServerPacket::SimMapChanged(m) = &out[0] else {
         panic!("{out:?}")
@@ -415,15 +442,14 @@ fn sim_ctrl_loads_a_map_and_reports_it() {
     assert_eq!(c.world().segments().len(), 2);
     let pose = c.robot(r).unwrap().true_pose;
     assert_eq!((pose.translation.x, pose.translation.y), (500.0, 700.0));
-    // A missing file: reported as not loaded, world unchanged.
-    send(
-        &mut c,
-        r,
-        &[Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap {
-            path: "/no/such.map".into(),
-        })],
-    );
+    // A file outside the allowed folders: reported as not loaded, world unchanged.
+    load(&mut c, "/etc/passwd");
+    let req = c.take_map_requests().pop().unwrap();
+    let refused = crate::maps::load_requested(&req.path, std::slice::from_ref(&dir));
+    assert!(refused.is_err());
+    c.finish_map_load(req, refused);
     let out = packets(&mut c, r);
     assert!(matches!(&out[0], ServerPacket::SimMapChanged(m) if m.loaded == 0));
     assert_eq!(c.world().segments().len(), 2);
+    let _ = std::fs::remove_dir_all(&dir);
 }
