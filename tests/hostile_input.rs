@@ -589,7 +589,7 @@ fn file_errors_read_well() {
     let o = p3d(&["map-score", "--map", s(&y), "--world", "box10m"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let p = d.path("bom.p");
-    std::fs::write(&p, format!("\u{feff}Class Pioneer\nSubclass p3dx\n")).unwrap();
+    std::fs::write(&p, "\u{feff}Class Pioneer\nSubclass p3dx\n").unwrap();
     let o = p3d(&["connect", CLOSED, "--params", s(&p)]);
     refused(&o, "cannot open"); // the file read; the robot is not there
                                 // 100 000 bad lines: a few warnings and a count, not 100 000 lines.

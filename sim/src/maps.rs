@@ -168,14 +168,14 @@ mod tests {
         let d = Dir::new("limits");
         let secret = d.0.join("secret.map");
         std::fs::write(&secret, "root:$6$hash:19000:0:99999:7:::\n").unwrap();
-        let e = load_requested(secret.to_str().unwrap(), &[d.0.clone()]).unwrap_err();
+        let e = load_requested(secret.to_str().unwrap(), std::slice::from_ref(&d.0)).unwrap_err();
         assert!(!e.to_string().contains("hash"), "{e}");
         assert!(e.to_string().contains("not an ARIA map"), "{e}");
         let big = d.0.join("big.map");
         let mut text = String::from("2D-Map\nDATA\n");
         text.push_str(&"0 0\n".repeat(crate::limits::MAX_MAP_LINES));
         std::fs::write(&big, text).unwrap();
-        let e = load_requested(big.to_str().unwrap(), &[d.0.clone()]).unwrap_err();
+        let e = load_requested(big.to_str().unwrap(), std::slice::from_ref(&d.0)).unwrap_err();
         assert!(e.to_string().contains("more than 2000000 lines"), "{e}");
     }
 }

@@ -1,7 +1,7 @@
 //! `p3d replay FILE`: decode a capture and print a summary or every packet.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use p3d_protocol::capture::{Capture, Direction};
@@ -40,11 +40,11 @@ pub enum RawDir {
 }
 
 /// Loads a capture file, telling the user about skipped lines on stderr.
-pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError> {
+pub fn load_capture(path: &Path, raw_dir: RawDir) -> Result<Capture, CliError> {
     let bytes =
         crate::fsutil::read_bytes_io(path, crate::fsutil::MAX_CAPTURE_BYTES).map_err(|source| {
             CliError::Read {
-                path: path.clone(),
+                path: path.to_path_buf(),
                 source,
             }
         })?;
@@ -59,7 +59,7 @@ pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError
         return Ok(Capture::from_raw(dir, &bytes));
     }
     let text = String::from_utf8(bytes).map_err(|e| CliError::BadFile {
-        path: path.clone(),
+        path: path.to_path_buf(),
         reason: format!(
             "not a JSON-lines capture (byte {} is not UTF-8 text); use a .bin name for raw bytes",
             e.utf8_error().valid_up_to()
@@ -72,7 +72,7 @@ pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError
             None => "the file is empty".to_string(),
         };
         return Err(CliError::BadFile {
-            path: path.clone(),
+            path: path.to_path_buf(),
             reason,
         });
     }
