@@ -159,30 +159,34 @@ impl SimCore {
         transient: bool,
     ) -> Result<RobotIndex, AttachError> {
         let base = self.base_pose();
-        let radius = RobotModel::for_subclass(&self.cfg.model)
-            .params
-            .robot_radius;
-        let area = match &self.spawn {
-            Some(a) => Arc::clone(a),
-            None => {
-                let a = Arc::new(SpawnArea::new(
-                    &self.world,
-                    base.translation.vector.into(),
-                    radius,
-                ));
-                self.spawn = Some(Arc::clone(&a));
-                a
-            }
-        };
         let others: Vec<Point2<f64>> = self
             .slots
             .iter()
             .flatten()
             .map(|s| s.robot.true_pose.translation.vector.into())
             .collect();
-        let pose = area
-            .choose(base.rotation.angle(), &others, radius)
-            .ok_or(AttachError::NoRoom)?;
+        let pose = if others.is_empty() {
+            // The first robot goes where the map says: no need to survey the free space.
+            base
+        } else {
+            let radius = RobotModel::for_subclass(&self.cfg.model)
+                .params
+                .robot_radius;
+            let area = match &self.spawn {
+                Some(a) => Arc::clone(a),
+                None => {
+                    let a = Arc::new(SpawnArea::new(
+                        &self.world,
+                        base.translation.vector.into(),
+                        radius,
+                    ));
+                    self.spawn = Some(Arc::clone(&a));
+                    a
+                }
+            };
+            area.choose(base.rotation.angle(), &others, radius)
+                .ok_or(AttachError::NoRoom)?
+        };
         let i = self.add_robot_at(kind, transient, pose);
         tracing::info!(
             robot = i,
