@@ -44,6 +44,8 @@ pub struct SimConfig {
     /// The robot has its rear sonar array (transducers 8-15). Many P3-DX robots have the
     /// front array only: then CONFIG says REAR_SONAR 0 and one transducer fires every 40 ms.
     pub rear_sonar: bool,
+    /// Folders SIM_CTRL may load maps from (`--map-dir`); empty: none.
+    pub map_dirs: Vec<std::path::PathBuf>,
 }
 
 impl Default for SimConfig {
@@ -68,6 +70,7 @@ impl Default for SimConfig {
             battery_dv: 130,
             mobilesim_timing: false,
             rear_sonar: true,
+            map_dirs: Vec::new(),
         }
     }
 }

@@ -2,18 +2,20 @@
 //! Sans-IO: bytes in, bytes out, one fixed physics step at a time; [`crate::server`] owns
 //! sockets, pseudo-terminals and timers around it.
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use bytes::{Bytes, BytesMut};
-use nalgebra::{Isometry2, Vector2};
+use nalgebra::{Isometry2, Point2};
 use p3d_protocol::packet::{ServerPacket, SimMapChanged};
 use p3d_protocol::{DecoderStats, FrameDecoder};
 
 use crate::config::SimConfig;
+use crate::maps::{MapLoadError, MapRequest};
+use crate::model::RobotModel;
 use crate::robot::{SimRobot, TrajectoryPoint};
 use crate::session::{Action, Session, SessionConfig, SessionKind};
-use crate::world::{MapFile, World};
+use crate::spawn::SpawnArea;
+use crate::world::World;
 
 /// Index of a robot in the simulation.
 pub type RobotIndex = usize;
@@ -45,6 +47,9 @@ struct Slot {
     conn: Option<Conn>,
     /// Created for one client (factory mode) and removed when it leaves.
     transient: bool,
+    /// Counts the clients attached, so a displaced client's task can tell it is no longer
+    /// the robot's (see [`SimCore::attach`]).
+    generation: u64,
 }
 
 /// Why a client could not be attached.
@@ -56,6 +61,9 @@ pub enum AttachError {
     /// No such robot.
     #[error("no robot {0}")]
     NoRobot(RobotIndex),
+    /// Every free place reachable from the start is taken.
+    #[error("no free place left for another robot")]
+    NoRoom,
 }
 
 /// The simulation.
@@ -69,6 +77,14 @@ pub struct SimCore {
     steps: u64,
     exit: Option<i32>,
     placed: usize,
+    /// Free space reachable from the start, computed at the first placement in a world.
+    spawn: Option<Arc<SpawnArea>>,
+    /// SIM_CTRL loads asked for and not yet taken by the server.
+    map_requests: Vec<MapRequest>,
+    /// A load is being read; the robots run on the old map meanwhile.
+    map_loading: bool,
+    /// Which robot's client sent SIM_EXIT.
+    exit_by: Option<RobotIndex>,
 }
 
 impl SimCore {
@@ -83,6 +99,10 @@ impl SimCore {
             steps: 0,
             exit: None,
             placed: 0,
+            spawn: None,
+            map_requests: Vec::new(),
+            map_loading: false,
+            exit_by: None,
         }
     }
 
@@ -111,15 +131,75 @@ impl SimCore {
         self.exit
     }
 
-    /// Adds a robot at the world's start pose, each further robot 1 m further in −y (as
-    /// MobileSim places them), or at `--start` when configured.
+    /// Adds a robot in free space (see [`crate::spawn`]): the start pose (the world's, or
+    /// `--start`), else 1 m further in −y per robot as MobileSim places them, else the free
+    /// place nearest the start. If every place is taken it goes to the start anyway (a fleet
+    /// of fixed robots must have all its members; [`SimCore::try_add_robot`] refuses instead).
     pub fn add_robot(&mut self, kind: SessionKind, transient: bool) -> RobotIndex {
-        let base = self.cfg.start.unwrap_or_else(|| self.world.start_pose());
-        let pose = Isometry2::new(
-            base.translation.vector - Vector2::new(0.0, 1000.0 * self.placed as f64),
-            base.rotation.angle(),
+        match self.try_add_robot(kind, transient) {
+            Ok(i) => i,
+            Err(_) => {
+                let base = self.base_pose();
+                tracing::warn!(
+                    x_mm = base.translation.x,
+                    y_mm = base.translation.y,
+                    "no free place for another robot; it starts at the start pose, overlapping"
+                );
+                let i = self.add_robot_at(kind, transient, base);
+                tracing::info!(robot = i, "robot placed at the start pose");
+                i
+            }
+        }
+    }
+
+    /// [`SimCore::add_robot`], or [`AttachError::NoRoom`] when no free place is left.
+    pub fn try_add_robot(
+        &mut self,
+        kind: SessionKind,
+        transient: bool,
+    ) -> Result<RobotIndex, AttachError> {
+        let base = self.base_pose();
+        let others: Vec<Point2<f64>> = self
+            .slots
+            .iter()
+            .flatten()
+            .map(|s| s.robot.true_pose.translation.vector.into())
+            .collect();
+        let pose = if others.is_empty() {
+            // The first robot goes where the map says: no need to survey the free space.
+            base
+        } else {
+            let radius = RobotModel::for_subclass(&self.cfg.model)
+                .params
+                .robot_radius;
+            let area = match &self.spawn {
+                Some(a) => Arc::clone(a),
+                None => {
+                    let a = Arc::new(SpawnArea::new(
+                        &self.world,
+                        base.translation.vector.into(),
+                        radius,
+                    ));
+                    self.spawn = Some(Arc::clone(&a));
+                    a
+                }
+            };
+            area.choose(base.rotation.angle(), &others, radius)
+                .ok_or(AttachError::NoRoom)?
+        };
+        let i = self.add_robot_at(kind, transient, pose);
+        tracing::info!(
+            robot = i,
+            x_mm = pose.translation.x,
+            y_mm = pose.translation.y,
+            th_deg = pose.rotation.angle().to_degrees(),
+            "robot placed"
         );
-        self.add_robot_at(kind, transient, pose)
+        Ok(i)
+    }
+
+    fn base_pose(&self) -> Isometry2<f64> {
+        self.cfg.start.unwrap_or_else(|| self.world.start_pose())
     }
 
     /// Adds a robot at a given true pose.
@@ -143,6 +223,7 @@ impl SimCore {
             kind,
             conn: None,
             transient,
+            generation: 0,
         };
         match self.slots.iter().position(Option::is_none) {
             Some(i) => {
@@ -190,9 +271,12 @@ impl SimCore {
             .unwrap_or_default()
     }
 
-    /// Attaches a new client to robot `i`. A firmware robot keeps its session state across
-    /// clients (it may still be open); a MobileSim robot gets a fresh session.
-    pub fn attach(&mut self, i: RobotIndex) -> Result<(), AttachError> {
+    /// Attaches a new client to robot `i` and returns its generation (see
+    /// [`SimCore::generation`]). A firmware robot keeps its session state across clients (it
+    /// may still be open); a MobileSim robot gets a fresh session. A MobileSim robot whose
+    /// client has not completed the handshake goes to the new client: one silent connection
+    /// must not hold a robot's port (MobileSim served nobody else for 10 s).
+    pub fn attach(&mut self, i: RobotIndex) -> Result<u64, AttachError> {
         let now = self.time;
         let scfg = self.session_config();
         let slot = self.slot_mut(i).ok_or(AttachError::NoRobot(i))?;
@@ -201,10 +285,18 @@ impl SimCore {
                 // The line is the same; the new client inherits whatever state it is in.
                 c.closing = None;
                 c.decoder = FrameDecoder::new();
-                return Ok(());
+                return Ok(slot.generation);
             }
-            return Err(AttachError::Busy(i));
+            if c.session.connected() && c.closing.is_none() {
+                return Err(AttachError::Busy(i));
+            }
+            tracing::info!(
+                robot = i,
+                "a new client takes the robot from one that never completed the handshake"
+            );
+            c.session.on_disconnect(&mut slot.robot);
         }
+        slot.generation += 1;
         let mut scfg = scfg;
         scfg.kind = slot.kind;
         slot.conn = Some(Conn {
@@ -217,7 +309,12 @@ impl SimCore {
             pending_baud: None,
             deferred: Vec::new(),
         });
-        Ok(())
+        Ok(slot.generation)
+    }
+
+    /// Which client robot `i` is serving: the value [`SimCore::attach`] returned to it.
+    pub fn generation(&self, i: RobotIndex) -> Option<u64> {
+        self.slot(i).map(|s| s.generation)
     }
 
     fn session_config(&self) -> SessionConfig {
@@ -419,8 +516,13 @@ impl SimCore {
                     }
                 }
                 Action::Exit(code) => {
-                    tracing::info!(code, "SIM_EXIT: the simulator will exit");
+                    tracing::warn!(
+                        robot = i,
+                        code,
+                        "a client sent SIM_EXIT: the simulator exits"
+                    );
                     self.exit = Some(code);
+                    self.exit_by = Some(i);
                 }
                 Action::SetBaud(b) => {
                     if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
@@ -428,38 +530,66 @@ impl SimCore {
                     }
                 }
                 Action::ClearMasterMap => self.master_map = false,
-                Action::LoadMap { path, master } => self.load_map(i, &path, master),
+                Action::LoadMap { path, master } => self.request_map(i, path, master),
             }
         }
     }
 
-    /// SIM_CTRL map loading: replaces the world for every robot, moves the robots to the new
-    /// map's start, and tells the requesting client with SIM_MAP_CHANGED.
-    fn load_map(&mut self, requester: RobotIndex, path: &str, master: bool) {
+    /// SIM_CTRL map loading, first half: the request waits for the server, which reads the
+    /// file off the simulation thread ([`crate::maps::load_requested`]) and hands the result
+    /// to [`SimCore::finish_map_load`]. Until then every robot runs on the current map.
+    fn request_map(&mut self, requester: RobotIndex, path: String, master: bool) {
         if self.master_map && !master {
-            tracing::info!(path, "map load ignored: master-map mode");
-            self.send_map_changed(requester, path, 0);
+            tracing::info!(robot = requester, path = ?path, "map load ignored: master-map mode");
+            self.send_map_changed(requester, &path, 0);
             return;
         }
-        let file = PathBuf::from(path);
-        let loaded = MapFile::load(&file).map(|m| World::from_map(&m));
+        if self.map_loading {
+            let e = MapLoadError::Busy { path: path.clone() };
+            tracing::warn!(robot = requester, "map load refused: {e}");
+            self.send_map_changed(requester, &path, 0);
+            return;
+        }
+        self.map_loading = true;
+        self.map_requests.push(MapRequest {
+            requester,
+            path,
+            master,
+        });
+    }
+
+    /// The map loads asked for since the last call (the server starts reading them).
+    pub fn take_map_requests(&mut self) -> Vec<MapRequest> {
+        std::mem::take(&mut self.map_requests)
+    }
+
+    /// SIM_CTRL map loading, second half: installs the new world for every robot (each goes
+    /// to the new start) or keeps the old one, and tells the requester with SIM_MAP_CHANGED.
+    pub fn finish_map_load(&mut self, req: MapRequest, loaded: Result<World, MapLoadError>) {
+        self.map_loading = false;
         match loaded {
             Ok(world) => {
-                tracing::info!(path, "map loaded");
+                tracing::info!(robot = req.requester, path = ?req.path, "map loaded");
                 self.world = Arc::new(world);
-                self.master_map = master;
+                self.spawn = None;
+                self.master_map = req.master;
                 let start = self.world.start_pose();
                 for slot in self.slots.iter_mut().flatten() {
                     slot.robot.home = start;
                     slot.robot.teleport(start);
                 }
-                self.send_map_changed(requester, path, 1);
+                self.send_map_changed(req.requester, &req.path, 1);
             }
             Err(e) => {
-                tracing::warn!(path, error = %e, "map load failed");
-                self.send_map_changed(requester, path, 0);
+                tracing::warn!(robot = req.requester, "map load refused: {e}");
+                self.send_map_changed(req.requester, &req.path, 0);
             }
         }
+    }
+
+    /// The robot whose client sent SIM_EXIT, if one did.
+    pub fn exit_requested_by(&self) -> Option<RobotIndex> {
+        self.exit_by
     }
 
     fn send_map_changed(&mut self, i: RobotIndex, path: &str, loaded: i8) {

@@ -15,6 +15,8 @@ pub mod config;
 pub mod core;
 pub mod drive;
 pub mod laser;
+pub mod limits;
+pub mod maps;
 pub mod model;
 pub mod odometry_error;
 pub mod robot;
@@ -22,6 +24,7 @@ pub mod serial;
 pub mod server;
 pub mod session;
 pub mod sonar;
+pub mod spawn;
 pub mod world;
 
 pub use config::SimConfig;

@@ -7,10 +7,13 @@ use std::time::Duration;
 use crate::client::config::{ReconnectPolicy, SerialHandshake};
 use crate::client::{ClientConfig, Recorder, Robot, RobotState};
 use crate::controller::{task, Controller, EndReason, Params, Preset, TraceWriter};
+use crate::fsutil::StagedFile;
 use crate::transport::{Target, DEFAULT_BAUD};
 use clap::{Args, ValueEnum};
 use p3d_protocol::params::RobotParams;
 
+use super::status::status_line;
+use super::validate::{Bound, MAX_SECONDS};
 use super::CliError;
 
 /// Options shared by `connect` and `teleop`.
@@ -148,17 +151,15 @@ impl LinkArgs {
         if self.reconnect {
             cfg.reconnect = Some(ReconnectPolicy::default());
         }
-        if !(self.link_timeout.is_finite() && self.link_timeout > 0.0) {
-            return Err(CliError::Other(
-                "--link-timeout must be a positive number of seconds".into(),
-            ));
-        }
-        cfg.link_timeout = Duration::from_secs_f64(self.link_timeout);
+        cfg.link_timeout =
+            Bound::positive("--link-timeout", 3600.0, " s").seconds(self.link_timeout)?;
         if let Some(p) = &self.params {
-            let text = std::fs::read_to_string(p).map_err(|source| CliError::Read {
-                path: p.clone(),
-                source,
-            })?;
+            let text = crate::fsutil::read_text_io(p, crate::fsutil::MAX_TEXT_BYTES).map_err(
+                |source| CliError::Read {
+                    path: p.clone(),
+                    source,
+                },
+            )?;
             let params = RobotParams::parse(&text).map_err(|e| CliError::BadFile {
                 path: p.clone(),
                 reason: e.to_string(),
@@ -168,9 +169,20 @@ impl LinkArgs {
         Ok((target, cfg))
     }
 
-    /// Connects, with the recorder if asked for.
-    pub async fn connect(&self, cfg: ClientConfig, target: &Target) -> Result<Robot, CliError> {
-        self.connect_tapped(cfg, target, None).await
+    /// Creates the `--record` file under a temporary name (so a session that never starts
+    /// leaves an earlier recording alone); see [`Staged`].
+    pub fn stage_record(&self) -> Result<Option<(StagedFile, std::fs::File)>, CliError> {
+        self.record.as_deref().map(stage).transpose()
+    }
+
+    /// Connects, recording into `record` if given.
+    pub async fn connect(
+        &self,
+        cfg: ClientConfig,
+        target: &Target,
+        record: Option<std::fs::File>,
+    ) -> Result<Robot, CliError> {
+        self.connect_tapped(cfg, target, record, None).await
     }
 
     /// Connects; every recorded line also goes to `tap` (live mapping), whether or not the
@@ -179,17 +191,11 @@ impl LinkArgs {
         &self,
         cfg: ClientConfig,
         target: &Target,
+        record: Option<std::fs::File>,
         tap: Option<tokio::sync::mpsc::UnboundedSender<p3d_protocol::capture::Record>>,
     ) -> Result<Robot, CliError> {
-        let file: Option<Box<dyn Write + Send>> = match &self.record {
-            Some(path) => Some(Box::new(std::fs::File::create(path).map_err(|source| {
-                CliError::Write {
-                    what: path.display().to_string(),
-                    source,
-                }
-            })?)),
-            None => None,
-        };
+        let file: Option<Box<dyn Write + Send>> =
+            record.map(|f| Box::new(f) as Box<dyn Write + Send>);
         let start = tokio::time::Instant::now().into_std();
         let recorder = match (tap, file) {
             (Some(tx), file) => Some(Recorder::new(
@@ -202,6 +208,45 @@ impl LinkArgs {
         Robot::connect(target, self.baud, cfg, recorder)
             .await
             .map_err(|e| CliError::Other(e.to_string()))
+    }
+}
+
+/// A file for `path` under a temporary name beside it, or the reason it cannot be written.
+pub(super) fn stage(path: &std::path::Path) -> Result<(StagedFile, std::fs::File), CliError> {
+    StagedFile::create(path).map_err(|source| CliError::Write {
+        what: path.display().to_string(),
+        source,
+    })
+}
+
+/// Files a session writes as it goes (`--record`, `--trace`): renamed into place when a
+/// session that connected ends, however it ends; removed if it never connected, so an
+/// earlier file of the same name survives a run that failed to start.
+#[derive(Debug, Default)]
+pub(super) struct Staged(Vec<StagedFile>);
+
+impl Staged {
+    pub(super) fn add(&mut self, f: Option<StagedFile>) {
+        self.0.extend(f);
+    }
+
+    /// Commits (the session connected) or discards every file.
+    pub(super) fn finish(self, connected: bool) -> Result<(), CliError> {
+        let mut first_err = None;
+        for f in self.0 {
+            if !connected {
+                f.discard();
+                continue;
+            }
+            let dest = f.dest().to_path_buf();
+            if let Err(source) = f.commit() {
+                first_err.get_or_insert(CliError::Write {
+                    what: dest.display().to_string(),
+                    source,
+                });
+            }
+        }
+        first_err.map_or(Ok(()), Err)
     }
 }
 
@@ -222,7 +267,8 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
         Behave::None => None,
     };
     if a.behave.print_params {
-        print!("{}", params.map(|p| p.to_toml()).unwrap_or_default());
+        let toml = params.map(|p| p.to_toml()).unwrap_or_default();
+        let _ = std::io::Write::write_all(&mut std::io::stdout(), toml.as_bytes());
         return Ok(());
     }
     let (target, mut cfg) = a.link.config()?;
@@ -232,34 +278,13 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
         || (a.map_out.is_some() && a.map.pose == crate::mapper::builder::PoseSource::True);
     cfg.encoders = a.encoders;
     if let Some(d) = a.duration {
-        if !(d.is_finite() && d >= 0.0) {
-            return Err(CliError::Other(
-                "--duration must be a number of seconds".into(),
-            ));
-        }
+        Bound::positive("--duration", MAX_SECONDS, " s").check(d)?;
     }
-    let trace = match &a.behave.trace {
-        Some(path) => Some(TraceWriter::create(path).map_err(|source| CliError::Write {
-            what: path.display().to_string(),
-            source,
-        })?),
-        None => None,
-    };
-    runtime()?.block_on(session(a, target, cfg, params, trace))
-}
-
-async fn session(
-    a: ConnectArgs,
-    target: Target,
-    cfg: ClientConfig,
-    params: Option<Params>,
-    trace: Option<TraceWriter>,
-) -> Result<(), CliError> {
-    let mut interrupts = super::signals::Interrupts::new()?;
-    let (tap, mapper) = match &a.map_out {
+    Bound::closed("--map-every", 1.0, 86_400.0, " s").check(a.map_every)?;
+    // The map's options and folder are checked now, not after a whole session.
+    let builders = match &a.map_out {
         Some(dir) => {
-            let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
-            let builders = a
+            let b = a
                 .map
                 .methods()
                 .into_iter()
@@ -268,20 +293,85 @@ async fn session(
                         .map_err(|e| CliError::Other(e.to_string()))
                 })
                 .collect::<Result<Vec<_>, _>>()?;
-            let every = Duration::from_secs_f64(a.map_every.max(1.0));
+            crate::fsutil::check_writable_dir(dir).map_err(|source| CliError::Write {
+                what: format!("maps into {}", dir.display()),
+                source,
+            })?;
+            Some(b)
+        }
+        None => None,
+    };
+    let rt = runtime()?;
+    let mut staged = Staged::default();
+    let trace = match &a.behave.trace {
+        Some(path) => {
+            let (f, file) = stage(path)?;
+            staged.add(Some(f));
+            Some(TraceWriter::new(std::io::BufWriter::new(file)))
+        }
+        None => None,
+    };
+    let record = match a.link.stage_record() {
+        Ok(r) => r,
+        Err(e) => {
+            staged.finish(false)?;
+            return Err(e);
+        }
+    };
+    let record = record.map(|(f, file)| {
+        staged.add(Some(f));
+        file
+    });
+    let mut connected = false;
+    let outputs = Outputs {
+        trace,
+        record,
+        builders,
+    };
+    let r = rt.block_on(session(a, target, cfg, params, outputs, &mut connected));
+    let kept = staged.finish(connected);
+    r.and(kept)
+}
+
+/// What a session writes, opened and checked before connecting.
+struct Outputs {
+    trace: Option<TraceWriter>,
+    record: Option<std::fs::File>,
+    builders: Option<Vec<crate::mapper::MapBuilder>>,
+}
+
+async fn session(
+    a: ConnectArgs,
+    target: Target,
+    cfg: ClientConfig,
+    params: Option<Params>,
+    outputs: Outputs,
+    connected: &mut bool,
+) -> Result<(), CliError> {
+    let Outputs {
+        trace,
+        record,
+        builders,
+    } = outputs;
+    let mut interrupts = super::signals::Interrupts::new()?;
+    let (tap, mapper) = match (&a.map_out, builders) {
+        (Some(dir), Some(builders)) => {
+            let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+            let every = Duration::from_secs_f64(a.map_every);
             (
                 Some(tx),
                 Some(tokio::spawn(live_map(rx, builders, dir.clone(), every))),
             )
         }
-        None => (None, None),
+        _ => (None, None),
     };
     let mut robot = tokio::select! {
-        r = a.link.connect_tapped(cfg, &target, tap) => r?,
+        r = a.link.connect_tapped(cfg, &target, record, tap) => r?,
         _ = interrupts.recv() => return Err(CliError::Other("interrupted while connecting".into())),
     };
+    *connected = true;
     let info = robot.info();
-    eprintln!(
+    note!(
         "p3d: connected to {} ({} {} \"{}\"{}{}) in {:.2} s",
         target,
         info.robot.class,
@@ -336,7 +426,7 @@ async fn session(
                 .disconnect()
                 .await
                 .map_err(|e| CliError::Other(e.to_string()))?;
-            eprintln!("p3d: disconnected (motors disabled, robot closed)");
+            note!("p3d: disconnected (motors disabled, robot closed)");
             Ok(())
         }
     }
@@ -381,7 +471,7 @@ async fn behave(
     sleep: impl std::future::Future<Output = ()>,
 ) -> Result<Option<CliError>, CliError> {
     let mut controller = Controller::from_params(&params);
-    eprintln!(
+    note!(
         "p3d: running wallfollow ({} preset): {}",
         params.preset,
         controller.names().join(", ")
@@ -416,7 +506,7 @@ async fn behave(
         return Err(e);
     }
     let fired: Vec<String> = stats.won.iter().map(|(k, v)| format!("{k} {v}")).collect();
-    eprintln!(
+    note!(
         "p3d: robot stopped{} after {} cycles (moved the robot: {})",
         if stats.stopped_cleanly {
             ", motors disabled"
@@ -433,6 +523,9 @@ async fn behave(
     Ok(match stats.ended {
         EndReason::Stopped => None,
         EndReason::LinkLost(why) => Some(CliError::Other(why)),
+        EndReason::Panicked(why) => Some(CliError::Other(format!(
+            "the controller failed ({why}); the robot was stopped"
+        ))),
     })
 }
 
@@ -474,7 +567,8 @@ impl Monitor {
             return self.line(&l);
         }
         if self.tty {
-            return write!(self.out, "\r\x1b[2K{}", status_line(st))
+            let line = status_line(st, Some(super::status::terminal_width()));
+            return write!(self.out, "\r\x1b[2K{line}")
                 .and_then(|_| self.out.flush())
                 .map_err(write_err);
         }
@@ -483,7 +577,7 @@ impl Monitor {
             .is_none_or(|t| t.elapsed() >= Duration::from_secs(1));
         if due {
             self.last_line = Some(tokio::time::Instant::now());
-            return self.line(&status_line(st));
+            return self.line(&status_line(st, None));
         }
         Ok(())
     }
@@ -500,60 +594,6 @@ fn write_err(source: std::io::Error) -> CliError {
         what: "to standard output".into(),
         source,
     }
-}
-
-/// One character per transducer: fuller = closer (█ at 250 mm or less, space at 5 m).
-pub fn sonar_bar(st: &RobotState) -> String {
-    const LEVELS: [char; 9] = [' ', '▁', '▂', '▃', '▄', '▅', '▆', '▇', '█'];
-    st.sonar
-        .iter()
-        .map(|s| match s.range_mm {
-            None => '·',
-            Some(r) => {
-                let closeness = ((5000.0 - r.clamp(250.0, 5000.0)) / 4750.0 * 8.0).round();
-                LEVELS.get(closeness as usize).copied().unwrap_or('?')
-            }
-        })
-        .collect()
-}
-
-fn segments(mask: u8, n: u8) -> String {
-    if n == 0 {
-        return "none".into();
-    }
-    (0..n)
-        .map(|i| if mask & (1 << i) != 0 { 'X' } else { '-' })
-        .collect()
-}
-
-/// The live status line.
-pub fn status_line(st: &RobotState) -> String {
-    let link = if st.link.stale {
-        "LINK DOWN".to_string()
-    } else {
-        format!(
-            "{:.1} Hz, {} bad ck, {} resync",
-            st.link.sip_rate_hz, st.link.bad_checksums, st.link.resyncs
-        )
-    };
-    format!(
-        "x {:7.0} y {:7.0} th {:6.1}° | v {:5.0} mm/s w {:5.1}°/s | {:4.1} V | M{} S{}{} | sonar [{}] | bump F {} R {} | stall {}{} | {}",
-        st.pose.x_mm,
-        st.pose.y_mm,
-        st.pose.th_deg,
-        st.vel_mm_s,
-        st.rot_vel_deg_s,
-        st.battery_v,
-        u8::from(st.motors_enabled),
-        u8::from(st.sonar_enabled),
-        if st.estop_pressed { " ESTOP" } else { "" },
-        sonar_bar(st),
-        segments(st.bumpers.front, st.bumpers.front_segments),
-        segments(st.bumpers.rear, st.bumpers.rear_segments),
-        if st.stall_left { 'L' } else { '-' },
-        if st.stall_right { 'R' } else { '-' },
-        link
-    )
 }
 
 /// Maps from the recording tap while the session runs, writing snapshots; the last one when
@@ -623,9 +663,9 @@ async fn finish_map(
         .await
         .map_err(|e| CliError::Other(format!("the mapper failed: {e}")))?;
     if let Err(e) = &mapped {
-        eprintln!("p3d: {e}");
+        note!("p3d: {e}");
     } else {
-        eprintln!("p3d: map written");
+        note!("p3d: map written");
     }
     match (ended, closed) {
         (Err(e), _) => Err(e),

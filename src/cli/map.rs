@@ -71,6 +71,11 @@ impl MapOptions {
                 self.resolution
             )));
         }
+        super::validate::Bound {
+            max_inclusive: false,
+            ..super::validate::Bound::positive("--thesis-threshold", 1.0, "")
+        }
+        .check(self.thesis_threshold)?;
         let calibration = match &self.calibration {
             Some(p) => CompassCalibration::load(p).map_err(|e| CliError::Other(e.to_string()))?,
             None => CompassCalibration::identity(),
@@ -115,7 +120,8 @@ pub struct MapArgs {
     pub start: Option<(f64, f64, f64)>,
 }
 
-/// Runs `p3d map`.
+/// Runs `p3d map`. Everything is checked before anything is written, and the maps replace
+/// the previous run's in `--out` as a whole (see [`crate::fsutil::StagingDir`]).
 pub fn run(a: MapArgs) -> Result<(), CliError> {
     let cap = load_capture(&a.recording, RawDir::S2c)?;
     let methods = a.map.methods();
@@ -123,30 +129,47 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
         Some(w) => Some(super::sim::load_world(w)?),
         None => None,
     };
+    let mut builders = methods
+        .iter()
+        .map(|m| {
+            MapBuilder::new(a.map.build_config(*m)?).map_err(|e| CliError::Other(e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    // A map that would be empty, or a method the robot cannot serve (the thesis method on a
+    // robot without sonar 8), is said and not written.
     let mut failed = Vec::new();
-    for method in &methods {
-        let mut b = MapBuilder::new(a.map.build_config(*method)?)
-            .map_err(|e| CliError::Other(e.to_string()))?;
+    for b in &mut builders {
         for r in &cap.records {
             if let Record::Data(d) = r {
                 b.on_record(d);
             }
         }
-        // A map that would be empty, or a method the robot cannot serve, is said and not
-        // written (earlier output stays as it was).
         if let Err(e) = b.finish() {
-            eprintln!("{method}: no map written: {e}");
-            failed.push((*method, e));
-            continue;
+            eprintln!("{}: no map written: {e}", b.method());
+            failed.push((b.method(), e));
         }
+    }
+    // With several methods the others stand; when nothing could be made, fail before any
+    // file is touched (earlier output stays as it was).
+    if let Some((m, e)) = failed.first().filter(|_| failed.len() == methods.len()) {
+        return Err(CliError::Other(format!("{m}: {e}")));
+    }
+    let werr = |source| CliError::Write {
+        what: a.out.display().to_string(),
+        source,
+    };
+    let staging = crate::fsutil::StagingDir::create(&a.out).map_err(werr)?;
+    let mut lines = Vec::new();
+    for b in builders.iter().filter(|b| b.check().is_ok()) {
+        let method = b.method();
         let dir = if methods.len() > 1 {
-            a.out.join(method.to_string())
+            staging.path().join(method.to_string())
         } else {
-            a.out.clone()
+            staging.path().to_path_buf()
         };
-        let files = write_outputs(&dir, &b).map_err(|e| CliError::Other(e.to_string()))?;
+        let files = write_outputs(&dir, b).map_err(|e| CliError::Other(e.to_string()))?;
         let st = b.stats();
-        println!(
+        lines.push(format!(
             "{method}: {} SIPs, {} sonar readings ({} model{}{}) -> {}",
             st.sips,
             st.readings,
@@ -165,8 +188,8 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
             } else {
                 String::new()
             },
-            files.png.display()
-        );
+            staging.final_path(&files.png).display()
+        ));
         if let Some(world) = &world {
             let start = match a.start {
                 Some((x, y, th)) => pose_deg(x, y, th),
@@ -178,15 +201,14 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
                 .map(|p| Point2::new(p.x_mm, p.y_mm))
                 .collect();
             let score = score_against_world(b.map(), world, &start, &path);
-            println!("  {score}");
+            lines.push(format!("  {score}"));
         }
     }
-    // With several methods, one the data cannot serve (the thesis method on a robot without
-    // sonar 8) is reported above and the others stand; when nothing could be written, fail.
-    match failed.first() {
-        Some((m, e)) if failed.len() == methods.len() => Err(CliError::Other(format!("{m}: {e}"))),
-        _ => Ok(()),
+    staging.commit("p3d map").map_err(werr)?;
+    for l in lines {
+        say!("{l}");
     }
+    Ok(())
 }
 
 /// Arguments of `p3d map-score`.
@@ -211,10 +233,12 @@ pub struct MapScoreArgs {
 }
 
 fn read_trajectory(path: &Path) -> Result<Vec<Point2<f64>>, CliError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CliError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::fsutil::read_text_io(path, crate::fsutil::MAX_TRAJECTORY_BYTES).map_err(
+        |source| CliError::Read {
+            path: path.to_path_buf(),
+            source,
+        },
+    )?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         let v: Vec<&str> = line.split(',').collect();
@@ -234,10 +258,9 @@ fn read_trajectory(path: &Path) -> Result<Vec<Point2<f64>>, CliError> {
 
 /// Runs `p3d map-score`.
 pub fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
-    let map = crate::mapping::output::read_ros_map(&a.map).map_err(|e| CliError::BadFile {
-        path: a.map.clone(),
-        reason: e.to_string(),
-    })?;
+    // The reader's errors name the file already.
+    let map =
+        crate::mapping::output::read_ros_map(&a.map).map_err(|e| CliError::Other(e.to_string()))?;
     let world = super::sim::load_world(&a.world)?;
     let start = match a.start {
         Some((x, y, th)) => pose_deg(x, y, th),
@@ -253,13 +276,13 @@ pub fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
     };
     let score = score_against_world(&map, &world, &start, &traj);
     if a.json {
-        println!(
+        say!(
             "{}",
             serde_json::to_string(&score).map_err(|e| CliError::Other(e.to_string()))?
         );
     } else {
-        println!("map {} against world {}:", a.map.display(), a.world);
-        println!("{score}");
+        say!("map {} against world {}:", a.map.display(), a.world);
+        say!("{score}");
     }
     Ok(())
 }

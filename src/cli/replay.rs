@@ -1,7 +1,7 @@
 //! `p3d replay FILE`: decode a capture and print a summary or every packet.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use p3d_protocol::capture::{Capture, Direction};
@@ -40,11 +40,14 @@ pub enum RawDir {
 }
 
 /// Loads a capture file, telling the user about skipped lines on stderr.
-pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError> {
-    let bytes = std::fs::read(path).map_err(|source| CliError::Read {
-        path: path.clone(),
-        source,
-    })?;
+pub fn load_capture(path: &Path, raw_dir: RawDir) -> Result<Capture, CliError> {
+    let bytes =
+        crate::fsutil::read_bytes_io(path, crate::fsutil::MAX_CAPTURE_BYTES).map_err(|source| {
+            CliError::Read {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
     let is_bin = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("bin"));
@@ -56,7 +59,7 @@ pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError
         return Ok(Capture::from_raw(dir, &bytes));
     }
     let text = String::from_utf8(bytes).map_err(|e| CliError::BadFile {
-        path: path.clone(),
+        path: path.to_path_buf(),
         reason: format!(
             "not a JSON-lines capture (byte {} is not UTF-8 text); use a .bin name for raw bytes",
             e.utf8_error().valid_up_to()
@@ -69,12 +72,22 @@ pub fn load_capture(path: &PathBuf, raw_dir: RawDir) -> Result<Capture, CliError
             None => "the file is empty".to_string(),
         };
         return Err(CliError::BadFile {
-            path: path.clone(),
+            path: path.to_path_buf(),
             reason,
         });
     }
-    for b in &cap.bad_lines {
-        eprintln!("p3d: warning: {}: skipped {b}", path.display());
+    // A few examples and a count: a damaged file must not bury the output in warnings.
+    const SHOWN: usize = 5;
+    for b in cap.bad_lines.iter().take(SHOWN) {
+        note!("p3d: warning: {}: skipped {b}", path.display());
+    }
+    if cap.bad_lines.len() > SHOWN {
+        note!(
+            "p3d: warning: {}: {} lines skipped in all ({} more not shown)",
+            path.display(),
+            cap.bad_lines.len(),
+            cap.bad_lines.len() - SHOWN
+        );
     }
     Ok(cap)
 }

@@ -12,6 +12,7 @@ use p3d_sim::world::{resolve, World};
 use p3d_sim::{Listeners, SimConfig};
 use tokio::net::TcpListener;
 
+use super::validate::{Bound, MAX_SECONDS};
 use super::CliError;
 use crate::scenario::SonarChoice;
 
@@ -92,6 +93,10 @@ pub struct SimArgs {
     /// Write each robot's true trajectory (JSON lines) here at exit.
     #[arg(long)]
     pub trajectory: Option<PathBuf>,
+    /// A folder clients may load maps from with SIM_CTRL (repeatable). Default: the folder
+    /// of the --map file; none for a bundled world. Any TCP client can send SIM_CTRL.
+    #[arg(long, value_name = "DIR")]
+    pub map_dir: Vec<PathBuf>,
 }
 
 /// Compass model names.
@@ -138,11 +143,16 @@ pub(crate) fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
 impl SimArgs {
     /// The simulator configuration these arguments describe.
     pub fn config(&self) -> Result<SimConfig, CliError> {
-        if !(self.speed >= 0.0 && self.speed.is_finite()) {
-            return Err(CliError::Other(format!(
-                "--speed must be 0 (flat out) or a positive factor, got {}",
-                self.speed
-            )));
+        if self.speed != 0.0 {
+            Bound::closed("--speed", 0.001, 10_000.0, " (or 0: flat out)").check(self.speed)?;
+        }
+        if let Some(d) = self.duration {
+            Bound::positive("--duration", MAX_SECONDS, " s").check(d)?;
+        }
+        Bound::closed("--compass-noise", 0.0, 180.0, " degrees").check(self.compass_noise)?;
+        Bound::closed("--watchdog-ms", 1.0, 600_000.0, " ms").check(f64::from(self.watchdog_ms))?;
+        if !self.factory {
+            Bound::closed("--robots", 1.0, 256.0, "").check(f64::from(self.robots))?;
         }
         if self.step_ms == 0 || self.step_ms > 1000 {
             return Err(CliError::Other(format!(
@@ -169,7 +179,7 @@ impl SimArgs {
                         CompassArg::Off => CompassModel::Off,
                         CompassArg::ThesisLab => CompassModel::ThesisLab,
                     },
-                    noise_deg: self.compass_noise.abs(),
+                    noise_deg: self.compass_noise,
                 },
                 bumpers: !self.no_bumpers,
                 ..SimConfig::default()
@@ -194,6 +204,20 @@ impl SimArgs {
             .start
             .map(|(x, y, th)| Isometry2::new(Vector2::new(x, y), th.to_radians()));
         cfg.keep_trajectory = self.trajectory.is_some();
+        cfg.map_dirs = if !self.map_dir.is_empty() {
+            self.map_dir.clone()
+        } else if p3d_sim::world::bundled(&self.map).is_some() {
+            Vec::new()
+        } else {
+            let p = PathBuf::from(&self.map);
+            let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+            vec![dir.map_or_else(|| PathBuf::from("."), PathBuf::from)]
+        };
+        if cfg.map_dirs.is_empty() {
+            tracing::info!("SIM_CTRL map loads are refused (no --map-dir)");
+        } else {
+            tracing::info!(dirs = ?cfg.map_dirs, "SIM_CTRL may load maps from these folders");
+        }
         Ok(cfg)
     }
 }
@@ -239,7 +263,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
     };
     let stop = async {
         tokio::select! {
-            _ = interrupts.recv() => eprintln!("p3d sim: interrupted, shutting down"),
+            _ = interrupts.recv() => note!("p3d sim: interrupted, shutting down"),
             _ = sim_duration => {}
         }
     };
@@ -247,7 +271,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
         let sim = p3d_sim::Simulator::start(cfg, world);
         let robot = p3d_sim::serial::SerialRobot::open(&sim, path, a.baud)
             .map_err(|e| CliError::Other(e.to_string()))?;
-        println!(
+        say!(
             "p3d sim: robot ({}) on serial link {} -> {} at {} baud, map {}",
             a.model,
             path.display(),
@@ -262,6 +286,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
             _ = cancel.cancelled() => {}
         }
         let code = sim.exit_requested();
+        report_exit(&sim);
         write_trajectory(&a.trajectory, &sim)?;
         sim.shutdown().await;
         let _ = task.await;
@@ -280,6 +305,7 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
         _ = cancel.cancelled() => {}
     }
     let code = sim.exit_requested();
+    report_exit(&sim);
     write_trajectory(&traj, &sim)?;
     sim.shutdown().await;
     for t in accepts {
@@ -299,7 +325,7 @@ async fn bind(a: &SimArgs) -> Result<Listeners, CliError> {
     };
     if a.factory {
         let l = bind_one(a.port).await?;
-        println!(
+        say!(
             "p3d sim: robot factory ({}) listening on {}, map {}",
             a.model,
             l.local_addr().map(|x| x.to_string()).unwrap_or_default(),
@@ -313,7 +339,7 @@ async fn bind(a: &SimArgs) -> Result<Listeners, CliError> {
             CliError::Other(format!("--port {} + {} robots overflows", a.port, a.robots))
         })?;
         let l = bind_one(port).await?;
-        println!(
+        say!(
             "p3d sim: robot {} ({}) listening on {}, map {}",
             k + 1,
             a.model,
@@ -323,6 +349,15 @@ async fn bind(a: &SimArgs) -> Result<Listeners, CliError> {
         ls.push(l);
     }
     Ok(Listeners::Robots(ls))
+}
+
+/// Says that a client ended the simulator, and which (any TCP client may send SIM_EXIT).
+fn report_exit(sim: &p3d_sim::Simulator) {
+    let (code, by) = sim.with_core(|c| (c.exit_requested(), c.exit_requested_by()));
+    if let Some(code) = code {
+        let who = by.map_or_else(String::new, |r| format!(" of robot {}", r + 1));
+        note!("p3d sim: the client{who} sent SIM_EXIT {code}; exiting with code {code}");
+    }
 }
 
 fn write_trajectory(path: &Option<PathBuf>, sim: &p3d_sim::Simulator) -> Result<(), CliError> {

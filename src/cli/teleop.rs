@@ -1,14 +1,16 @@
 //! `p3d teleop TARGET`: drive with the arrow keys. Motors are enabled at start and disabled
 //! (and the robot closed) at exit, whatever the exit.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::time::Duration;
 
 use clap::Args;
 use crossterm::event::{Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use tokio::sync::mpsc;
 
-use super::connect::{runtime, status_line, LinkArgs};
+use super::connect::{runtime, LinkArgs, Staged};
+use super::status::status_line;
+use super::validate::Bound;
 use super::CliError;
 
 /// Arguments of `p3d teleop`.
@@ -71,18 +73,36 @@ fn key(e: KeyEvent) -> Option<Key> {
 
 /// Runs `p3d teleop`.
 pub fn run(a: TeleopArgs) -> Result<(), CliError> {
+    Bound::positive("--step", 1000.0, " mm/s").check(a.step)?;
+    Bound::positive("--turn-step", 100.0, " deg/s").check(a.turn_step)?;
+    Bound::positive("--max-speed", 3000.0, " mm/s").check(a.max_speed)?;
     let (target, cfg) = a.link.config()?;
-    runtime()?.block_on(async move {
+    if !std::io::stdin().is_terminal() {
+        return Err(CliError::Other(
+            "teleop needs a terminal for the keys, and standard input is not one".into(),
+        ));
+    }
+    let rt = runtime()?;
+    let mut staged = Staged::default();
+    let record = a.link.stage_record()?.map(|(f, file)| {
+        staged.add(Some(f));
+        file
+    });
+    let mut connected = false;
+    let r = rt.block_on(async {
         let mut interrupts = super::signals::Interrupts::new()?;
-        let robot = a.link.connect(cfg, &target).await?;
+        let robot = a.link.connect(cfg, &target, record).await?;
+        connected = true;
         let r = drive(&robot, &a, &mut interrupts).await;
         let _ = robot.stop().await;
         let _ = robot.disable_motors().await;
         let closed = robot.disconnect().await;
-        eprintln!("\r\np3d: motors disabled, robot closed");
+        note!("\r\np3d: motors disabled, robot closed");
         r?;
         closed.map_err(|e| CliError::Other(e.to_string()))
-    })
+    });
+    let kept = staged.finish(connected);
+    r.and(kept)
 }
 
 async fn drive(
@@ -93,7 +113,7 @@ async fn drive(
     let other = |e: crate::client::ClientError| CliError::Other(e.to_string());
     robot.enable_motors().await.map_err(other)?;
     let _raw = RawMode::on()?;
-    eprint!("arrows (or WASD) drive, space stops, q quits\r\n");
+    note_inline!("arrows (or WASD) drive, space stops, q quits\r\n");
     // Keys are read on a plain thread (crossterm blocks) and forwarded.
     let (tx, mut keys) = mpsc::channel(16);
     std::thread::spawn(move || loop {
@@ -143,8 +163,10 @@ async fn drive(
                 if r.is_err() {
                     return Err(CliError::Other("the connection to the robot has ended".into()));
                 }
-                let line = status_line(&state.borrow_and_update());
-                let _ = write!(out, "\r\x1b[2K cmd v {v:4.0} w {w:4.0} | {line}");
+                let head = format!(" cmd v {v:4.0} w {w:4.0} | ");
+                let room = super::status::terminal_width().saturating_sub(head.chars().count());
+                let line = status_line(&state.borrow_and_update(), Some(room));
+                let _ = write!(out, "\r\x1b[2K{head}{line}");
                 let _ = out.flush();
             }
             _ = interrupts.recv() => return Ok(()),
