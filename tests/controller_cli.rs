@@ -105,10 +105,10 @@ fn wallfollow_for_five_seconds_writes_one_trace_line_per_cycle() {
         })
     };
     // World 1 starts 400 mm from the wall: wall following is in charge.
-    assert!(fired("parallel") && fired("find_wall"));
+    assert!(fired("follow") && fired("find_wall"));
     let won_vel = lines.iter().any(|l| {
         l["resolved"].as_array().unwrap().iter().any(|w| {
-            w["channel"] == "vel" && w["by"].as_array().unwrap().first() == Some(&"parallel".into())
+            w["channel"] == "vel" && w["by"].as_array().unwrap().first() == Some(&"follow".into())
         })
     });
     assert!(won_vel, "the trace says who won the speed");

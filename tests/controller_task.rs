@@ -55,7 +55,7 @@ async fn enables_drives_then_stops_and_disables() {
     assert!((95..=101).contains(&stats.cycles), "{}", stats.cycles);
     assert_eq!(stats.skipped_sips, 0);
     assert!(
-        stats.won.get("parallel").copied().unwrap_or(0) > 50,
+        stats.won.get("follow").copied().unwrap_or(0) > 50,
         "{:?}",
         stats.won
     );

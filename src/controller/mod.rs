@@ -31,9 +31,11 @@
 pub mod behaviours;
 pub mod commands;
 pub mod desired;
+pub mod memory;
 pub mod perception;
 pub mod presets;
 pub mod resolver;
+pub mod safety;
 pub mod task;
 pub mod trace;
 
@@ -55,12 +57,15 @@ struct Entry {
     behaviour: Box<dyn Behaviour>,
 }
 
-/// The behaviours, their priorities, and the command converter.
+/// The behaviours, their priorities, the echo memory, the safety layer and the command
+/// converter.
 #[derive(Debug)]
 pub struct Controller {
     entries: Vec<Entry>,
     priorities: Vec<i32>,
     commands: Commands,
+    memory: memory::EchoMemory,
+    safety: safety::Safety,
 }
 
 /// One behaviour's part in a cycle.
@@ -103,17 +108,26 @@ pub struct Cycle {
     pub fired: Vec<Fired>,
     /// The resolved channels.
     pub resolved: Vec<Won>,
+    /// What the safety layer changed, if anything.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub safety: Option<safety::Limited>,
     /// What was sent.
     pub orders: Vec<Order>,
 }
 
 impl Controller {
-    /// A controller with no behaviours (it stops the robot every cycle).
+    /// A controller with no behaviours (it stops the robot every cycle), the default echo
+    /// memory and no safety layer.
     pub fn new(defaults: Defaults) -> Self {
         Self {
             entries: Vec::new(),
             priorities: Vec::new(),
             commands: Commands::new(defaults),
+            memory: memory::EchoMemory::new(memory::MemoryParams::default()),
+            safety: safety::Safety::new(safety::SafetyParams {
+                enabled: false,
+                ..safety::SafetyParams::default()
+            }),
         }
     }
 
@@ -121,6 +135,8 @@ impl Controller {
     /// [`Controller::set_defaults`].
     pub fn from_params(p: &Params) -> Self {
         let mut c = Self::new([0.0; 6]);
+        c.memory = memory::EchoMemory::new(p.memory.clone());
+        c.safety = safety::Safety::new(p.safety.clone());
         for (prio, on, b) in p.behaviours() {
             if on {
                 c.add(prio, b);
@@ -153,16 +169,22 @@ impl Controller {
         self.entries.iter().map(|e| e.behaviour.name()).collect()
     }
 
-    /// One cycle: fire, resolve, convert.
+    /// One cycle: remember, fire, resolve, limit, convert.
     pub fn cycle(&mut self, input: &Perception) -> Cycle {
         let now = input.t_s;
+        // The perception the behaviours see carries the echo memory (and whatever recent
+        // points a scripted perception brought along).
+        let mut seen = input.clone();
+        seen.recent.extend(self.memory.update(input));
+        let input = &seen;
         let entries = &mut self.entries;
-        let r = resolver::resolve(&self.priorities, input.pose.th_deg, |i, current| {
+        let mut r = resolver::resolve(&self.priorities, input.pose.th_deg, |i, current| {
             entries
                 .get_mut(i)
                 .map(|e| e.behaviour.fire(input, current, now))
                 .unwrap_or_default()
         });
+        let limited = self.safety.limit(&mut r.total, input);
         let orders = self
             .commands
             .convert(&r.total, input.pose.th_deg, input.encoder_th_deg);
@@ -220,6 +242,7 @@ impl Controller {
             ],
             fired: fired.into_iter().map(|(_, f)| f).collect(),
             resolved,
+            safety: limited,
             orders,
         }
     }

@@ -12,6 +12,7 @@ use arrayvec::ArrayVec;
 use p3d_protocol::odometry::PoseMm;
 use p3d_protocol::params::RobotParams;
 
+use super::memory::{Body, RecentEcho};
 use crate::client::sonar::{Closest, RangeBuffer, RangePoint};
 use crate::client::state::{Bumpers, SonarState, MAX_SONAR};
 use crate::client::RobotState;
@@ -49,6 +50,11 @@ pub struct Perception {
     pub bumpers: Bumpers,
     /// Motors enabled.
     pub motors_enabled: bool,
+    /// The body outline.
+    pub body: Body,
+    /// Remembered echoes and bumper contacts in the robot frame (filled by the controller
+    /// from its echo memory; see [`crate::controller::memory`]).
+    pub recent: Vec<RecentEcho>,
 }
 
 impl Perception {
@@ -68,7 +74,15 @@ impl Perception {
             stall_right: st.stall_right,
             bumpers: st.bumpers,
             motors_enabled: st.motors_enabled,
+            body: Body::default(),
+            recent: Vec::new(),
         }
+    }
+
+    /// The same with the robot's body outline.
+    pub fn with_body(mut self, body: Body) -> Self {
+        self.body = body;
+        self
     }
 
     /// ARIA `currentReadingPolar(start, end)`: distance from the robot centre, mm.
@@ -157,9 +171,22 @@ impl Scripted {
                     ..Bumpers::default()
                 },
                 motors_enabled: true,
+                body: Body::from_params(&params),
+                recent: Vec::new(),
             },
             params,
         }
+    }
+
+    /// A remembered echo at (x, y) in the robot frame (mm, x ahead, y left), found now.
+    pub fn recent(mut self, x_mm: f64, y_mm: f64) -> Self {
+        self.p.recent.push(RecentEcho {
+            x_mm,
+            y_mm,
+            age_s: 0.0,
+            contact: false,
+        });
+        self
     }
 
     /// Transducer `n` read `range_mm` (from the transducer, along its axis) now; the point

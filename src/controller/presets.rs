@@ -41,10 +41,13 @@ use super::behaviours::avoid_front::{AvoidFront, AvoidFrontParams};
 use super::behaviours::avoid_side::{AvoidSide, AvoidSideParams};
 use super::behaviours::bumpers::{Bumpers, BumpersParams};
 use super::behaviours::find_wall::{FindWall, FindWallParams};
+use super::behaviours::follow::{Follow, FollowParams};
 use super::behaviours::parallel::{Measure, Parallel, ParallelParams, Steering};
 use super::behaviours::stall_recover::{StallRecover, StallRecoverParams};
 use super::behaviours::turn_corner::{CornerMode, TurnCorner, TurnCornerParams};
 use super::behaviours::Behaviour;
+use super::memory::MemoryParams;
+use super::safety::SafetyParams;
 
 /// A named parameter set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
@@ -102,6 +105,12 @@ pub struct Params {
     pub parallel: ParallelParams,
     /// Wall search.
     pub find_wall: FindWallParams,
+    /// Following the nearest echo on the right (the `fixed` preset's follower).
+    pub follow: FollowParams,
+    /// The safety layer below every behaviour.
+    pub safety: SafetyParams,
+    /// The echo memory the follower and the safety layer use.
+    pub memory: MemoryParams,
 }
 
 /// Why parameters could not be read or set.
@@ -168,6 +177,9 @@ impl Params {
             avoid_side: AvoidSideParams::thesis(),
             parallel: ParallelParams::thesis(),
             find_wall: FindWallParams::thesis(),
+            follow: FollowParams::off(),
+            safety: SafetyParams::default(),
+            memory: MemoryParams::default(),
         }
     }
 
@@ -186,6 +198,11 @@ impl Params {
         p.turn_corner.mode = CornerMode::Arc;
         p.find_wall.equal_tolerance_mm = 30.0;
         p.find_wall.settle_s = 1.0;
+        // One follower for walls, corners of any angle and islands of any width.
+        p.follow = FollowParams::default();
+        p.parallel.enabled = false;
+        p.turn_corner.enabled = false;
+        p.avoid_front.enabled = false;
         p
     }
 
@@ -230,6 +247,11 @@ impl Params {
                 p.parallel.priority,
                 p.parallel.enabled,
                 Parallel::new(p.parallel.clone()),
+            ),
+            entry(
+                p.follow.priority,
+                p.follow.enabled,
+                Follow::new(p.follow.clone()),
             ),
             entry(
                 p.find_wall.priority,
@@ -415,7 +437,19 @@ mod tests {
         assert_eq!(f.parallel.measure, Measure::Body);
         assert!(!t.avoid_front.signed_wall_angle && f.avoid_front.signed_wall_angle);
         let prio: Vec<i32> = t.behaviours().iter().map(|(p, _, _)| *p).collect();
-        assert_eq!(prio, vec![100, 99, 98, 95, 88, 85, 70]);
+        assert_eq!(prio, vec![100, 99, 98, 95, 88, 85, 90, 70]);
+        // The thesis runs its own followers; fixed runs `follow` instead of parallel, turn
+        // corner and avoid front, and both have the safety layer.
+        let on = |p: &Params| -> Vec<bool> { p.behaviours().iter().map(|(_, e, _)| *e).collect() };
+        assert_eq!(
+            on(&t),
+            vec![true, true, true, true, true, true, false, true]
+        );
+        assert_eq!(
+            on(&f),
+            vec![true, true, false, false, true, false, true, true]
+        );
+        assert!(t.safety.enabled && f.safety.enabled);
     }
 
     #[test]

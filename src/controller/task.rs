@@ -18,6 +18,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use p3d_protocol::Command;
 
+use super::memory;
 use super::perception::Perception;
 use super::trace::TraceWriter;
 use super::{Controller, Order};
@@ -99,6 +100,7 @@ pub async fn run(
     let info = robot.info();
     controller.set_defaults(limits(&info.params, info.config.as_ref()).desired);
     let radius = info.params.robot_radius;
+    let body = memory::Body::from_params(&info.params);
     let mut rx = robot.state();
     let mut last_sip = rx.borrow_and_update().link.sips;
     let mut stats = RunStats {
@@ -140,7 +142,7 @@ pub async fn run(
                 last_sip = st.link.sips;
                 let ran = catch_unwind(AssertUnwindSafe(|| {
                     hook(&st);
-                    controller.cycle(&Perception::from_state(&st, radius))
+                    controller.cycle(&Perception::from_state(&st, radius).with_body(body))
                 }));
                 let cycle = match ran {
                     Ok(c) => c,

@@ -7,6 +7,7 @@ pub mod avoid_front;
 pub mod avoid_side;
 pub mod bumpers;
 pub mod find_wall;
+pub mod follow;
 pub mod parallel;
 pub mod stall_recover;
 pub mod turn_corner;
