@@ -333,7 +333,7 @@ mod tests {
         assert!(rot(&d) > 10.0);
         assert!(d.value(ChannelKind::Vel).unwrap() < 200.0);
         // A wall straight ahead, close: stop and turn left in place.
-        let wall = Scripted::at(0.0, 0.0, 0.0, 1.0).recent(500.0, 0.0).build();
+        let wall = Scripted::at(0.0, 0.0, 0.0, 1.0).recent(420.0, 0.0).build();
         let d = fire(&wall);
         assert_eq!(d.value(ChannelKind::Vel), Some(0.0));
         assert!(rot(&d) > 40.0);
