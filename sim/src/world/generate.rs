@@ -1,4 +1,20 @@
 //! Synthetic worlds for benchmarks and tests: large, reproducible, and shaped like buildings.
+//!
+//! * [`maze`]: a perfect maze of square cells, for benchmarks on huge worlds.
+//! * [`office`]: office-like floors with rooms, corridors, doorways, angled walls and islands,
+//!   for testing wall following in rooms nobody tuned it in (`random:SEED` as a world name).
+
+mod furnish;
+mod layout;
+mod office;
+mod shapes;
+
+#[cfg(test)]
+mod check;
+#[cfg(test)]
+mod office_tests;
+
+pub use office::{office, office_with_summary, Doorway, Island, IslandKind, OfficeSummary};
 
 use nalgebra::Point2;
 use rand::{Rng, SeedableRng};
