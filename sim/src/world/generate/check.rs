@@ -68,13 +68,6 @@ impl Grid {
             .then(|| i as usize + j as usize * self.nx)
     }
 
-    fn centre(&self, k: usize) -> P {
-        P::new(
-            self.x0 + ((k % self.nx) as f64 + 0.5) * CELL_MM,
-            self.y0 + ((k / self.nx) as f64 + 0.5) * CELL_MM,
-        )
-    }
-
     fn neighbours(&self, k: usize) -> impl Iterator<Item = usize> {
         let (i, j, nx, ny) = (k % self.nx, k / self.nx, self.nx, self.ny);
         [

@@ -71,6 +71,10 @@ fn problems(seed: u64, a: &Analysis, s: &OfficeSummary) -> Vec<String> {
         );
     }
     check(
+        [a.size_m.0, a.size_m.1].iter().all(|m| (7.0..=22.0).contains(m)),
+        format!("walls span {:.1} x {:.1} m", a.size_m.0, a.size_m.1),
+    );
+    check(
         (40.0..=230.0).contains(&a.free_m2),
         format!("{:.0} m^2 of floor", a.free_m2),
     );
@@ -208,22 +212,4 @@ fn the_fallback_world_keeps_the_promises_too() {
     let (map, summary) = super::office::fallback();
     let a = analyse(&map);
     assert_eq!(problems(u64::MAX, &a, &summary), Vec::<String>::new());
-}
-
-#[test]
-fn the_fallback_world_keeps_the_promises_too() {
-    let (map, summary) = super::office::fallback();
-    let a = analyse(&map);
-    assert_eq!(problems(u64::MAX, &a, &summary), Vec::<String>::new());
-}
-
-#[test]
-fn scratch_debug() {
-    for seed in [12u64, 149, 193] {
-        let map = office(seed);
-        let a = analyse(&map);
-        for &(w, m, i, j) in &a.narrow {
-            eprintln!("seed {seed} narrow {w:.0} at {m:?}: {:?} {:?}", map.lines[i], map.lines[j]);
-        }
-    }
 }
