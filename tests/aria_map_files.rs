@@ -167,6 +167,30 @@ fn shipped_worlds_load_in_aria() {
     assert_aria_loads("maze", &generate::maze(3, 4, 3, 1500.0).to_map_string());
 }
 
+/// Generated office worlds (`random:SEED`) are written for MobileSim too: whole-millimetre
+/// coordinates, a RobotHome cairn, and the header ARIA accepts; and `p3d_sim::world::resolve`
+/// gives the same world as the generator.
+#[test]
+fn generated_worlds_load_in_aria() {
+    for seed in [0, 1, 2, 7, 42, 99, 1234, u64::MAX] {
+        let map = generate::office(seed);
+        let text = map.to_map_string();
+        assert_aria_loads(&format!("random:{seed}"), &text);
+        let home = text
+            .lines()
+            .find(|l| l.starts_with("Cairn: RobotHome "))
+            .unwrap_or_else(|| panic!("random:{seed}: no RobotHome"));
+        // Cairn: RobotHome X Y TH "" ICON "Home": ARIA reads X, Y and TH as integers here too.
+        let numbers: Vec<&str> = home.split_whitespace().skip(2).take(3).collect();
+        assert!(
+            numbers.iter().all(|t| aria_int(t).is_some()),
+            "random:{seed}: {home}"
+        );
+        let (resolved, _) = p3d_sim::world::resolve(&format!("random:{seed}")).unwrap();
+        assert_eq!(resolved, map);
+    }
+}
+
 fn built(records: &[Record]) -> MapBuilder {
     let mut b = MapBuilder::new(MapBuildConfig::default()).unwrap();
     for r in records {

@@ -86,6 +86,33 @@ fn demo_rejects_bad_options() {
     assert!(!o.status.success());
     let o = p3d(&["demo", "--method", "magic"]);
     assert_eq!(o.status.code(), Some(2));
+    let o = p3d(&["demo", "--world", "random:seven", "--minutes", "1"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("random:SEED") && err.contains("random:seven"),
+        "{err}"
+    );
+}
+
+#[test]
+fn demo_runs_in_a_generated_world() {
+    let out = std::env::temp_dir().join(format!("p3d-demo-random-{}", std::process::id()));
+    let o = p3d(&[
+        "demo",
+        "--world",
+        "random:7",
+        "--minutes",
+        "1",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["world"], "random:7");
+    assert!(v["travelled_m"].as_f64().is_some_and(|m| m > 5.0), "{v}");
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 /// A robot with the front sonar array only: every beam method maps it, the thesis method

@@ -78,6 +78,26 @@ fn serves_a_client_and_exits_with_the_sim_exit_code() {
 }
 
 #[test]
+fn serves_a_generated_world() {
+    let (mut child, line) = spawn(&["--port", "0", "--map", "random:5"]);
+    assert!(line.contains("listening on 127.0.0.1:"), "{line}");
+    let mut s = TcpStream::connect(addr_of(&line)).unwrap();
+    let p = talk(
+        &mut s,
+        &[
+            Command::Pulse,
+            Command::Sync1,
+            Command::Sync2,
+            Command::Open,
+        ],
+        400,
+    );
+    assert!(p.iter().any(|p| matches!(p, ServerPacket::Sip(_))));
+    let _ = talk(&mut s, &[Command::SimExit(0)], 100);
+    assert_eq!(child.wait().unwrap().code(), Some(0));
+}
+
+#[test]
 fn ctrl_c_shuts_down_cleanly() {
     let (mut child, line) = spawn(&["--port", "0", "--robots", "2"]);
     assert!(line.contains("robot 1"), "{line}");
@@ -111,6 +131,13 @@ fn bad_arguments_and_files_are_clear_errors() {
     let out = run(&["--map", "/no/such/world.map"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read map file"));
+    let out = run(&["--map", "random:x"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("random:SEED with SEED a whole number"),
+        "{err}"
+    );
     let out = run(&["--model", "roomba"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown robot model \"roomba\""));
     let out = run(&["--speed", "-3"]);

@@ -18,7 +18,10 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     };
     let Ok(seed) = seed.parse::<u64>() else {
-        eprintln!("SEED must be a whole number from 0 to {}, got {seed:?}", u64::MAX);
+        eprintln!(
+            "SEED must be a whole number from 0 to {}, got {seed:?}",
+            u64::MAX
+        );
         return ExitCode::from(2);
     };
     let (map, summary) = office_with_summary(seed);
@@ -41,7 +44,10 @@ fn main() -> ExitCode {
         map.lines.len(),
         summary.rooms
     );
-    println!("  corridors (m wide): [{}]", list(&summary.corridor_widths_mm));
+    println!(
+        "  corridors (m wide): [{}]",
+        list(&summary.corridor_widths_mm)
+    );
     println!("  doorways (m wide): [{}]", list(&doors));
     println!(
         "  against walls: {} blocks, {} partitions",

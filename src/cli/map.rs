@@ -111,7 +111,7 @@ pub struct MapArgs {
     /// Output folder (with `--method all`, one subfolder per method).
     #[arg(long, default_value = "p3d-out/map")]
     pub out: PathBuf,
-    /// Also score the map against this world (bundled name or .map file).
+    /// Also score the map against this world (bundled name, random:SEED or .map file).
     #[arg(long)]
     pub world: Option<String>,
     /// Where the recording started in the world: X,Y,TH (mm, mm, degrees); default the
@@ -217,7 +217,7 @@ pub struct MapScoreArgs {
     /// The map's ROS YAML file (as `p3d map` / `p3d demo` write it).
     #[arg(long)]
     pub map: PathBuf,
-    /// The world: a bundled world's name or an ARIA .map file.
+    /// The world: a bundled world's name, random:SEED or an ARIA .map file.
     #[arg(long)]
     pub world: String,
     /// The map's origin in the world: X,Y,TH (mm, mm, degrees); default the world's RobotHome.

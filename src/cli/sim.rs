@@ -19,7 +19,8 @@ use crate::scenario::SonarChoice;
 /// Arguments of `p3d sim`.
 #[derive(Debug, Args)]
 pub struct SimArgs {
-    /// World: a bundled world (world1, world2, world3, mapping-room, box10m) or an ARIA .map file.
+    /// World: a bundled world (world1, world2, world3, mapping-room, box10m), random:SEED (a
+    /// generated office world) or an ARIA .map file.
     #[arg(long, short = 'm', default_value = "box10m")]
     pub map: String,
     /// TCP port of the first robot (MobileSim's default 8101).
@@ -206,7 +207,7 @@ impl SimArgs {
         cfg.keep_trajectory = self.trajectory.is_some();
         cfg.map_dirs = if !self.map_dir.is_empty() {
             self.map_dir.clone()
-        } else if p3d_sim::world::bundled(&self.map).is_some() {
+        } else if p3d_sim::world::is_built_in(&self.map) {
             Vec::new()
         } else {
             let p = PathBuf::from(&self.map);

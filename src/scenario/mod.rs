@@ -86,7 +86,8 @@ impl SonarChoice {
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct ScenarioConfig {
-    /// A bundled world (`world1`, `world2`, `world3`, `mapping-room`, `box10m`) or a map path.
+    /// A bundled world (`world1`, `world2`, `world3`, `mapping-room`, `box10m`), a generated one
+    /// (`random:SEED`) or a map path.
     pub world: String,
     /// Sonar model; everything else is the simulator's default (10 ms physics, bumpers,
     /// ideal compass).

@@ -11,6 +11,10 @@
 //! * `mapping-room`: 8 x 6 m room with an alcove, a chamfered corner and a box on a wall, for
 //!   mapping while wall following (thesis figure 6.19).
 //! * `box10m`: 10 x 10 m box centred on the origin with a 0.5 x 2 m block, robot at the origin.
+//!
+//! And one family that is not shipped but made on demand: `random:SEED` is the office world
+//! [`generate::office`](super::generate::office) builds from `SEED` (any `u64`), the same on
+//! every machine.
 
 const WORLDS: [(&str, &str); 5] = [
     ("world1", include_str!("../../worlds/world1.map")),
@@ -37,9 +41,24 @@ pub fn bundled_names() -> impl Iterator<Item = &'static str> {
     WORLDS.iter().map(|(n, _)| *n)
 }
 
-/// A bundled world by name, or else a map file by path; returns the map and a label for
-/// messages (the name, or the path as given).
+/// What names a generated world: `random:SEED`.
+pub const GENERATED_PREFIX: &str = "random:";
+
+/// Whether `spec` names a world that is not a file: a bundled one or a generated one
+/// (`random:...`, even with a bad seed, which [`resolve`] refuses).
+pub fn is_built_in(spec: &str) -> bool {
+    bundled(spec).is_some() || spec.starts_with(GENERATED_PREFIX)
+}
+
+/// A bundled world by name, a generated one (`random:SEED`), or else a map file by path;
+/// returns the map and a label for messages (the name, or the path as given).
 pub fn resolve(spec: &str) -> Result<(super::MapFile, String), super::MapError> {
+    if let Some(seed) = spec.strip_prefix(GENERATED_PREFIX) {
+        let seed = seed.parse::<u64>().map_err(|_| super::MapError::BadSeed {
+            seed: seed.to_string(),
+        })?;
+        return Ok((super::generate::office(seed), spec.to_string()));
+    }
     match bundled(spec) {
         Some(text) => Ok((super::MapFile::parse(text)?, spec.to_string())),
         None => Ok((super::MapFile::load(spec)?, spec.to_string())),

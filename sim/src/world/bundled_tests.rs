@@ -230,3 +230,34 @@ fn world3_has_both_convex_corner_kinds_on_the_wall() {
         assert!(w.nearest_surface(out, f64::INFINITY).unwrap().distance > 600.0);
     }
 }
+
+#[test]
+fn random_seed_names_a_generated_world() {
+    let (map, label) = super::resolve("random:42").unwrap();
+    assert_eq!(map, super::generate::office(42));
+    assert_eq!(label, "random:42");
+    assert_eq!(
+        super::resolve(&format!("random:{}", u64::MAX)).unwrap().0,
+        super::generate::office(u64::MAX)
+    );
+    assert!(super::is_built_in("random:7") && super::is_built_in("box10m"));
+    assert!(!super::is_built_in("rooms/office.map"));
+    for bad in [
+        "random:x",
+        "random:",
+        "random:-1",
+        "random:1.5",
+        "random:18446744073709551616",
+    ] {
+        let e = super::resolve(bad).unwrap_err();
+        let text = e.to_string();
+        assert!(
+            matches!(e, super::MapError::BadSeed { .. })
+                && text.contains("random:SEED")
+                && text.contains(&u64::MAX.to_string()),
+            "{bad}: {text}"
+        );
+        assert_eq!(e.line(), None);
+        assert_eq!(e.summary(), text);
+    }
+}

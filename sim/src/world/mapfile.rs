@@ -157,6 +157,12 @@ pub enum MapError {
         "line {line}: coordinate {value} mm is beyond ±{limit} mm, the largest world p3d handles"
     )]
     OutOfRange { line: usize, value: f64, limit: f64 },
+    /// A generated world's name (`random:SEED`) whose seed is not a `u64`.
+    #[error(
+        "a generated world is random:SEED with SEED a whole number from 0 to {}, not random:{seed}",
+        u64::MAX
+    )]
+    BadSeed { seed: String },
 }
 
 impl MapError {
@@ -166,7 +172,8 @@ impl MapError {
             MapError::Io { .. }
             | MapError::TooLarge { .. }
             | MapError::NotText { .. }
-            | MapError::TooManyLines { .. } => None,
+            | MapError::TooManyLines { .. }
+            | MapError::BadSeed { .. } => None,
             MapError::BadIntro { .. } => Some(1),
             MapError::WrongTokenCount { line, .. }
             | MapError::NotANumber { line, .. }
@@ -195,7 +202,8 @@ impl MapError {
             | MapError::TooLarge { .. }
             | MapError::NotText { .. }
             | MapError::TooManyLines { .. }
-            | MapError::OutOfRange { .. } => self.to_string(),
+            | MapError::OutOfRange { .. }
+            | MapError::BadSeed { .. } => self.to_string(),
         }
     }
 }

@@ -21,7 +21,7 @@ mod query_tests;
 
 use nalgebra::{Isometry2, Point2};
 
-pub use bundled::{bundled, bundled_names, resolve};
+pub use bundled::{bundled, bundled_names, is_built_in, resolve, GENERATED_PREFIX};
 pub use cone::Beam;
 pub use mapfile::{
     Cairn, LatLongAlt, MapError, MapFile, MapFormat, MapLine, MetaEntry, SourceSection,

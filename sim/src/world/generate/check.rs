@@ -288,7 +288,9 @@ pub fn analyse(map: &MapFile) -> Analysis {
     for i in 0..segs.len() {
         for j in i + 1..segs.len() {
             let ((a0, a1), (b0, b1)) = (segs[i], segs[j]);
-            let shared = [a0, a1].iter().any(|p| key(*p) == key(b0) || key(*p) == key(b1));
+            let shared = [a0, a1]
+                .iter()
+                .any(|p| key(*p) == key(b0) || key(*p) == key(b1));
             let (d, p, q) = closest_pair(a0, a1, b0, b1);
             if group[i] != group[j] {
                 island_gap = island_gap.min(d);

@@ -25,7 +25,9 @@ const COS_150: f64 = -0.866_025_403_784_438_6;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Kind {
     /// A room's wall (outline or inner wall face); `leaf` is the room it faces.
-    Wall { leaf: usize },
+    Wall {
+        leaf: usize,
+    },
     /// The side of a doorway, across the wall's thickness.
     Jamb,
     /// A wall's end where it stands on another wall (solid on both sides).
@@ -102,7 +104,10 @@ pub(super) fn pieces(plan: &Layout) -> Vec<Piece> {
 /// Distance from the polygon's edges to every piece but `skip`, stopping early once below `min`.
 fn clear_of(poly: &[P], pieces: &[Piece], skip: Option<usize>, min: f64) -> bool {
     let (lo, hi) = poly.iter().fold(
-        (P::new(f64::INFINITY, f64::INFINITY), P::new(f64::NEG_INFINITY, f64::NEG_INFINITY)),
+        (
+            P::new(f64::INFINITY, f64::INFINITY),
+            P::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        ),
         |(lo, hi), p| (lo.inf(p), hi.sup(p)),
     );
     pieces.iter().enumerate().all(|(i, s)| {
@@ -305,10 +310,7 @@ fn island_shape(rng: &mut Pcg64, kind: IslandKind) -> Option<Vec<P>> {
         ]
     };
     let shape = match kind {
-        IslandKind::ThinWall => rect(
-            uniform(rng, 800.0, 2500.0),
-            uniform(rng, 100.0, 400.0),
-        ),
+        IslandKind::ThinWall => rect(uniform(rng, 800.0, 2500.0), uniform(rng, 100.0, 400.0)),
         IslandKind::Block => match rng.random_range(0..3) {
             0 => {
                 let w = uniform(rng, 450.0, 2000.0_f64);
@@ -341,16 +343,31 @@ fn island_shape(rng: &mut Pcg64, kind: IslandKind) -> Option<Vec<P>> {
                 // A regular octagon of inradius r, from sqrt alone: tan(22.5 deg) = sqrt(2) - 1.
                 let r = uniform(rng, 100.0, 250.0_f64);
                 let q = r * (2.0_f64.sqrt() - 1.0);
-                [(r, -q), (r, q), (q, r), (-q, r), (-r, q), (-r, -q), (-q, -r), (q, -r)]
-                    .iter()
-                    .map(|&(x, y)| P::new(x, y))
-                    .collect()
+                [
+                    (r, -q),
+                    (r, q),
+                    (q, r),
+                    (-q, r),
+                    (-r, q),
+                    (-r, -q),
+                    (-q, -r),
+                    (q, -r),
+                ]
+                .iter()
+                .map(|&(x, y)| P::new(x, y))
+                .collect()
             }
         }
     };
     let m = shape.len();
     let ok = (0..m).all(|k| {
-        angle_within(shape[(k + m - 1) % m], shape[k], shape[(k + 1) % m], COS_30, COS_150)
+        angle_within(
+            shape[(k + m - 1) % m],
+            shape[k],
+            shape[(k + 1) % m],
+            COS_30,
+            COS_150,
+        )
     });
     ok.then_some(shape)
 }

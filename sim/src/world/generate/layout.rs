@@ -210,11 +210,11 @@ fn cut_with(
     plan: &mut Layout,
 ) -> Option<(Region, Region)> {
     let cut = slab_cut(r, &w, plan.walls.len(), CUT_MARGIN_MM)?;
-    let square_enough = cut.ends.iter().all(|&(a, b)| {
-        unit(b - a).is_some_and(|d| d.dot(&w.u).abs() <= COS_35)
-    });
-    if !square_enough || min_width(&cut.plus.v) < min_plus || min_width(&cut.minus.v) < min_minus
-    {
+    let square_enough = cut
+        .ends
+        .iter()
+        .all(|&(a, b)| unit(b - a).is_some_and(|d| d.dot(&w.u).abs() <= COS_35));
+    if !square_enough || min_width(&cut.plus.v) < min_plus || min_width(&cut.minus.v) < min_minus {
         return None;
     }
     plan.walls.push(w);
@@ -227,7 +227,10 @@ fn split(rng: &mut Pcg64, r: &Region, t: f64, plan: &mut Layout) -> Option<(Regi
     let (long, _) = axes(r);
     let n = slant(rng, long, 0.4);
     let (lo, hi) = r.extent(n);
-    let (a, b) = (lo + ROOM_MIN_WIDTH_MM + t / 2.0, hi - ROOM_MIN_WIDTH_MM - t / 2.0);
+    let (a, b) = (
+        lo + ROOM_MIN_WIDTH_MM + t / 2.0,
+        hi - ROOM_MIN_WIDTH_MM - t / 2.0,
+    );
     if b <= a {
         return None;
     }
@@ -353,7 +356,8 @@ fn face_spans(plan: &Layout) -> Vec<(usize, i8, FaceSpan)> {
             let Tag::Face { wall, side } = tag else {
                 continue;
             };
-            let (Some(w), Some(&a), Some(&b)) = (plan.walls.get(wall), v.get(j), v.get((j + 1) % n))
+            let (Some(w), Some(&a), Some(&b)) =
+                (plan.walls.get(wall), v.get(j), v.get((j + 1) % n))
             else {
                 continue;
             };

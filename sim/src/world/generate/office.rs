@@ -203,8 +203,18 @@ fn home(start: P, heading: f64, lines: Vec<MapLine>) -> MapFile {
 pub(super) fn fallback() -> (MapFile, OfficeSummary) {
     let p = |x: f64, y: f64| P::new(x, y);
     let ring = [
-        vec![p(0.0, 0.0), p(10_000.0, 0.0), p(10_000.0, 8000.0), p(0.0, 8000.0)],
-        vec![p(6000.0, 3000.0), p(7000.0, 3000.0), p(7000.0, 4500.0), p(6000.0, 4500.0)],
+        vec![
+            p(0.0, 0.0),
+            p(10_000.0, 0.0),
+            p(10_000.0, 8000.0),
+            p(0.0, 8000.0),
+        ],
+        vec![
+            p(6000.0, 3000.0),
+            p(7000.0, 3000.0),
+            p(7000.0, 4500.0),
+            p(6000.0, 4500.0),
+        ],
     ];
     let lines = ring
         .iter()

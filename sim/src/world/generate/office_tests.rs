@@ -14,7 +14,10 @@ fn same_seed_same_world_and_the_file_reads_back_identically() {
         assert_eq!(map, office(seed), "seed {seed}: not deterministic");
         let text = map.to_map_string();
         let back = MapFile::parse(&text).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
-        assert_eq!(back, map, "seed {seed}: the written file reads back differently");
+        assert_eq!(
+            back, map,
+            "seed {seed}: the written file reads back differently"
+        );
         let whole = |v: f64| v.fract() == 0.0 && v.abs() < 1e6;
         assert!(
             map.lines
@@ -37,18 +40,25 @@ fn problems(seed: u64, a: &Analysis, s: &OfficeSummary) -> Vec<String> {
         }
     };
     check(!a.leaks, "the flood fill from the start gets out".into());
-    check(a.dangling == 0, format!("{} wall ends join nothing", a.dangling));
+    check(
+        a.dangling == 0,
+        format!("{} wall ends join nothing", a.dangling),
+    );
     check(
         a.start_clearance >= 800.0,
         format!("start {:.0} mm from a wall", a.start_clearance),
     );
     check(
-        a.first_wall.is_some_and(|(d, building)| building && d <= 2500.0),
+        a.first_wall
+            .is_some_and(|(d, building)| building && d <= 2500.0),
         format!("first wall ahead of the start: {:?}", a.first_wall),
     );
     check(
         a.disc_share >= 0.70,
-        format!("the robot's disc sweeps only {:.0}% of the floor", 100.0 * a.disc_share),
+        format!(
+            "the robot's disc sweeps only {:.0}% of the floor",
+            100.0 * a.disc_share
+        ),
     );
     check(
         a.island_gap >= 1000.0,
@@ -71,7 +81,9 @@ fn problems(seed: u64, a: &Analysis, s: &OfficeSummary) -> Vec<String> {
         );
     }
     check(
-        [a.size_m.0, a.size_m.1].iter().all(|m| (7.0..=22.0).contains(m)),
+        [a.size_m.0, a.size_m.1]
+            .iter()
+            .all(|m| (7.0..=22.0).contains(m)),
         format!("walls span {:.1} x {:.1} m", a.size_m.0, a.size_m.1),
     );
     check(
@@ -89,7 +101,10 @@ fn problems(seed: u64, a: &Analysis, s: &OfficeSummary) -> Vec<String> {
         );
     }
     for w in &s.corridor_widths_mm {
-        check((1200.0..=3000.0).contains(w), format!("a {w:.0} mm corridor"));
+        check(
+            (1200.0..=3000.0).contains(w),
+            format!("a {w:.0} mm corridor"),
+        );
     }
     for i in &s.islands {
         check(
@@ -130,7 +145,10 @@ fn every_world_is_closed_free_passable_and_varied() {
 
     let angled = |c: &super::check::Corner| (c.angle_deg - 90.0).abs() > 2.0;
     let stats = [
-        ("a corridor", share(&worlds, |w| !w.1.corridor_widths_mm.is_empty())),
+        (
+            "a corridor",
+            share(&worlds, |w| !w.1.corridor_widths_mm.is_empty()),
+        ),
         ("3+ rooms", share(&worlds, |w| w.1.rooms >= 3)),
         ("an island", share(&worlds, |w| w.0.islands > 0)),
         (
@@ -139,48 +157,75 @@ fn every_world_is_closed_free_passable_and_varied() {
         ),
         (
             "a thin wall",
-            share(&worlds, |w| w.1.islands.iter().any(|i| i.kind == IslandKind::ThinWall)),
+            share(&worlds, |w| {
+                w.1.islands.iter().any(|i| i.kind == IslandKind::ThinWall)
+            }),
         ),
         (
             "a free-standing block",
-            share(&worlds, |w| w.1.islands.iter().any(|i| i.kind == IslandKind::Block)),
+            share(&worlds, |w| {
+                w.1.islands.iter().any(|i| i.kind == IslandKind::Block)
+            }),
         ),
         (
             "a pillar",
-            share(&worlds, |w| w.1.islands.iter().any(|i| i.kind == IslandKind::Pillar)),
+            share(&worlds, |w| {
+                w.1.islands.iter().any(|i| i.kind == IslandKind::Pillar)
+            }),
         ),
-        ("a block against a wall", share(&worlds, |w| w.1.wall_blocks > 0)),
-        ("a partition out of a wall", share(&worlds, |w| w.1.partitions > 0)),
+        (
+            "a block against a wall",
+            share(&worlds, |w| w.1.wall_blocks > 0),
+        ),
+        (
+            "a partition out of a wall",
+            share(&worlds, |w| w.1.partitions > 0),
+        ),
         (
             "a thin wall or partition",
             share(&worlds, |w| {
                 w.1.partitions > 0 || w.1.islands.iter().any(|i| i.kind == IslandKind::ThinWall)
             }),
         ),
-        ("an angled wall (>= 0.5 m)", share(&worlds, |w| w.0.angled_walls > 0)),
+        (
+            "an angled wall (>= 0.5 m)",
+            share(&worlds, |w| w.0.angled_walls > 0),
+        ),
         (
             "a concave corner not 90 deg",
-            share(&worlds, |w| w.0.corners.iter().any(|c| !c.convex && angled(c))),
+            share(&worlds, |w| {
+                w.0.corners.iter().any(|c| !c.convex && angled(c))
+            }),
         ),
         (
             "a concave corner under 60 deg",
-            share(&worlds, |w| w.0.corners.iter().any(|c| !c.convex && c.angle_deg < 60.0)),
+            share(&worlds, |w| {
+                w.0.corners.iter().any(|c| !c.convex && c.angle_deg < 60.0)
+            }),
         ),
         (
             "a convex corner not 90 deg",
-            share(&worlds, |w| w.0.corners.iter().any(|c| c.convex && angled(c))),
+            share(&worlds, |w| {
+                w.0.corners.iter().any(|c| c.convex && angled(c))
+            }),
         ),
         (
             "a convex corner under 60 deg",
-            share(&worlds, |w| w.0.corners.iter().any(|c| c.convex && c.angle_deg < 60.0)),
+            share(&worlds, |w| {
+                w.0.corners.iter().any(|c| c.convex && c.angle_deg < 60.0)
+            }),
         ),
         (
             "a doorway under 1 m",
-            share(&worlds, |w| w.1.doorways.iter().any(|d| d.width_mm < 1000.0)),
+            share(&worlds, |w| {
+                w.1.doorways.iter().any(|d| d.width_mm < 1000.0)
+            }),
         ),
         (
             "a corridor under 1.5 m",
-            share(&worlds, |w| w.1.corridor_widths_mm.iter().any(|c| *c < 1500.0)),
+            share(&worlds, |w| {
+                w.1.corridor_widths_mm.iter().any(|c| *c < 1500.0)
+            }),
         ),
     ];
     let disc: Vec<f64> = worlds.iter().map(|w| w.0.disc_share).collect();

@@ -153,7 +153,9 @@ pub(super) struct Region {
 
 impl Region {
     pub fn edges(&self) -> impl Iterator<Item = (P, P, Tag)> + '_ {
-        ring(&self.v).zip(self.tags.iter()).map(|((a, b), &t)| (a, b, t))
+        ring(&self.v)
+            .zip(self.tags.iter())
+            .map(|((a, b), &t)| (a, b, t))
     }
 
     /// Extent of the region along the unit vector `n`: (min, max) of `n . v`.
@@ -308,9 +310,18 @@ mod tests {
     #[test]
     fn distances() {
         let (a, b) = (P::new(0.0, 0.0), P::new(10.0, 0.0));
-        assert_eq!(segment_segment(a, b, P::new(5.0, -1.0), P::new(5.0, 1.0)), 0.0);
-        assert_eq!(segment_segment(a, b, P::new(12.0, 0.0), P::new(20.0, 0.0)), 2.0);
-        assert_eq!(segment_segment(a, b, P::new(3.0, 4.0), P::new(7.0, 4.0)), 4.0);
+        assert_eq!(
+            segment_segment(a, b, P::new(5.0, -1.0), P::new(5.0, 1.0)),
+            0.0
+        );
+        assert_eq!(
+            segment_segment(a, b, P::new(12.0, 0.0), P::new(20.0, 0.0)),
+            2.0
+        );
+        assert_eq!(
+            segment_segment(a, b, P::new(3.0, 4.0), P::new(7.0, 4.0)),
+            4.0
+        );
         assert_eq!(point_segment(P::new(-3.0, 4.0), a, b), 5.0);
     }
 }
