@@ -7,6 +7,7 @@
 //! The same world is `random:SEED` wherever p3d takes a world name (`p3d sim --map random:7`,
 //! `p3d demo --world random:7`); the file is for MobileSim and other ARIA tools.
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use p3d_sim::world::generate::office_with_summary;
@@ -36,32 +37,34 @@ fn main() -> ExitCode {
             .join(", ")
     };
     let doors: Vec<f64> = summary.doorways.iter().map(|d| d.width_mm).collect();
-    println!(
-        "random:{seed}: {:.1} x {:.1} m building turned {:.0} deg, {} walls, {} rooms",
+    let mut text = format!(
+        "random:{seed}: {:.1} x {:.1} m building turned {:.0} deg, {} walls, {} rooms\n",
         summary.width_mm / 1000.0,
         summary.depth_mm / 1000.0,
         summary.turned_deg,
         map.lines.len(),
         summary.rooms
     );
-    println!(
-        "  corridors (m wide): [{}]",
+    text += &format!(
+        "  corridors (m wide): [{}]\n",
         list(&summary.corridor_widths_mm)
     );
-    println!("  doorways (m wide): [{}]", list(&doors));
-    println!(
-        "  against walls: {} blocks, {} partitions",
+    text += &format!("  doorways (m wide): [{}]\n", list(&doors));
+    text += &format!(
+        "  against walls: {} blocks, {} partitions\n",
         summary.wall_blocks, summary.partitions
     );
     for i in &summary.islands {
-        println!(
-            "  island: {:?} {:.2} m wide at ({:.0}, {:.0})",
+        text += &format!(
+            "  island: {:?} {:.2} m wide at ({:.0}, {:.0})\n",
             i.kind,
             i.width_mm / 1000.0,
             i.centre.x,
             i.centre.y
         );
     }
-    println!("written to {out}");
+    text += &format!("written to {out}\n");
+    // A closed pipe (`| head`) is not worth a panic.
+    let _ = std::io::stdout().write_all(text.as_bytes());
     ExitCode::SUCCESS
 }

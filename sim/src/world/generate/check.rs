@@ -170,6 +170,7 @@ pub struct Analysis {
     pub angled_walls: usize,
     /// Bounding box of the walls, m.
     pub size_m: (f64, f64),
+    pub segments: usize,
 }
 
 fn key(p: P) -> (i64, i64) {
@@ -387,5 +388,6 @@ pub fn analyse(map: &MapFile) -> Analysis {
         unprobed,
         angled_walls,
         size_m: ((hi.x - lo.x) / 1000.0, (hi.y - lo.y) / 1000.0),
+        segments: segs.len(),
     }
 }

@@ -239,7 +239,7 @@ fn place_block(rng: &mut Pcg64, pieces: &mut Vec<Piece>, partition: bool) -> Opt
     Some(())
 }
 
-/// The robot's start: 1.2-2 m from a room wall, facing it (within 27 deg), at least 1 m from
+/// The robot's start: 1.2-2 m from a room wall, facing it (within 27 deg), at least 1.05 m from
 /// everything, the way to the wall clear. Returns the start and the point it drives to.
 pub(super) fn start(rng: &mut Pcg64, plan: &Layout, pieces: &[Piece]) -> Option<(P, P)> {
     let room = |leaf: usize| plan.leaves.get(leaf).is_some_and(|l| l.corridor.is_none());
@@ -257,7 +257,7 @@ pub(super) fn start(rng: &mut Pcg64, plan: &Layout, pieces: &[Piece]) -> Option<
         let way = target - s;
         let stop = s + way * (1.0 - 600.0 / len(way));
         let clear = pieces.iter().all(|p| {
-            point_segment(s, p.a, p.b) >= 1000.0 && segment_segment(s, stop, p.a, p.b) >= 500.0
+            point_segment(s, p.a, p.b) >= 1050.0 && segment_segment(s, stop, p.a, p.b) >= 500.0
         });
         if clear {
             return Some((s, target));

@@ -116,8 +116,8 @@ pub(super) fn layout(rng: &mut Pcg64) -> Option<Layout> {
     doors(rng, &mut plan).then_some(plan)
 }
 
-/// A rectangle of 9-17 x 7-13 m, sometimes with one side leaning and some corners cut off at
-/// an angle; every corner 30-150 deg, every side at least 1.5 m.
+/// A rectangle of 9-17 x 7-13 m, sometimes with one side leaning in and some corners cut off
+/// at an angle; every corner 30-150 deg, every side at least 1.5 m.
 fn outline(rng: &mut Pcg64) -> (Region, f64, f64) {
     let w = uniform(rng, 9000.0, 17_000.0_f64).round();
     let h = uniform(rng, 7000.0, 13_000.0_f64.min(w)).round();
@@ -128,11 +128,16 @@ fn outline(rng: &mut Pcg64) -> (Region, f64, f64) {
         P::new(0.0, h),
     ];
     if rng.random_bool(0.3) {
+        // Moving one corner inwards along the x axis leans the east or west wall by 11-29 deg
+        // and keeps the building inside its w x h box.
         let lean = (uniform(rng, 0.2, 0.55) * h).round();
-        let sign = sign(rng);
-        // Moving the top-left corner sideways leans the west wall by up to 29 deg.
-        if let Some(p) = v.get_mut(3) {
-            p.x += sign * lean;
+        let corner = rng.random_range(0..4);
+        if let Some(p) = v.get_mut(corner) {
+            p.x += if corner == 1 || corner == 2 {
+                -lean
+            } else {
+                lean
+            };
         }
     }
     let mut i = 0;

@@ -9,14 +9,14 @@ use super::layout::{self, Layout};
 use super::shapes::{uniform, unit, P, V};
 use crate::world::{Cairn, MapFile, MapLine};
 
-/// How many floor plans are drawn before giving up on a seed (none of seeds 0-1999 needs more
-/// than a few); then the world is [`fallback`].
+/// How many floor plans are drawn before giving up on a seed (see the tests for how many seeds
+/// need); then the world is [`fallback`].
 const ATTEMPTS: usize = 24;
 
 /// What an island is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IslandKind {
-    /// A free-standing wall 0.1-0.4 m thick (always narrower than a P3-DX) and 0.8-3 m long.
+    /// A free-standing wall 0.1-0.4 m thick (always narrower than a P3-DX) and 0.8-2.5 m long.
     ThinWall,
     /// A box, parallelogram or wedge 0.45-2 m wide.
     Block,
@@ -64,30 +64,40 @@ pub struct OfficeSummary {
     pub turned_deg: f64,
 }
 
-/// An office-like world from `seed`: rooms off corridors 1.2-3 m wide, doorways 0.9-1.5 m,
-/// walls at any angle, concave and convex corners of 30-150 deg, blocks against walls, and
-/// free-standing thin walls, blocks and pillars (0.1-2 m wide, many narrower than the robot).
-/// The building is 9-17 x 7-13 m.
+/// An office-like world from `seed`: rooms (up to 9) off corridors 1.2-3 m wide, doorways
+/// 0.9-1.5 m, thick inner walls at any angle, concave and convex corners of 30-150 deg, blocks
+/// and partitions against walls, and free-standing thin walls, blocks and pillars (0.1-2 m
+/// wide, many narrower than the robot). The building is 9-17 x 7-13 m, turned by up to 45 deg
+/// in half the worlds.
 ///
-/// Every world is closed (its walls join end to end, so a robot can never get out), every
-/// island leaves at least 1 m to everything around it, and the robot starts (`RobotHome`) at
-/// least 1 m from any wall, 1.2-2 m from a room wall that it faces, with nothing in between: a
-/// wall follower that drives forward until it meets a wall finds one at once. Coordinates are
-/// whole millimetres, so ARIA and MobileSim load the written file. The same seed gives the same
-/// world on every platform.
+/// Every world is closed (its walls join end to end, so a robot can never get out) and every
+/// room is reachable; doorways join the rooms as a tree, so a wall follower that keeps to the
+/// building's walls passes through every room. Every island leaves at least 1 m to everything
+/// around it, blocks against walls leave 1.2 m, and no passage is narrower than 1 m except a
+/// doorway. The robot starts (`RobotHome`) at least 1 m from any wall, 1.2-2 m from a room wall
+/// that it faces, with nothing in between: a wall follower that drives forward until it meets a
+/// wall finds one at once. Coordinates are whole millimetres, so ARIA and MobileSim load the
+/// written file. The same seed gives the same world on every platform.
 pub fn office(seed: u64) -> MapFile {
     office_with_summary(seed).0
 }
 
 /// [`office`] and what is in it.
 pub fn office_with_summary(seed: u64) -> (MapFile, OfficeSummary) {
+    let (map, summary, _) = build(seed);
+    (map, summary)
+}
+
+/// The world and how many floor plans were drawn for it (`ATTEMPTS + 1` for the fallback).
+pub(super) fn build(seed: u64) -> (MapFile, OfficeSummary, usize) {
     let mut rng = Pcg64::seed_from_u64(seed);
-    for _ in 0..ATTEMPTS {
-        if let Some(built) = attempt(&mut rng) {
-            return built;
+    for n in 1..=ATTEMPTS {
+        if let Some((map, summary)) = attempt(&mut rng) {
+            return (map, summary, n);
         }
     }
-    fallback()
+    let (map, summary) = fallback();
+    (map, summary, ATTEMPTS + 1)
 }
 
 fn attempt(rng: &mut Pcg64) -> Option<(MapFile, OfficeSummary)> {

@@ -2,7 +2,7 @@
 //! [`check`](super::check)), and how often each feature turns up.
 
 use super::check::{analyse, Analysis};
-use super::{office, office_with_summary, IslandKind, OfficeSummary};
+use super::{office, IslandKind, OfficeSummary};
 use crate::world::MapFile;
 
 const SEEDS: u64 = 200;
@@ -126,19 +126,17 @@ fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
     v.get(i).copied().unwrap_or(f64::NAN)
 }
 
-#[test]
-fn every_world_is_closed_free_passable_and_varied() {
+/// Checks every seed in `seeds`, prints how often each feature turns up and the measured
+/// margins, and fails on any broken promise or a feature in fewer than 30% of the worlds.
+fn sweep(seeds: std::ops::Range<u64>) {
     let mut failures = Vec::new();
     let mut worlds = Vec::new();
-    for seed in 0..SEEDS {
-        let (map, summary) = office_with_summary(seed);
-        assert_ne!(
-            map,
-            super::office::fallback().0,
-            "seed {seed}: no floor plan worked"
-        );
+    let mut attempts = Vec::new();
+    for seed in seeds.clone() {
+        let (map, summary, tries) = super::office::build(seed);
         let a = analyse(&map);
         failures.extend(problems(seed, &a, &summary));
+        attempts.push(tries as f64);
         worlds.push((a, summary));
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -227,29 +225,84 @@ fn every_world_is_closed_free_passable_and_varied() {
                 w.1.corridor_widths_mm.iter().any(|c| *c < 1500.0)
             }),
         ),
+        (
+            "a turned building",
+            share(&worlds, |w| w.1.turned_deg != 0.0),
+        ),
     ];
-    let disc: Vec<f64> = worlds.iter().map(|w| w.0.disc_share).collect();
-    let area: Vec<f64> = worlds.iter().map(|w| w.0.free_m2).collect();
-    let unprobed: usize = worlds.iter().map(|w| w.0.unprobed).sum();
-    eprintln!("office worlds, seeds 0-{}:", SEEDS - 1);
+    let all = |f: &dyn Fn(&(Analysis, OfficeSummary)) -> f64| -> Vec<f64> {
+        worlds.iter().map(f).collect()
+    };
+    let range = |name: &str, v: Vec<f64>, unit: &str| {
+        eprintln!(
+            "  {name}: min {:.2}, 10th pct {:.2}, median {:.2}, max {:.2}{unit}",
+            percentile(v.clone(), 0.0),
+            percentile(v.clone(), 0.1),
+            percentile(v.clone(), 0.5),
+            percentile(v, 1.0)
+        );
+    };
+    eprintln!("office worlds, seeds {}-{}:", seeds.start, seeds.end - 1);
     for (what, pct) in &stats {
         eprintln!("  {pct:5.1}% have {what}");
     }
-    eprintln!(
-        "  disc-swept share of the floor: min {:.1}%, 10th pct {:.1}%, median {:.1}%",
-        100.0 * percentile(disc.clone(), 0.0),
-        100.0 * percentile(disc.clone(), 0.1),
-        100.0 * percentile(disc, 0.5)
+    range(
+        "disc-swept share of the floor",
+        all(&|w| 100.0 * w.0.disc_share),
+        " %",
     );
-    eprintln!(
-        "  floor: min {:.0}, median {:.0}, max {:.0} m^2; {unprobed} vertices too tight to probe",
-        percentile(area.clone(), 0.0),
-        percentile(area.clone(), 0.5),
-        percentile(area, 1.0)
+    range("floor", all(&|w| w.0.free_m2), " m^2");
+    range("rooms", all(&|w| w.1.rooms as f64), "");
+    range("wall segments", all(&|w| w.0.segments as f64), "");
+    range(
+        "start clearance",
+        all(&|w| w.0.start_clearance / 1000.0),
+        " m",
     );
+    range(
+        "first wall ahead of the start",
+        all(&|w| w.0.first_wall.map_or(f64::NAN, |f| f.0 / 1000.0)),
+        " m",
+    );
+    let gaps: Vec<f64> = worlds
+        .iter()
+        .filter(|w| w.0.islands > 0)
+        .map(|w| w.0.island_gap / 1000.0)
+        .collect();
+    range(
+        "narrowest gap round an island (worlds with one)",
+        gaps,
+        " m",
+    );
+    let corners = |convex: bool| -> Vec<f64> {
+        worlds
+            .iter()
+            .flat_map(|w| w.0.corners.iter())
+            .filter(|c| c.convex == convex)
+            .map(|c| c.angle_deg)
+            .collect()
+    };
+    range("concave corners", corners(false), " deg");
+    range("convex corners", corners(true), " deg");
+    range("floor plans drawn", attempts, "");
+    let unprobed: usize = worlds.iter().map(|w| w.0.unprobed).sum();
+    eprintln!("  {unprobed} vertices too tight to probe");
     for (what, pct) in stats {
         assert!(pct >= 30.0, "only {pct:.0}% of worlds have {what}");
     }
+}
+
+#[test]
+fn every_world_is_closed_free_passable_and_varied() {
+    sweep(0..SEEDS);
+}
+
+/// The same on ten times as many seeds, for release builds:
+/// `cargo test -p p3d-sim --release --lib office_tests -- --ignored --nocapture`.
+#[test]
+#[ignore = "slow in debug builds; run with --release"]
+fn two_thousand_more_seeds() {
+    sweep(SEEDS..SEEDS + 2000);
 }
 
 #[test]
@@ -257,4 +310,32 @@ fn the_fallback_world_keeps_the_promises_too() {
     let (map, summary) = super::office::fallback();
     let a = analyse(&map);
     assert_eq!(problems(u64::MAX, &a, &summary), Vec::<String>::new());
+}
+
+/// FNV-1a of the written map: a change of platform, of `rand`'s streams or of the generator
+/// changes these, and with them every world a recorded run or a statistic refers to.
+fn fingerprint(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+#[test]
+fn the_first_worlds_are_pinned() {
+    let got: Vec<(usize, u64)> = (0..4)
+        .map(|seed| {
+            let map = office(seed);
+            (map.lines.len(), fingerprint(&map.to_map_string()))
+        })
+        .collect();
+    assert_eq!(
+        got,
+        [
+            (52, 0x0a34_94ed_e50c_465f),
+            (59, 0x6771_ee4d_deee_fb2b),
+            (33, 0x1941_feb1_4a27_a6d2),
+            (36, 0x4802_92e9_30f4_949d),
+        ],
+        "the generator, rand or this platform's arithmetic changed the worlds"
+    );
 }
