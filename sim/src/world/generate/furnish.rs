@@ -144,7 +144,7 @@ pub(super) fn wall_blocks(
     let mut placed = Attached::default();
     let wishes = std::iter::repeat_n(false, blocks).chain(std::iter::repeat_n(true, partitions));
     for partition in wishes {
-        if (0..40).any(|_| try_block(rng, pieces, partition)) {
+        if (0..40).any(|_| place_block(rng, pieces, partition).is_some()) {
             if partition {
                 placed.partitions += 1;
             } else {
@@ -155,11 +155,7 @@ pub(super) fn wall_blocks(
     placed
 }
 
-/// One block (or partition) on a random wall.
-fn try_block(rng: &mut Pcg64, pieces: &mut Vec<Piece>, partition: bool) -> bool {
-    place_block(rng, pieces, partition).is_some()
-}
-
+/// One block (or partition) on a random wall, if it fits there.
 fn place_block(rng: &mut Pcg64, pieces: &mut Vec<Piece>, partition: bool) -> Option<()> {
     let hosts: Vec<usize> = (0..pieces.len())
         .filter(|&i| {
@@ -266,7 +262,8 @@ pub(super) fn start(rng: &mut Pcg64, plan: &Layout, pieces: &[Piece]) -> Option<
     None
 }
 
-/// An island placed by [`islands`]: its outline and what it is.
+/// An island placed by [`islands`]: what it is, how wide, and where (before the building is
+/// turned).
 pub(super) struct Placed {
     pub kind: IslandKind,
     pub width: f64,
