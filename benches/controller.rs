@@ -4,6 +4,9 @@
 //! with all 16 transducers read. The simulator does ~330× real time per robot in debug;
 //! this shows what the controller adds per 100 ms cycle.
 //!
+//! The "full memory" cycles feed a minute of SIPs that each bring all 16 readings, so the
+//! echo memory and the safety layer work on about 480 remembered echoes.
+//!
 //! `cargo bench -p p3d --bench controller`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -48,6 +51,44 @@ fn bench(c: &mut Criterion) {
                 t += 0.1;
                 q.t_s = t;
                 std::hint::black_box(ctl.cycle(&q))
+            })
+        });
+    }
+    // The worst case for the echo memory and the safety layer: every SIP brings all 16
+    // readings (MobileSim does this), so the memory holds 3 s of them (~480 points).
+    let drive: Vec<Perception> = (0..600)
+        .map(|k| {
+            let t = 10.0 + 0.1 * f64::from(k);
+            let mut s =
+                Scripted::at(1000.0 + 20.0 * f64::from(k), 650.0, 0.0, t).moving(200.0, 0.0);
+            for n in 0..16u8 {
+                let r = if n == 7 || n == 8 {
+                    514.0
+                } else {
+                    1500.0 + 100.0 * f64::from(n)
+                };
+                s = s.sonar(n, r);
+            }
+            s.build()
+        })
+        .collect();
+    for (name, params) in [("fixed", Params::fixed()), ("thesis", Params::thesis())] {
+        let fresh = || {
+            let mut c = Controller::from_params(&params);
+            c.set_defaults(defaults);
+            c
+        };
+        let mut ctl = fresh();
+        let mut i = 0;
+        g.bench_function(format!("cycle {name}, full memory"), |b| {
+            b.iter(|| {
+                if i == drive.len() {
+                    ctl = fresh();
+                    i = 0;
+                }
+                let c = ctl.cycle(&drive[i]);
+                i += 1;
+                std::hint::black_box(c)
             })
         });
     }

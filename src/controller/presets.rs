@@ -30,7 +30,12 @@
 //! | `find_wall.settle_s` | 0 | 1 | the thesis decides whether to search on the first SIP, before any echo has arrived |
 //! | `turn_corner.wall_memory_s` etc. | – | see [`TurnCornerParams`] | the arc's own parameters; the thesis mode ignores them |
 //!
+//! | `follow.enabled` (and `parallel`, `turn_corner`, `avoid_front` off) | off | on | one follower for walls, corners of any angle and islands of any width ([`FollowParams`]): the thesis's line follower and corner action lose a free-standing block, a pillar or a chamfer before the corner action recognises it (box10m: 4 collisions in 4 seeds, band 9-73%) |
+//!
 //! Stall recovery and bumpers are ARIA's stock actions with ARIA's defaults in both presets.
+//! Both presets run the safety layer below every behaviour ([`SafetyParams`]: the body keeps
+//! `safety.clearance_mm` from every echo it remembers, [`MemoryParams`]); it is not part of
+//! the thesis, and `--param safety.enabled=false` runs the thesis exactly as written.
 
 use std::fmt;
 use std::path::Path;

@@ -41,6 +41,19 @@ pub struct SafetyParams {
     pub head_rate_deg_s: f64,
     /// Echoes older than this are not used, s.
     pub max_age_s: f64,
+    /// When the behaviours' wish has been held to a standstill this long with something
+    /// inside the clearance, the layer moves the robot clear itself for `escape_s`: backs
+    /// off from something ahead, or turns in place away from something beside. Without it a
+    /// follower that keeps asking to turn into what the layer forbids holds the robot still
+    /// for ever: it backs off first, then turns away from the nearest echo. Not while a bumper or a stall is reported (the bumper and stall behaviours
+    /// handle contact). 0 turns it off, s.
+    pub escape_after_s: f64,
+    /// How long one escape move lasts, s.
+    pub escape_s: f64,
+    /// Escape turn rate, deg/s.
+    pub escape_rot_vel_deg_s: f64,
+    /// Escape backing speed, mm/s.
+    pub escape_back_mm_s: f64,
 }
 
 impl Default for SafetyParams {
@@ -53,6 +66,10 @@ impl Default for SafetyParams {
             rot_decel_deg_s2: 100.0,
             head_rate_deg_s: 60.0,
             max_age_s: 3.0,
+            escape_after_s: 1.5,
+            escape_s: 1.0,
+            escape_rot_vel_deg_s: 30.0,
+            escape_back_mm_s: 100.0,
         }
     }
 }
@@ -66,6 +83,8 @@ pub struct Limited {
     pub rot_scale: f64,
     /// Nearest echo to the body now, mm.
     pub nearest_mm: f64,
+    /// The layer is moving the robot clear itself.
+    pub escaping: bool,
 }
 
 /// Fractions of the asked speed tried, largest first.
@@ -77,19 +96,29 @@ const STEPS: usize = 8;
 #[derive(Debug, Clone)]
 pub struct Safety {
     p: SafetyParams,
+    /// Since when the wish has been held to a standstill.
+    blocked_since: Option<f64>,
+    /// An escape move in progress: until when, speed, rotational velocity.
+    escape: Option<(f64, f64, f64)>,
 }
 
 impl Safety {
     pub fn new(p: SafetyParams) -> Self {
-        Self { p }
+        Self {
+            p,
+            blocked_since: None,
+            escape: None,
+        }
     }
 
     /// Limits `total` (the resolved wishes) so the predicted motion keeps the clearance;
     /// `None` when nothing had to change.
-    pub fn limit(&self, total: &mut Desired, input: &Perception) -> Option<Limited> {
+    pub fn limit(&mut self, total: &mut Desired, input: &Perception) -> Option<Limited> {
         if !self.p.enabled {
             return None;
         }
+        let now_s = input.t_s;
+        let contact = input.stalled() || input.bumpers.front != 0 || input.bumpers.rear != 0;
         let body = input.body;
         let v = total.value(ChannelKind::Vel).unwrap_or(0.0);
         let v = match total.value(ChannelKind::MaxVel) {
@@ -117,9 +146,37 @@ impl Safety {
             .filter(|e| e.age_s <= self.p.max_age_s && e.range_mm() <= reach)
             .collect();
         if pts.is_empty() {
+            self.blocked_since = None;
+            self.escape = None;
             return None;
         }
         let now = nearest(&body, &pts, 0.0, 0.0, 0.0);
+        let p = self.p.clone();
+        // Whether a motion of `vv` mm/s and a turn of `rot` degrees over the prediction keeps
+        // the clearance (or at least brings nothing nearer).
+        let motion_ok = |vv: f64, rot: f64| {
+            let dist = vv * p.latency_s + vv * vv.abs() / (2.0 * p.decel_mm_s2.max(1.0));
+            sweep_min(&body, &pts, dist, rot) >= p.clearance_mm.min(now - 1.0)
+        };
+        let rot_of = |w: f64| w * p.latency_s + w * w.abs() / (2.0 * p.rot_decel_deg_s2.max(1.0));
+        let escape = |total: &mut Desired, ev: f64, ew: f64| {
+            total.set(ChannelKind::Vel, ev, 1.0);
+            total.set(ChannelKind::DeltaHeading, 0.0, 0.0);
+            total.set(ChannelKind::RotVel, ew, 1.0);
+        };
+        if let Some((until, ev, ew)) = self.escape {
+            if now_s < until && !contact && motion_ok(ev, rot_of(ew)) {
+                escape(total, ev, ew);
+                return Some(Limited {
+                    vel_scale: 0.0,
+                    rot_scale: 0.0,
+                    nearest_mm: now,
+                    escaping: true,
+                });
+            }
+            self.escape = None;
+            self.blocked_since = None;
+        }
         let turn_deg = |scale: f64| {
             if is_head {
                 // HEAD turns by the asked change (at most what turning for the prediction's
@@ -132,27 +189,9 @@ impl Safety {
                 w * self.p.latency_s + w * w.abs() / (2.0 * self.p.rot_decel_deg_s2.max(1.0))
             }
         };
-        let safe = |vs: f64, rs: f64| {
-            let vv = v * vs;
-            let dist = vv * self.p.latency_s + vv * vv.abs() / (2.0 * self.p.decel_mm_s2.max(1.0));
-            let rot = turn_deg(rs);
-            let worst = (1..=STEPS)
-                .map(|k| {
-                    let f = k as f64 / STEPS as f64;
-                    let th = (rot * f).to_radians();
-                    // Arc: the heading changes evenly as the distance is covered.
-                    let (x, y) = if th.abs() < 1e-6 {
-                        (dist * f, 0.0)
-                    } else {
-                        let r = dist * f / th;
-                        (r * th.sin(), r * (1.0 - th.cos()))
-                    };
-                    nearest(&body, &pts, x, y, th)
-                })
-                .fold(f64::INFINITY, f64::min);
-            worst >= self.p.clearance_mm || worst >= now - 1.0
-        };
+        let safe = |vs: f64, rs: f64| motion_ok(v * vs, turn_deg(rs));
         if safe(1.0, 1.0) {
+            self.blocked_since = None;
             return None;
         }
         let (vel_scale, rot_scale) = SCALES
@@ -179,12 +218,64 @@ impl Safety {
             };
             total.set(kind, fix_angle_deg(turn * rot_scale), 1.0);
         }
+        let asked_motion = v.abs() > 20.0 || turn.abs() > 2.0;
+        let left_motion = (v * vel_scale).abs() > 20.0 || (turn * rot_scale).abs() > 2.0;
+        if asked_motion && !left_motion && !contact && now < p.clearance_mm {
+            let since = *self.blocked_since.get_or_insert(now_s);
+            if p.escape_after_s > 0.0 && now_s - since >= p.escape_after_s {
+                let near = pts.iter().min_by(|a, b| {
+                    body.distance(a.x_mm, a.y_mm)
+                        .total_cmp(&body.distance(b.x_mm, b.y_mm))
+                });
+                let right = near.is_some_and(|e| e.y_mm < 0.0);
+                let w = p.escape_rot_vel_deg_s.abs();
+                let away = if right { w } else { -w };
+                let back = -p.escape_back_mm_s.abs();
+                // Back along the path just driven first (it was free); turning blind sweeps the
+                // body into walls the sonar missed.
+                let order = [(back, 0.0), (0.0, away), (0.0, -away)];
+                if let Some((ev, ew)) = order
+                    .into_iter()
+                    .find(|(ev, ew)| motion_ok(*ev, rot_of(*ew)))
+                {
+                    self.escape = Some((now_s + p.escape_s, ev, ew));
+                    escape(total, ev, ew);
+                    return Some(Limited {
+                        vel_scale,
+                        rot_scale,
+                        nearest_mm: now,
+                        escaping: true,
+                    });
+                }
+            }
+        } else {
+            self.blocked_since = None;
+        }
         Some(Limited {
             vel_scale,
             rot_scale,
             nearest_mm: now,
+            escaping: false,
         })
     }
+}
+
+/// Smallest distance from the body to the points along a motion from the robot's pose that
+/// covers `dist` mm while turning `rot_deg` degrees evenly (an arc), mm.
+fn sweep_min(body: &Body, pts: &[&RecentEcho], dist: f64, rot_deg: f64) -> f64 {
+    (1..=STEPS)
+        .map(|k| {
+            let f = k as f64 / STEPS as f64;
+            let th = (rot_deg * f).to_radians();
+            let (x, y) = if th.abs() < 1e-6 {
+                (dist * f, 0.0)
+            } else {
+                let r = dist * f / th;
+                (r * th.sin(), r * (1.0 - th.cos()))
+            };
+            nearest(body, pts, x, y, th)
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Smallest distance from the body at robot-frame pose (x, y, th) to the points, mm.
@@ -211,8 +302,8 @@ mod tests {
 
     #[test]
     fn slows_before_a_wall_and_stops_at_the_clearance() {
-        let s = Safety::new(SafetyParams::default());
-        let speed_at = |gap: f64| {
+        let mut s = Safety::new(SafetyParams::default());
+        let mut speed_at = |gap: f64| {
             // A wall ahead, `gap` mm from the front edge.
             let x = 210.0 + gap;
             let p = Scripted::at(0.0, 0.0, 0.0, 1.0)
@@ -236,7 +327,7 @@ mod tests {
 
     #[test]
     fn turning_in_place_does_not_sweep_a_corner_into_a_wall() {
-        let s = Safety::new(SafetyParams::default());
+        let mut s = Safety::new(SafetyParams::default());
         // Something just beside the right rear corner (-301, -212): turning left swings the
         // rear right corner into it; turning right swings it away.
         let p = Scripted::at(0.0, 0.0, 0.0, 1.0)
@@ -248,7 +339,7 @@ mod tests {
         let mut right = ask(0.0, -40.0);
         assert!(s.limit(&mut right, &p).is_none());
         // Off: never limits.
-        let off = Safety::new(SafetyParams {
+        let mut off = Safety::new(SafetyParams {
             enabled: false,
             ..SafetyParams::default()
         });

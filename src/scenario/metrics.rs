@@ -65,6 +65,9 @@ pub struct MetricsConfig {
     pub corner_reach_mm: f64,
     /// Corners: sweep tolerance, degrees.
     pub corner_tolerance_deg: f64,
+    /// Wall followed: a wall sample counts when the centre passed this close, mm (the
+    /// band's far edge plus the robot radius plus 100).
+    pub followed_mm: f64,
 }
 
 impl Default for MetricsConfig {
@@ -81,6 +84,7 @@ impl Default for MetricsConfig {
             circuit_turn_deg: 300.0,
             corner_reach_mm: 1000.0,
             corner_tolerance_deg: 15.0,
+            followed_mm: 800.0,
         }
     }
 }
@@ -145,6 +149,9 @@ pub struct Metrics {
     pub travelled_mm: f64,
     /// Convex corners.
     pub corners: Vec<CornerReport>,
+    /// Share of the wall the robot can reach (the faces on its own side of every wall,
+    /// sampled every 100 mm) that it passed within `followed_mm` of its centre.
+    pub wall_followed_share: f64,
 }
 
 /// Scores `traj` (samples at `t ≥ t0` only; times reported relative to `t0`).
@@ -244,7 +251,9 @@ pub fn score(
         .into_iter()
         .map(|c| corner_passes(c, &samples, world, cfg))
         .collect();
+    let wall_followed_share = wall_followed(world, &samples, free, cfg.followed_mm);
     Metrics {
+        wall_followed_share,
         acquired_s,
         following_s,
         band_share: if following.is_empty() {
@@ -270,7 +279,44 @@ pub fn score(
     }
 }
 
-/// Circuit completion times and the path length.
+/// See [`Metrics::wall_followed_share`].
+fn wall_followed(world: &World, samples: &[Sample], start: Point2<f64>, reach_mm: f64) -> f64 {
+    // The path, thinned to points 100 mm apart.
+    let mut path: Vec<Point2<f64>> = Vec::new();
+    for s in samples {
+        let p = Point2::new(s.pose[0], s.pose[1]);
+        if path.last().is_none_or(|q| (p - q).norm() >= 100.0) {
+            path.push(p);
+        }
+    }
+    let (mut reachable, mut followed) = (0u64, 0u64);
+    for seg in world.segments() {
+        let d = seg.b - seg.a;
+        let len = d.norm();
+        if !(len.is_finite() && len > 1.0) {
+            continue;
+        }
+        let n = nalgebra::Vector2::new(-d.y, d.x) / len;
+        let k = (len / 100.0).ceil().max(1.0) as usize;
+        for i in 0..k {
+            let on = seg.a + d * ((i as f64 + 0.5) / k as f64);
+            for side in [1.0, -1.0] {
+                let q = on + n * (60.0 * side);
+                if !super::geometry::same_region(world, start, q) {
+                    continue;
+                }
+                reachable += 1;
+                followed += u64::from(path.iter().any(|p| (p - q).norm() <= reach_mm));
+            }
+        }
+    }
+    if reachable == 0 {
+        0.0
+    } else {
+        followed as f64 / reachable as f64
+    }
+}
+
 /// Length of the path through the samples' positions, mm.
 fn path_length(samples: &[Sample]) -> f64 {
     samples

@@ -234,7 +234,7 @@ impl ScenarioReport {
         format!(
             "{} {} {}: acquired {} s, first circuit {} s ({} circuits), band {:.1}% \
              (median {} mm, lost {:.1}%), min clearance {:.0} mm, collisions {} \
-             (client stalls {}, bumps {}), corners [{}], {:.0} m",
+             (client stalls {}, bumps {}), corners [{}], {:.0} m, wall followed {:.0}%",
             self.world,
             self.sonar.name(),
             self.preset,
@@ -250,6 +250,7 @@ impl ScenarioReport {
             self.client_bumps,
             corners.join(" "),
             m.travelled_mm / 1000.0,
+            100.0 * m.wall_followed_share
         )
     }
 }

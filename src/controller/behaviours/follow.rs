@@ -159,16 +159,19 @@ impl Follow {
     /// The nearest followed echo and its distance from the body (centre less radius).
     fn nearest<'a>(&self, input: &'a Perception) -> Option<(&'a RecentEcho, f64)> {
         let [lo, hi] = self.p.sector_deg;
-        input
-            .recent
-            .iter()
-            .filter(|e| e.age_s <= self.p.max_age_s)
-            .filter(|e| {
-                let b = e.bearing_deg();
-                b >= lo && b <= hi
-            })
-            .map(|e| (e, e.range_mm() - input.radius_mm))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
+        let mut best: Option<(&RecentEcho, f64)> = None;
+        for e in input.recent.iter().filter(|e| e.age_s <= self.p.max_age_s) {
+            let d = e.range_mm() - input.radius_mm;
+            // The bearing (an arctangent) only for a point that would be the nearest.
+            if best.is_some_and(|(_, b)| d >= b) {
+                continue;
+            }
+            let b = e.bearing_deg();
+            if b >= lo && b <= hi {
+                best = Some((e, d));
+            }
+        }
+        best
     }
 
     /// How far the nearest echo in the path ahead is from the front edge, mm.

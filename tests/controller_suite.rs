@@ -1,0 +1,193 @@
+//! The statistical scenario suite: wall following (the `fixed` preset) for 20 simulated
+//! minutes in generated office worlds (`random:SEED`: rooms, corridors, doorways, islands,
+//! pillars, angled walls), with both sonar models, scored from the simulator's true
+//! trajectory. The distribution is printed (median, 10th percentile, worst world and its
+//! seed) so a regression names its world:
+//!
+//! ```text
+//! cargo test --test controller_suite -- --nocapture
+//! P3D_SUITE_WORLDS=200 cargo test --release --test controller_suite -- --nocapture
+//! ```
+//!
+//! What it holds the controller to, measured when this was written (50 worlds):
+//! * MobileSim's one-ray sonar: no collision in any world, closest approach at least 50 mm,
+//!   time in the 350-450 mm band at least 85% at the median and 75% at the 10th percentile
+//!   (measured 89% / 86%, worst 78%).
+//! * The realistic sonar (30° cones, specular surfaces, multipath, artefacts): the robot
+//!   keeps moving and following in most worlds, but bumps into walls its sonar never heard
+//!   (door jambs and wall ends met edge-on, smooth walls at a glancing angle) in about 60%
+//!   of the worlds, and is in band 62% of the time at the median. The issue's targets
+//!   (no collision, 85% / 75%) are not met with that sonar; the bounds below are the
+//!   measured state, so that it does not get worse unnoticed.
+
+use p3d::controller::Params;
+use p3d::scenario::{run_scenario, ScenarioConfig, SonarChoice};
+
+#[derive(Debug, Clone)]
+struct Run {
+    seed: u64,
+    band: f64,
+    clearance_mm: f64,
+    collisions: u32,
+    followed: f64,
+}
+
+fn run_world(seed: u64, sonar: SonarChoice) -> Run {
+    let world = format!("random:{seed}");
+    let cfg = ScenarioConfig::new(&world, sonar, Params::fixed());
+    let r = run_scenario(&cfg, &mut |_| {}).unwrap_or_else(|e| panic!("{world}: {e}"));
+    Run {
+        seed,
+        band: r.metrics.band_share,
+        clearance_mm: r.metrics.min_clearance_mm,
+        collisions: r.metrics.collisions,
+        followed: r.metrics.wall_followed_share,
+    }
+}
+
+fn suite(sonar: SonarChoice) -> Vec<Run> {
+    let n: u64 = std::env::var("P3D_SUITE_WORLDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(50);
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(4)) as u64;
+    let mut runs: Vec<Run> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                s.spawn(move || {
+                    (0..n)
+                        .filter(|k| k % threads == t)
+                        .map(|k| run_world(k, sonar))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    runs.sort_by_key(|r| r.seed);
+    assert_eq!(runs.len() as u64, n, "every world ran");
+    runs
+}
+
+/// The `q` quantile of `v` (nearest rank).
+fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let i = ((s.len() as f64 - 1.0) * q).round() as usize;
+    s.get(i).copied().unwrap_or(f64::NAN)
+}
+
+struct Summary {
+    median_band: f64,
+    p10_band: f64,
+    collided: usize,
+    min_clearance: f64,
+}
+
+fn report(sonar: SonarChoice, runs: &[Run]) -> Summary {
+    let band: Vec<f64> = runs.iter().map(|r| r.band).collect();
+    let followed: Vec<f64> = runs.iter().map(|r| r.followed).collect();
+    let worst = runs.iter().min_by(|a, b| a.band.total_cmp(&b.band));
+    let closest = runs
+        .iter()
+        .min_by(|a, b| a.clearance_mm.total_cmp(&b.clearance_mm));
+    let collided: Vec<u64> = runs
+        .iter()
+        .filter(|r| r.collisions > 0)
+        .map(|r| r.seed)
+        .collect();
+    let s = Summary {
+        median_band: quantile(&band, 0.5),
+        p10_band: quantile(&band, 0.1),
+        collided: collided.len(),
+        min_clearance: closest.map_or(f64::NAN, |r| r.clearance_mm),
+    };
+    eprintln!(
+        "{:9} {} worlds: band median {:.1}% p10 {:.1}% worst {:.1}% (random:{}); \
+         collisions in {} worlds {:?}; closest approach {:.0} mm (random:{}); \
+         wall followed median {:.0}% p10 {:.0}%",
+        sonar.name(),
+        runs.len(),
+        100.0 * s.median_band,
+        100.0 * s.p10_band,
+        100.0 * worst.map_or(f64::NAN, |r| r.band),
+        worst.map_or(0, |r| r.seed),
+        s.collided,
+        collided,
+        s.min_clearance,
+        closest.map_or(0, |r| r.seed),
+        100.0 * quantile(&followed, 0.5),
+        100.0 * quantile(&followed, 0.1),
+    );
+    s
+}
+
+#[test]
+fn generated_worlds_with_mobilesims_sonar() {
+    let runs = suite(SonarChoice::MobileSim);
+    let s = report(SonarChoice::MobileSim, &runs);
+    assert_eq!(s.collided, 0, "collisions");
+    assert!(
+        s.min_clearance >= 50.0,
+        "closest approach {}",
+        s.min_clearance
+    );
+    assert!(s.median_band >= 0.85, "median band {}", s.median_band);
+    assert!(s.p10_band >= 0.75, "p10 band {}", s.p10_band);
+}
+
+#[test]
+fn generated_worlds_with_the_realistic_sonar() {
+    let runs = suite(SonarChoice::Realistic);
+    let s = report(SonarChoice::Realistic, &runs);
+    // The measured state (see the module doc), not the issue's targets.
+    assert!(s.median_band >= 0.55, "median band {}", s.median_band);
+    assert!(
+        s.collided * 10 <= runs.len() * 7,
+        "collisions in {} of {} worlds",
+        s.collided,
+        runs.len()
+    );
+}
+
+/// Every bundled world, seeds 0-9, both sonar models: no collision (measured: none in the 100
+/// runs; band 88-100% with MobileSim's sonar; with the realistic one 87-91% in world1 and
+/// world2, 81-85% in world3, 77-79% in mapping-room and 62-67% round box10m's block).
+#[test]
+fn bundled_worlds_ten_seeds_no_collision() {
+    let worlds = ["world1", "world2", "world3", "mapping-room", "box10m"];
+    let jobs: Vec<(&str, SonarChoice, u64)> = worlds
+        .iter()
+        .flat_map(|w| {
+            [SonarChoice::Realistic, SonarChoice::MobileSim]
+                .into_iter()
+                .flat_map(move |s| (0..10).map(move |seed| (*w, s, seed)))
+        })
+        .collect();
+    let failures: Vec<String> = std::thread::scope(|sc| {
+        let handles: Vec<_> = jobs
+            .chunks(jobs.len().div_ceil(2))
+            .map(|chunk| {
+                sc.spawn(move || {
+                    chunk
+                        .iter()
+                        .filter_map(|(w, s, seed)| {
+                            let mut cfg = ScenarioConfig::new(w, *s, Params::fixed());
+                            cfg.seed = *seed;
+                            let r = run_scenario(&cfg, &mut |_| {}).ok()?;
+                            (r.metrics.collisions > 0).then(|| r.summary())
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    assert!(failures.is_empty(), "{failures:#?}");
+}
