@@ -42,11 +42,11 @@ pub struct SafetyParams {
     /// Echoes older than this are not used, s.
     pub max_age_s: f64,
     /// When the behaviours' wish has been held to a standstill this long with something
-    /// inside the clearance, the layer moves the robot clear itself for `escape_s`: backs
-    /// off from something ahead, or turns in place away from something beside. Without it a
-    /// follower that keeps asking to turn into what the layer forbids holds the robot still
-    /// for ever: it backs off first, then turns away from the nearest echo. Not while a bumper or a stall is reported (the bumper and stall behaviours
-    /// handle contact). 0 turns it off, s.
+    /// inside the clearance, the layer moves the robot clear itself for `escape_s`: it backs
+    /// off along the path it came by, or if that is not safe turns in place away from the
+    /// nearest echo. Without it a follower that keeps asking to turn into what the layer
+    /// forbids holds the robot still for ever. Not while a bumper or a stall is reported (the
+    /// bumper and stall behaviours handle contact). 0 turns it off, s.
     pub escape_after_s: f64,
     /// How long one escape move lasts, s.
     pub escape_s: f64,
