@@ -14,3 +14,4 @@ pub mod mapping;
 pub mod replay;
 pub mod scenario;
 pub mod transport;
+pub mod view;

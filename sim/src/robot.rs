@@ -118,12 +118,20 @@ pub struct SimRobot {
     /// Steps since the bumper contacts were last computed.
     bump_check: u32,
     trajectory: Option<Vec<TrajectoryPoint>>,
+    /// Each transducer's last reading sent in a SIP: number, raw range, simulated time.
+    last_sonar: Vec<(u8, u16, f64)>,
 }
 
 impl SimRobot {
     /// The sonar model this robot runs.
     pub fn sonar_model(&self) -> SonarModel {
         self.sonar.model()
+    }
+
+    /// Each transducer's last reading sent in a SIP: number, raw range (mm for the P3-DX),
+    /// simulated time it was sent.
+    pub fn last_sonar(&self) -> &[(u8, u16, f64)] {
+        &self.last_sonar
     }
 
     /// A robot at `pose`.
@@ -171,6 +179,7 @@ impl SimRobot {
             time: 0.0,
             collisions: 0,
             trajectory: None,
+            last_sonar: Vec::new(),
             clearance: None,
             bump_check: 0,
             body_radius: config
@@ -470,6 +479,13 @@ impl SimRobot {
         } else {
             Vec::new()
         };
+        // Kept for watchers (the live view), with when and from where they were sent.
+        for r in &sonar {
+            match self.last_sonar.iter_mut().find(|(n, _, _)| *n == r.number) {
+                Some(slot) => *slot = (r.number, r.range_raw, self.time),
+                None => self.last_sonar.push((r.number, r.range_raw, self.time)),
+            }
+        }
         let (x_raw, y_raw, th_raw) = if self.config.mobilesim_timing {
             // MobileSim: pose in whole mm and whole degrees, divided and truncated.
             let deg = self.odo.th.to_degrees().round();

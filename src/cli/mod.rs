@@ -36,6 +36,7 @@ mod sim;
 mod status;
 mod teleop;
 pub mod validate;
+mod view;
 
 use std::path::PathBuf;
 
@@ -105,6 +106,8 @@ pub enum Commands {
     MapScore(map::MapScoreArgs),
     /// Turn the robot in place and calibrate its compass.
     CalibrateCompass(calibrate::CalibrateArgs),
+    /// Show a recorded session in the browser, with a time slider.
+    View(view::ViewArgs),
 }
 
 impl Cli {
@@ -119,6 +122,7 @@ impl Cli {
             Commands::Map(a) => map::run(a),
             Commands::MapScore(a) => map::run_score(a),
             Commands::CalibrateCompass(a) => calibrate::run(a),
+            Commands::View(a) => view::run(a),
         }
     }
 }

@@ -63,6 +63,10 @@ pub struct SimArgs {
     /// every 40 ms), as many P3-DX robots.
     #[arg(long)]
     pub no_rear_sonar: bool,
+    /// Show the simulator in a browser: every robot, its sonar and the world (default
+    /// address 127.0.0.1:8080; on another address the controls need the printed token).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "", value_parser = parse_view_addr)]
+    pub view: Option<SocketAddr>,
     /// Behave like MobileSim 0.9.8 where it differs (for parity checks): one-ray sonar, no
     /// compass or bumpers, 100 ms updates with its command latency and rounding.
     #[arg(long, value_enum)]
@@ -223,6 +227,36 @@ impl SimArgs {
     }
 }
 
+fn parse_view_addr(s: &str) -> Result<SocketAddr, String> {
+    crate::view::parse_addr(s).map_err(|e| e.to_string())
+}
+
+/// Binds and starts the live view of a simulator (the URL is printed).
+async fn start_view(
+    sim: &p3d_sim::Simulator,
+    addr: SocketAddr,
+    title: String,
+) -> Result<(), CliError> {
+    let b = crate::view::bind(addr)
+        .await
+        .map_err(|e| CliError::Other(e.to_string()))?;
+    say!("p3d sim: live view at {}", b.url);
+    let cancel = sim.cancelled();
+    tokio::spawn(crate::view::server::run(
+        b.listener,
+        b.hub.clone(),
+        async move { cancel.cancelled().await },
+    ));
+    tokio::spawn(crate::view::sim_feed::run(
+        sim.clone(),
+        b.hub,
+        b.controls,
+        title,
+        std::time::Duration::from_millis(100),
+    ));
+    Ok(())
+}
+
 pub(crate) fn load_world(spec: &str) -> Result<World, CliError> {
     let (map, _) = resolve(spec).map_err(|e| CliError::BadFile {
         path: PathBuf::from(spec),
@@ -281,6 +315,9 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
             a.map
         );
         let task = tokio::spawn(robot.run(sim.clone()));
+        if let Some(addr) = a.view {
+            start_view(&sim, addr, format!("p3d sim: {}", a.map)).await?;
+        }
         let cancel = sim.cancelled();
         tokio::select! {
             _ = stop => {}
@@ -300,6 +337,9 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
     // p3d_sim::run so the core is reachable at exit.
     let sim = p3d_sim::Simulator::start(cfg2, world);
     let accepts = p3d_sim::server::spawn_listeners(&sim, listeners);
+    if let Some(addr) = a.view {
+        start_view(&sim, addr, format!("p3d sim: {}", a.map)).await?;
+    }
     let cancel = sim.cancelled();
     tokio::select! {
         _ = stop => {}
