@@ -52,6 +52,19 @@ pub struct DemoOptions {
     pub pose: PoseSource,
     /// The simulated robot has its rear sonar array.
     pub rear_sonar: bool,
+    /// Show the run in a browser, paced to be watched.
+    pub view: Option<DemoView>,
+}
+
+/// A demo watched in the browser (`p3d demo --view`): the robot, its sonar and the map as it
+/// grows, at `speed` simulated seconds per second (the run is paced by sleeping between
+/// SIPs; the results are those of an unwatched run).
+#[derive(Debug, Clone)]
+pub struct DemoView {
+    /// Where the page is fed.
+    pub hub: std::sync::Arc<crate::view::ViewHub>,
+    /// Simulated seconds per real second.
+    pub speed: f64,
 }
 
 impl Default for DemoOptions {
@@ -70,6 +83,7 @@ impl Default for DemoOptions {
             sonar_model: SonarModelChoice::Auto,
             pose: PoseSource::Odometry,
             rear_sonar: true,
+            view: None,
         }
     }
 }
@@ -211,7 +225,25 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     cfg.true_pose = o.pose == PoseSource::True;
     cfg.rear_sonar = o.rear_sonar;
     let started = Instant::now();
-    let report = run_scenario_recorded(&cfg, &mut |_| {}, Some(recorder))?;
+    let report = match &o.view {
+        None => run_scenario_recorded(&cfg, &mut |_| {}, Some(recorder))?,
+        Some(v) => {
+            let params = p3d_protocol::params::RobotParams::for_subclass(&cfg.sim_config().model);
+            let mut shown = Shown::new(v, &world, &o.world, o.sonar);
+            let mut hook = |st: &crate::client::RobotState| {
+                // The map is built as the run goes, from the same records in the same order.
+                while let Ok(r) = rx.try_recv() {
+                    if let Record::Data(d) = r {
+                        for b in &mut builders {
+                            b.on_record(&d);
+                        }
+                    }
+                }
+                shown.sip(st, &params, builders.first());
+            };
+            run_scenario_recorded(&cfg, &mut hook, Some(recorder))?
+        }
+    };
     // The session is over and the recorder gone: every record is in the channel.
     while let Ok(r) = rx.try_recv() {
         if let Record::Data(d) = r {
@@ -251,6 +283,12 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
             score,
             files,
         });
+    }
+    if let (Some(v), Some(b)) = (&o.view, builders.first()) {
+        v.hub.map(
+            b.map(),
+            crate::view::feed::Frame::at(world.start_pose()).origin(),
+        );
     }
     // The simulator's true path, in world coordinates, for comparison with the map's.
     let mut truth = String::from("t_s,x_mm,y_mm,th_deg,stalled,bumped\n");
@@ -301,6 +339,73 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     crate::fsutil::write_atomic(&summary, text.as_bytes()).map_err(werr(&summary))?;
     staging.commit("p3d demo").map_err(werr(&o.out))?;
     Ok(out)
+}
+
+/// What `--view` needs while the demo runs.
+struct Shown<'a> {
+    view: &'a DemoView,
+    frame: crate::view::feed::Frame,
+    ray: bool,
+    wall: Instant,
+    t0: Option<f64>,
+    last_map: Option<Instant>,
+}
+
+impl<'a> Shown<'a> {
+    fn new(
+        view: &'a DemoView,
+        world: &p3d_sim::world::World,
+        name: &str,
+        sonar: SonarChoice,
+    ) -> Self {
+        view.hub.scene(
+            &format!("p3d demo: {name} ({} sonar)", sonar.name()),
+            &crate::view::feed::walls(world),
+            None,
+        );
+        Self {
+            view,
+            frame: crate::view::feed::Frame::at(world.start_pose()),
+            ray: sonar == SonarChoice::MobileSim,
+            wall: Instant::now(),
+            t0: None,
+            last_map: None,
+        }
+    }
+
+    /// One SIP: the robot's state, the map once a second, then a sleep to keep the pace.
+    fn sip(
+        &mut self,
+        st: &crate::client::RobotState,
+        params: &p3d_protocol::params::RobotParams,
+        map: Option<&MapBuilder>,
+    ) {
+        let hub = &self.view.hub;
+        hub.state(&crate::view::feed::robot_view(
+            0,
+            st,
+            params,
+            &self.frame,
+            false,
+            self.ray,
+            None,
+        ));
+        if let Some(b) = map {
+            if self
+                .last_map
+                .is_none_or(|t| t.elapsed() >= std::time::Duration::from_secs(1))
+            {
+                self.last_map = Some(Instant::now());
+                hub.map(b.map(), self.frame.origin());
+            }
+        }
+        let t0 = *self.t0.get_or_insert(st.t_s);
+        let due = std::time::Duration::try_from_secs_f64((st.t_s - t0) / self.view.speed)
+            .unwrap_or_default();
+        if let Some(wait) = due.checked_sub(self.wall.elapsed()) {
+            std::thread::sleep(wait);
+        }
+    }
 }
 
 /// The files' names once the staging folder is committed.

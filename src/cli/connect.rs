@@ -2,6 +2,7 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 use crate::client::config::{ReconnectPolicy, SerialHandshake};
@@ -9,6 +10,7 @@ use crate::client::{ClientConfig, Recorder, Robot, RobotState};
 use crate::controller::{task, Controller, EndReason, Params, Preset, TraceWriter};
 use crate::fsutil::StagedFile;
 use crate::transport::{Target, DEFAULT_BAUD};
+use crate::view::live::{Notes, WallFollowSwitch};
 use clap::{Args, ValueEnum};
 use p3d_protocol::params::RobotParams;
 
@@ -73,6 +75,11 @@ pub struct ConnectArgs {
     pub map_every: f64,
     #[command(flatten)]
     pub map: super::map::MapOptions,
+    /// Show the robot, its sonar, its path and the map as it grows in a browser, with drive,
+    /// motor and wall-following controls (default address 127.0.0.1:8080; on another address
+    /// the controls need the token printed in the URL).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "", value_parser = crate::view::parse_arg)]
+    pub view: Option<std::net::SocketAddr>,
 }
 
 /// What to run on the robot.
@@ -282,8 +289,9 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
     }
     Bound::closed("--map-every", 1.0, 86_400.0, " s").check(a.map_every)?;
     // The map's options and folder are checked now, not after a whole session.
-    let builders = match &a.map_out {
-        Some(dir) => {
+    let builders = match (&a.map_out, a.view) {
+        (None, None) => None,
+        (dir, _) => {
             let b = a
                 .map
                 .methods()
@@ -293,13 +301,14 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
                         .map_err(|e| CliError::Other(e.to_string()))
                 })
                 .collect::<Result<Vec<_>, _>>()?;
-            crate::fsutil::check_writable_dir(dir).map_err(|source| CliError::Write {
-                what: format!("maps into {}", dir.display()),
-                source,
-            })?;
+            if let Some(dir) = dir {
+                crate::fsutil::check_writable_dir(dir).map_err(|source| CliError::Write {
+                    what: format!("maps into {}", dir.display()),
+                    source,
+                })?;
+            }
             Some(b)
         }
-        None => None,
     };
     let rt = runtime()?;
     let mut staged = Staged::default();
@@ -354,16 +363,33 @@ async fn session(
         builders,
     } = outputs;
     let mut interrupts = super::signals::Interrupts::new()?;
-    let (tap, mapper) = match (&a.map_out, builders) {
-        (Some(dir), Some(builders)) => {
+    // The view's port is taken before connecting, so a busy port fails before the robot moves.
+    let view = match a.view {
+        Some(addr) => Some(
+            crate::view::bind(addr)
+                .await
+                .map_err(|e| CliError::Other(e.to_string()))?,
+        ),
+        None => None,
+    };
+    let notes = Arc::new(Notes::default());
+    let (tap, mapper) = match builders {
+        Some(builders) => {
             let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
             let every = Duration::from_secs_f64(a.map_every);
+            let shown = view.as_ref().map(|v| (v.hub.clone(), notes.clone()));
             (
                 Some(tx),
-                Some(tokio::spawn(live_map(rx, builders, dir.clone(), every))),
+                Some(tokio::spawn(live_map(
+                    rx,
+                    builders,
+                    a.map_out.clone(),
+                    every,
+                    shown,
+                ))),
             )
         }
-        _ => (None, None),
+        None => (None, None),
     };
     let mut robot = tokio::select! {
         r = a.link.connect_tapped(cfg, &target, record, tap) => r?,
@@ -381,6 +407,33 @@ async fn session(
         info.baud.map(|b| format!(", {b} baud")).unwrap_or_default(),
         info.elapsed.as_secs_f64(),
     );
+    let mut page = match view {
+        Some(b) => {
+            say!("p3d: live view at {}", b.url);
+            b.hub.scene(&format!("p3d connect: {target}"), &[], None);
+            let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+            tokio::spawn(crate::view::server::run(
+                b.listener,
+                b.hub.clone(),
+                async move {
+                    let _ = stop_rx.await;
+                },
+            ));
+            tokio::spawn(crate::view::live::feed(
+                b.hub.clone(),
+                robot.state(),
+                info.params.clone(),
+                notes.clone(),
+            ));
+            Some(Page {
+                hub: b.hub,
+                controls: b.controls,
+                notes: notes.clone(),
+                _stop: stop_tx,
+            })
+        }
+        None => None,
+    };
     let mut monitor = Monitor::new(a.json);
     if a.json {
         // The identification and CONFIG once; then one state object per SIP.
@@ -404,9 +457,22 @@ async fn session(
         }
     };
     let ended = match params {
-        Some(p) => behave(&robot, p, trace, &mut monitor, &mut interrupts, sleep).await,
-        None => watch(&mut robot, &mut monitor, &mut interrupts, sleep).await,
+        Some(p) => {
+            let ends = Ends {
+                interrupts: &mut interrupts,
+                page: page.as_mut(),
+            };
+            behave(&robot, p, trace, &mut monitor, ends, sleep).await
+        }
+        None => {
+            let ends = Ends {
+                interrupts: &mut interrupts,
+                page: page.as_mut(),
+            };
+            watch(&mut robot, &mut monitor, ends, sleep).await
+        }
     };
+    drop(page);
     monitor.finish();
     let ended = finish_map(ended, &mut robot, mapper).await;
     match ended {
@@ -437,13 +503,17 @@ async fn session(
 async fn watch(
     robot: &mut Robot,
     monitor: &mut Monitor,
-    interrupts: &mut super::signals::Interrupts,
+    ends: Ends<'_>,
     sleep: impl std::future::Future<Output = ()>,
 ) -> Result<Option<CliError>, CliError> {
+    let Ends {
+        interrupts,
+        mut page,
+    } = ends;
     let mut rx = robot.state();
     tokio::pin!(sleep);
     loop {
-        tokio::select! {
+        let control = tokio::select! {
             _ = interrupts.recv() => return Ok(None),
             _ = &mut sleep => return Ok(None),
             r = rx.changed() => {
@@ -452,11 +522,63 @@ async fn watch(
                 }
                 let st = rx.borrow_and_update().clone();
                 monitor.state(&st)?;
+                continue;
             }
+            c = next_control(&mut page) => c,
             r = robot.wait() => {
                 return Ok(r.err().map(|e| CliError::Other(e.to_string())));
             }
+        };
+        if let Some(p) = page.as_deref() {
+            p.carry_out(robot, None, &control).await;
         }
+    }
+}
+
+/// What ends a session besides its duration, and the page's controls.
+struct Ends<'a> {
+    interrupts: &'a mut super::signals::Interrupts,
+    page: Option<&'a mut Page>,
+}
+
+/// The live view of a connected robot.
+struct Page {
+    hub: Arc<crate::view::ViewHub>,
+    controls: tokio::sync::mpsc::Receiver<crate::view::Control>,
+    notes: Arc<Notes>,
+    /// Dropped with the page: the server stops.
+    _stop: tokio::sync::oneshot::Sender<()>,
+}
+
+impl Page {
+    /// Carries out a control and says on the page what came of it.
+    async fn carry_out(
+        &self,
+        robot: &Robot,
+        switch: Option<&WallFollowSwitch>,
+        c: &crate::view::Control,
+    ) {
+        match crate::view::live::apply(robot, switch, c).await {
+            Ok(Some(text)) => {
+                if text.starts_with("wall following paused") {
+                    self.notes.set_behaviour(Some("paused".into()));
+                }
+                self.hub.info(&text);
+            }
+            Ok(None) => {}
+            Err(e) => self.hub.info(&format!("the robot did not take it: {e}")),
+        }
+    }
+}
+
+/// The next control from the page; never, without one.
+async fn next_control(page: &mut Option<&mut Page>) -> crate::view::Control {
+    match page {
+        Some(p) => match p.controls.recv().await {
+            Some(c) => c,
+            None => std::future::pending().await,
+        },
+        None => std::future::pending().await,
     }
 }
 
@@ -467,9 +589,13 @@ async fn behave(
     params: Params,
     mut trace: Option<TraceWriter>,
     monitor: &mut Monitor,
-    interrupts: &mut super::signals::Interrupts,
+    ends: Ends<'_>,
     sleep: impl std::future::Future<Output = ()>,
 ) -> Result<Option<CliError>, CliError> {
+    let Ends {
+        interrupts,
+        mut page,
+    } = ends;
     let mut controller = Controller::from_params(&params);
     note!(
         "p3d: running wallfollow ({} preset): {}",
@@ -499,9 +625,33 @@ async fn behave(
             _ = broken => {}
         }
     };
-    let stats = task::run(robot, &mut controller, trace.as_mut(), &mut hook, stop)
-        .await
-        .map_err(|e| CliError::Other(e.to_string()))?;
+    let (switch, paused) = WallFollowSwitch::new();
+    let notes = page.as_deref().map(|p| p.notes.clone());
+    let mut on_cycle = |c: &crate::controller::Cycle| {
+        if let Some(n) = &notes {
+            n.set_behaviour(c.winner());
+        }
+    };
+    let observers = task::Observers {
+        trace: trace.as_mut(),
+        hook: &mut hook,
+        cycle: Some(&mut on_cycle),
+        paused: Some(paused),
+    };
+    let run = task::run_observed(robot, &mut controller, observers, stop);
+    let controls = async {
+        loop {
+            let c = next_control(&mut page).await;
+            if let Some(p) = page.as_deref() {
+                p.carry_out(robot, Some(&switch), &c).await;
+            }
+        }
+    };
+    let stats = tokio::select! {
+        s = run => s,
+        never = controls => never,
+    }
+    .map_err(|e| CliError::Other(e.to_string()))?;
     if let Some(e) = out_err {
         return Err(e);
     }
@@ -601,9 +751,31 @@ fn write_err(source: std::io::Error) -> CliError {
 async fn live_map(
     mut rx: tokio::sync::mpsc::UnboundedReceiver<p3d_protocol::capture::Record>,
     mut builders: Vec<crate::mapper::MapBuilder>,
-    dir: PathBuf,
+    dir: Option<PathBuf>,
     every: Duration,
+    view: Option<(Arc<crate::view::ViewHub>, Arc<Notes>)>,
 ) -> Result<(), CliError> {
+    let Some(dir) = dir else {
+        // Only the view: the first method's map, sent as it changes once a second.
+        let mut tick = tokio::time::interval(VIEW_MAP_EVERY);
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        loop {
+            tokio::select! {
+                r = rx.recv() => match r {
+                    Some(p3d_protocol::capture::Record::Data(d)) => {
+                        for b in &mut builders {
+                            b.on_record(&d);
+                        }
+                    }
+                    Some(_) => {}
+                    None => break,
+                },
+                _ = tick.tick() => show_map(&builders, view.as_ref()),
+            }
+        }
+        show_map(&builders, view.as_ref());
+        return Ok(());
+    };
     // A snapshot skips a map with nothing in it yet; the last write says why a map could
     // not be made at all.
     let write = |builders: &mut [crate::mapper::MapBuilder], last: bool| -> Result<(), CliError> {
@@ -633,6 +805,8 @@ async fn live_map(
     };
     let mut tick = tokio::time::interval(every);
     tick.tick().await;
+    let mut shown = tokio::time::interval(VIEW_MAP_EVERY);
+    shown.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
         tokio::select! {
             r = rx.recv() => match r {
@@ -645,9 +819,27 @@ async fn live_map(
                 None => break,
             },
             _ = tick.tick() => write(&mut builders, false)?,
+            _ = shown.tick(), if view.is_some() => show_map(&builders, view.as_ref()),
         }
     }
+    show_map(&builders, view.as_ref());
     write(&mut builders, true)
+}
+
+/// How often the view is sent the map's changed cells.
+const VIEW_MAP_EVERY: Duration = Duration::from_secs(1);
+
+/// Sends the first method's map to the view (its changed cells only), and tells the view
+/// how the mapper reads the sonar.
+fn show_map(
+    builders: &[crate::mapper::MapBuilder],
+    view: Option<&(Arc<crate::view::ViewHub>, Arc<Notes>)>,
+) {
+    let (Some((hub, notes)), Some(b)) = (view, builders.first()) else {
+        return;
+    };
+    notes.set_ray(b.stats().sonar_model == Some(crate::mapping::SonarModelKind::Ray));
+    hub.map(b.map(), [0.0, 0.0, 0.0]);
 }
 
 /// After the session: the map's last snapshot is written once the link is closed.

@@ -60,6 +60,14 @@ pub struct DemoArgs {
     /// The simulated robot has its front sonar array only.
     #[arg(long)]
     pub no_rear_sonar: bool,
+    /// Watch the run in a browser: the world, the robot, its sonar and the map as it grows
+    /// (default address 127.0.0.1:8080). The run is paced by --speed; the page stays up with
+    /// the final map until Ctrl-C.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "", value_parser = crate::view::parse_arg)]
+    pub view: Option<std::net::SocketAddr>,
+    /// With --view: simulated seconds per real second (1 = real time).
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    pub speed: f64,
 }
 
 /// Runs `p3d demo`.
@@ -85,6 +93,17 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
             a.resolution
         )));
     }
+    Bound::closed("--speed", 0.1, 10_000.0, "").check(a.speed)?;
+    if a.view.is_none() && a.speed != 1.0 {
+        return Err(CliError::Other(
+            "--speed paces a watched run: it needs --view".into(),
+        ));
+    }
+    // The view's server runs on its own threads: the demo's own runtime has paused time.
+    let view = match a.view {
+        Some(addr) => Some(start_view(addr)?),
+        None => None,
+    };
     let opts = DemoOptions {
         world: a.world.clone(),
         minutes: a.minutes,
@@ -99,6 +118,10 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
         pose: a.pose,
         rear_sonar: !a.no_rear_sonar,
         resolution_mm: a.resolution,
+        view: view.as_ref().map(|v| crate::demo::DemoView {
+            hub: v.hub.clone(),
+            speed: a.speed,
+        }),
     };
     crate::demo::load_world(&a.world).map_err(|e| CliError::Other(e.to_string()))?;
     if !a.json {
@@ -115,7 +138,68 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
                 .join(", ")
         );
     }
-    let r = run_demo(&opts).map_err(|e| CliError::Other(e.to_string()))?;
+    let r = run_demo(&opts).map_err(|e| CliError::Other(e.to_string()));
+    let r = match view {
+        Some(v) => {
+            let r = r?;
+            report(&a, &r);
+            note!("p3d demo: the run is over; the page shows its final map until Ctrl-C");
+            v.hold();
+            return Ok(());
+        }
+        None => r?,
+    };
+    report(&a, &r);
+    Ok(())
+}
+
+/// The live view of a demo: its own runtime and server, and a page that cannot drive.
+struct DemoPage {
+    rt: tokio::runtime::Runtime,
+    hub: std::sync::Arc<crate::view::ViewHub>,
+}
+
+fn start_view(addr: std::net::SocketAddr) -> Result<DemoPage, CliError> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Other(format!("cannot start the view's runtime: {e}")))?;
+    let b = rt
+        .block_on(crate::view::bind(addr))
+        .map_err(|e| CliError::Other(e.to_string()))?;
+    note!("p3d demo: live view at {}", b.url);
+    let hub = b.hub.clone();
+    rt.spawn(crate::view::server::run(
+        b.listener,
+        b.hub.clone(),
+        std::future::pending(),
+    ));
+    let mut controls = b.controls;
+    let answer = b.hub.clone();
+    rt.spawn(async move {
+        while let Some(c) = controls.recv().await {
+            answer.info(&format!(
+                "the demo drives itself: it cannot {} (p3d sim --view and p3d connect --view can)",
+                crate::view::server::describe(&c)
+            ));
+        }
+    });
+    Ok(DemoPage { rt, hub })
+}
+
+impl DemoPage {
+    /// Serves the final state until Ctrl-C (or SIGTERM).
+    fn hold(self) {
+        self.rt.block_on(async {
+            if let Ok(mut i) = super::signals::Interrupts::new() {
+                i.recv().await;
+            }
+        });
+    }
+}
+
+fn report(a: &DemoArgs, r: &crate::demo::DemoReport) {
     if a.json {
         let v = serde_json::json!({
             "world": r.world,
@@ -147,7 +231,7 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
             })).collect::<Vec<_>>(),
         });
         say!("{v}");
-        return Ok(());
+        return;
     }
     say!(
         "ran {:.0} simulated minutes in {:.1} s: {:.1} m travelled, {} circuits, {} collisions, \
@@ -175,5 +259,4 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
          true_trajectory.csv, session.jsonl (re-map with `p3d map`), summary.json",
         r.out.display()
     );
-    Ok(())
 }

@@ -46,7 +46,7 @@ pub use commands::{Commands, Defaults, Order};
 pub use desired::{Channel, ChannelKind, Desired};
 pub use perception::{Perception, Scripted};
 pub use presets::{Params, ParamsError, Preset};
-pub use task::{ControllerError, EndReason, RunStats};
+pub use task::{ControllerError, EndReason, Observers, RunStats};
 pub use trace::TraceWriter;
 
 use desired::round3;
@@ -113,6 +113,26 @@ pub struct Cycle {
     pub safety: Option<safety::Limited>,
     /// What was sent.
     pub orders: Vec<Order>,
+}
+
+impl Cycle {
+    /// The behaviour that moved the robot this cycle (the largest share of the speed, else of
+    /// the turn), with " (safety)" when the safety layer changed what it asked.
+    pub fn winner(&self) -> Option<String> {
+        let by = |k: ChannelKind| {
+            self.resolved
+                .iter()
+                .find(|w| w.channel == k)
+                .and_then(|w| w.by.first().copied())
+        };
+        let name = by(ChannelKind::Vel)
+            .or_else(|| by(ChannelKind::DeltaHeading))
+            .or_else(|| by(ChannelKind::RotVel))?;
+        Some(match &self.safety {
+            Some(_) => format!("{name} (safety)"),
+            None => name.to_string(),
+        })
+    }
 }
 
 impl Controller {

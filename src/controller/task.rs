@@ -93,10 +93,52 @@ pub struct RunStats {
 pub async fn run(
     robot: &Robot,
     controller: &mut Controller,
-    mut trace: Option<&mut TraceWriter>,
+    trace: Option<&mut TraceWriter>,
     hook: &mut dyn FnMut(&RobotState),
     stop: impl Future<Output = ()>,
 ) -> Result<RunStats, ControllerError> {
+    run_observed(
+        robot,
+        controller,
+        Observers {
+            trace,
+            hook,
+            cycle: None,
+            paused: None,
+        },
+        stop,
+    )
+    .await
+}
+
+/// Who watches a [`run_observed`] loop besides the robot.
+pub struct Observers<'a> {
+    /// One JSON line per cycle.
+    pub trace: Option<&'a mut TraceWriter>,
+    /// Every state the controller acts on (before the cycle), and every SIP while paused.
+    pub hook: &'a mut dyn FnMut(&RobotState),
+    /// Every cycle's record once its orders are sent (a live view's behaviour name).
+    pub cycle: Option<&'a mut dyn FnMut(&super::Cycle)>,
+    /// While this reads `true` the behaviours rest: the robot is stopped once when the pause
+    /// begins, nothing is sent while it lasts (someone else may drive), and every order is
+    /// sent again when it ends.
+    pub paused: Option<tokio::sync::watch::Receiver<bool>>,
+}
+
+/// [`run`] with a cycle observer and a pause switch.
+pub async fn run_observed(
+    robot: &Robot,
+    controller: &mut Controller,
+    observers: Observers<'_>,
+    stop: impl Future<Output = ()>,
+) -> Result<RunStats, ControllerError> {
+    let Observers {
+        mut trace,
+        hook,
+        cycle: mut on_cycle,
+        paused,
+    } = observers;
+    let mut resting = false;
     let info = robot.info();
     controller.set_defaults(limits(&info.params, info.config.as_ref()).desired);
     let radius = info.params.robot_radius;
@@ -140,6 +182,22 @@ pub async fn run(
                     controller.resend();
                 }
                 last_sip = st.link.sips;
+                if paused.as_ref().is_some_and(|p| *p.borrow()) {
+                    if !resting {
+                        resting = true;
+                        if let Err(e) = robot.stop().await {
+                            break Ok(EndReason::LinkLost(format!("the robot did not take a command: {e}")));
+                        }
+                    }
+                    if catch_unwind(AssertUnwindSafe(|| hook(&st))).is_err() {
+                        break Ok(EndReason::Panicked("the state hook panicked".into()));
+                    }
+                    continue;
+                }
+                if resting {
+                    resting = false;
+                    controller.resend();
+                }
                 let ran = catch_unwind(AssertUnwindSafe(|| {
                     hook(&st);
                     controller.cycle(&Perception::from_state(&st, radius).with_body(body))
@@ -184,6 +242,11 @@ pub async fn run(
                 if let Some(t) = trace.as_deref_mut() {
                     if let Err(e) = t.write(&cycle) {
                         break Err(ControllerError::Trace(e));
+                    }
+                }
+                if let Some(f) = on_cycle.as_deref_mut() {
+                    if catch_unwind(AssertUnwindSafe(|| f(&cycle))).is_err() {
+                        break Ok(EndReason::Panicked("the cycle observer panicked".into()));
                     }
                 }
             }

@@ -4,6 +4,7 @@
 //! * [`hub`]: what producers publish and viewers receive; bounded per viewer, so a slow or
 //!   vanished browser never delays the robot link.
 //! * [`server`]: the HTTP and WebSocket server (axum), the page embedded in the binary.
+//! * [`live`]: one robot connected by `p3d connect --view`.
 //! * [`feed`]: a client [`crate::client::RobotState`] as the page draws it.
 //! * [`recording`]: a recorded session as a timeline.
 //! * [`sim_feed`]: every robot of a running simulator.
@@ -14,6 +15,7 @@
 
 pub mod feed;
 pub mod hub;
+pub mod live;
 pub mod recording;
 pub mod server;
 pub mod sim_feed;
@@ -50,6 +52,11 @@ pub struct Bound {
     pub controls: tokio::sync::mpsc::Receiver<Control>,
     pub listener: tokio::net::TcpListener,
     pub url: String,
+}
+
+/// Parses `--view [ADDR]` for clap.
+pub fn parse_arg(s: &str) -> Result<SocketAddr, String> {
+    parse_addr(s).map_err(|e| e.to_string())
 }
 
 /// Parses `--view [ADDR]`.
