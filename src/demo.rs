@@ -214,7 +214,8 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     let session_tmp = stage.join("session.jsonl");
     let file = std::fs::File::create(&session_tmp).map_err(werr(&session_tmp))?;
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
-    let recorder = Recorder::new(
+    // On the scenario's own thread: paused time, nothing real to wait for, every line kept.
+    let recorder = Recorder::inline(
         Box::new(TapWriter::new(tx, Some(Box::new(file)))),
         Instant::now(),
     );

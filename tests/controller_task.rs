@@ -168,3 +168,65 @@ async fn dropping_the_controller_loop_stops_the_robot() {
     robot.disconnect().await.unwrap();
     sim.shutdown().await;
 }
+
+#[tokio::test(start_paused = true)]
+async fn the_controller_waits_through_a_reconnect_and_resumes() {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    use std::sync::Arc;
+    let world = World::from_map(&MapFile::parse(bundled("world1").unwrap()).unwrap());
+    let sim = Simulator::start(SimConfig::default(), world);
+    let index = sim.add_robot(SessionKind::MobileSim);
+    // The first link is cut 5 s in (a cable pulled); later ones stay up.
+    let links = Arc::new(AtomicU32::new(0));
+    let (s, n) = (sim.clone(), links.clone());
+    let connector = FnConnector::new("sim behind a flaky cable", None, move || {
+        let (s, n) = (s.clone(), n.clone());
+        async move {
+            let robot_side = s.connect_in_process(Some(index));
+            let (client, mut ours) = tokio::io::duplex(4096);
+            let first = n.fetch_add(1, Ordering::SeqCst) == 0;
+            tokio::spawn(async move {
+                let mut robot_side = robot_side;
+                let copy = tokio::io::copy_bidirectional(&mut ours, &mut robot_side);
+                if first {
+                    let _ = tokio::time::timeout(Duration::from_secs(5), copy).await;
+                } else {
+                    let _ = copy.await;
+                }
+            });
+            Ok(client)
+        }
+    });
+    let cfg = ClientConfig {
+        reconnect: Some(p3d::client::config::ReconnectPolicy::default()),
+        link_timeout: Duration::from_secs(2),
+        ..ClientConfig::default()
+    };
+    let robot = Robot::connect_with(connector, cfg, None).await.unwrap();
+    let mut c = Controller::from_params(&Params::fixed());
+    let mut seen_after = 0u32;
+    let l = links.clone();
+    let stats = task::run(
+        &robot,
+        &mut c,
+        None,
+        &mut |st| {
+            if l.load(Ordering::SeqCst) >= 2 && st.motors_enabled {
+                seen_after += 1;
+            }
+        },
+        tokio::time::sleep(Duration::from_secs(40)),
+    )
+    .await
+    .unwrap();
+    assert_eq!(
+        stats.ended,
+        EndReason::Stopped,
+        "it waited instead of ending"
+    );
+    assert!(links.load(Ordering::SeqCst) >= 2, "the client reconnected");
+    assert!(seen_after > 100, "cycles after the reconnect: {seen_after}");
+    assert!(stats.stopped_cleanly);
+    robot.disconnect().await.unwrap();
+    sim.shutdown().await;
+}

@@ -257,9 +257,11 @@ impl Staged {
     }
 }
 
-/// A runtime for one command: one thread is plenty for one robot.
+/// A runtime for one command: two worker threads, so that blocking work on one (a map
+/// snapshot's PNG and PGM files, a slow terminal) never holds up the link task on the other.
 pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
-    tokio::runtime::Builder::new_current_thread()
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
         .enable_all()
         .build()
         .map_err(|e| CliError::Other(format!("cannot start the runtime: {e}")))
@@ -474,7 +476,7 @@ async fn session(
     };
     drop(page);
     monitor.finish();
-    let ended = finish_map(ended, &mut robot, mapper).await;
+    let ended = finish_map(ended, &mut robot, mapper, a.map_out.is_some()).await;
     match ended {
         Err(CliError::Write { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
             robot
@@ -755,30 +757,13 @@ async fn live_map(
     every: Duration,
     view: Option<(Arc<crate::view::ViewHub>, Arc<Notes>)>,
 ) -> Result<(), CliError> {
-    let Some(dir) = dir else {
-        // Only the view: the first method's map, sent as it changes once a second.
-        let mut tick = tokio::time::interval(VIEW_MAP_EVERY);
-        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-        loop {
-            tokio::select! {
-                r = rx.recv() => match r {
-                    Some(p3d_protocol::capture::Record::Data(d)) => {
-                        for b in &mut builders {
-                            b.on_record(&d);
-                        }
-                    }
-                    Some(_) => {}
-                    None => break,
-                },
-                _ = tick.tick() => show_map(&builders, view.as_ref()),
-            }
-        }
-        show_map(&builders, view.as_ref());
-        return Ok(());
-    };
     // A snapshot skips a map with nothing in it yet; the last write says why a map could
     // not be made at all.
     let write = |builders: &mut [crate::mapper::MapBuilder], last: bool| -> Result<(), CliError> {
+        // Without --map-out the map is only shown.
+        let Some(dir) = &dir else {
+            return Ok(());
+        };
         let several = builders.len() > 1;
         let mut problems = Vec::new();
         for b in builders.iter_mut() {
@@ -818,7 +803,7 @@ async fn live_map(
                 Some(_) => {}
                 None => break,
             },
-            _ = tick.tick() => write(&mut builders, false)?,
+            _ = tick.tick(), if dir.is_some() => write(&mut builders, false)?,
             _ = shown.tick(), if view.is_some() => show_map(&builders, view.as_ref()),
         }
     }
@@ -847,6 +832,7 @@ async fn finish_map(
     ended: Result<Option<CliError>, CliError>,
     robot: &mut Robot,
     mapper: Option<tokio::task::JoinHandle<Result<(), CliError>>>,
+    to_files: bool,
 ) -> Result<Option<CliError>, CliError> {
     let Some(task) = mapper else { return ended };
     // Closing the link drops the recorder, which ends the tap.
@@ -856,7 +842,7 @@ async fn finish_map(
         .map_err(|e| CliError::Other(format!("the mapper failed: {e}")))?;
     if let Err(e) = &mapped {
         note!("p3d: {e}");
-    } else {
+    } else if to_files {
         note!("p3d: map written");
     }
     match (ended, closed) {

@@ -214,6 +214,10 @@ pub struct ClientConfig {
     pub handshake: HandshakeConfig,
     /// The link counts as lost when no SIP arrived for this long (ARIA: 8 s).
     pub link_timeout: Duration,
+    /// A write to the robot that has not finished after this long is cut off and the link
+    /// counts as broken (a serial port whose flow control never clears, a peer that stopped
+    /// reading); 2 s.
+    pub write_timeout: Duration,
     /// Keep-alive.
     pub reflector: ReflectorConfig,
     /// Sonar buffers.
@@ -244,6 +248,7 @@ impl Default for ClientConfig {
         Self {
             handshake: HandshakeConfig::default(),
             link_timeout: aria::CONNECTION_TIMEOUT,
+            write_timeout: Duration::from_secs(2),
             reflector: ReflectorConfig::default(),
             sonar: SonarConfig::default(),
             laser: false,

@@ -107,6 +107,7 @@ pub(crate) async fn run<C: Connect>(
             &mut recorder,
             conn,
             &mut disconnect_ack,
+            cfg.write_timeout,
         )
         .await;
         if let Some(r) = recorder.as_mut() {
@@ -116,6 +117,10 @@ pub(crate) async fn run<C: Connect>(
         ch.state_tx.send_replace(state);
         match end {
             End::Closed => {
+                // Everything recorded is written before the caller hears the link closed.
+                if let Some(r) = recorder.take() {
+                    r.finish();
+                }
                 if let Some(a) = disconnect_ack.take() {
                     let _ = a.send(());
                 }
@@ -224,9 +229,11 @@ async fn drive<L: Link>(
     rec: &mut Option<Recorder>,
     conn: u32,
     disconnect_ack: &mut Option<oneshot::Sender<()>>,
+    write_timeout: Duration,
 ) -> End {
     let mut rbuf = vec![0u8; 4096];
     let mut wbuf = BytesMut::with_capacity(256);
+    let limit = write_timeout;
     let mut commands_open = true;
     let mut was_running = false;
     loop {
@@ -240,7 +247,7 @@ async fn drive<L: Link>(
                 }
                 Output::SendRaw(b) => wbuf.extend_from_slice(b),
                 Output::SetBaud(b) => {
-                    if let Err(e) = write_out(&mut link, &mut wbuf, rec, conn).await {
+                    if let Err(e) = write_out(&mut link, &mut wbuf, rec, conn, limit).await {
                         s.on_link_error(now(), &e.to_string());
                         continue;
                     }
@@ -254,21 +261,21 @@ async fn drive<L: Link>(
                     }
                 }
                 Output::Failed(e) => {
-                    let _ = write_out(&mut link, &mut wbuf, rec, conn).await;
+                    let _ = write_out(&mut link, &mut wbuf, rec, conn, limit).await;
                     return End::Failed(e);
                 }
                 Output::LinkLost(r) => {
-                    let _ = write_out(&mut link, &mut wbuf, rec, conn).await;
+                    let _ = write_out(&mut link, &mut wbuf, rec, conn, limit).await;
                     return End::Lost(r);
                 }
                 Output::Closed => {
-                    let _ = write_out(&mut link, &mut wbuf, rec, conn).await;
+                    let _ = write_out(&mut link, &mut wbuf, rec, conn, limit).await;
                     let _ = link.shutdown().await;
                     return End::Closed;
                 }
             }
         }
-        if let Err(e) = write_out(&mut link, &mut wbuf, rec, conn).await {
+        if let Err(e) = write_out(&mut link, &mut wbuf, rec, conn, limit).await {
             if !s.is_running() {
                 return End::LinkError(e);
             }
@@ -341,15 +348,25 @@ async fn write_out<L: Link>(
     wbuf: &mut BytesMut,
     rec: &mut Option<Recorder>,
     conn: u32,
+    limit: Duration,
 ) -> io::Result<()> {
     if wbuf.is_empty() {
         return Ok(());
     }
-    let r = async {
+    let r = tokio::time::timeout(limit, async {
         link.write_all(wbuf).await?;
         link.flush().await
-    }
-    .await;
+    })
+    .await
+    .unwrap_or_else(|_| {
+        Err(io::Error::new(
+            io::ErrorKind::TimedOut,
+            format!(
+                "the write did not finish within {:.1} s (the robot is not taking bytes)",
+                limit.as_secs_f64()
+            ),
+        ))
+    });
     if let Some(rc) = rec.as_mut() {
         rc.data(now(), Direction::C2s, conn, wbuf);
     }

@@ -8,6 +8,10 @@
 //! once) and then disables the motors, before anything else. Closing the connection is the
 //! caller's (`Robot::disconnect`).
 //!
+//! When the link goes down and the client reconnects (`--reconnect`), the loop waits, then
+//! resumes with the fresh session's state: motors enabled again, every order sent again.
+//! When the client does not reconnect, the loop ends with the reason.
+//!
 //! A panic in a behaviour (or in the hook) is caught and ends the loop the same way, so a
 //! bug cannot leave the robot driving; and if the loop itself is dropped before it ends (its
 //! caller gave up on it), a guard queues the stop and motors off from its `Drop`.
@@ -139,6 +143,7 @@ pub async fn run_observed(
         paused,
     } = observers;
     let mut resting = false;
+    let mut down: Option<String> = None;
     let info = robot.info();
     controller.set_defaults(limits(&info.params, info.config.as_ref()).desired);
     let radius = info.params.robot_radius;
@@ -166,11 +171,26 @@ pub async fn run_observed(
             _ = &mut stop => break Ok(EndReason::Stopped),
             changed = rx.changed() => {
                 if changed.is_err() {
-                    break Ok(EndReason::LinkLost("the connection ended".into()));
+                    let why = down.take().unwrap_or_else(|| "the connection ended".into());
+                    break Ok(EndReason::LinkLost(why));
                 }
                 let st = rx.borrow_and_update().clone();
                 if st.link.stale {
-                    break Ok(EndReason::LinkLost("the link to the robot is down".into()));
+                    // Down. A client that reconnects brings it back with a fresh session
+                    // (then the loop resumes below); one that does not ends the connection,
+                    // which ends the loop above with this reason.
+                    if down.is_none() {
+                        tracing::warn!("the link to the robot is down; the controller waits");
+                        down = Some("the link to the robot is down".into());
+                    }
+                    continue;
+                }
+                if down.take().is_some() {
+                    tracing::info!("the link is back; the controller resumes");
+                    controller.resend();
+                    if let Err(e) = robot.enable_motors().await {
+                        break Ok(EndReason::LinkLost(format!("the robot did not take a command: {e}")));
+                    }
                 }
                 if st.link.sips == last_sip {
                     continue;

@@ -32,6 +32,11 @@ pub struct FakeConfig {
     pub forced_speed: Option<f64>,
     /// In pty mode, switch to the rate HOSTBAUD asks for (ARCOS does).
     pub follows_hostbaud: bool,
+    /// Stop reading from the client once the session is open (a peer that no longer takes
+    /// bytes), while SIPs keep coming.
+    pub deaf_after_open: bool,
+    /// Bytes the in-memory link buffers each way.
+    pub duplex_capacity: usize,
 }
 
 impl Default for FakeConfig {
@@ -45,6 +50,8 @@ impl Default for FakeConfig {
             baud: None,
             forced_speed: None,
             follows_hostbaud: true,
+            deaf_after_open: false,
+            duplex_capacity: 4096,
         }
     }
 }
@@ -165,6 +172,7 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut seq = 0u8;
     let mut rate = cfg.baud;
+    let mut deaf = false;
     let rate_ok = |line: &L, rate: Option<u32>| match rate {
         None => true,
         Some(b) => line.line_baud() == Some(b),
@@ -172,7 +180,7 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
     loop {
         let mut out: Vec<u8> = Vec::new();
         tokio::select! {
-            r = line.read(&mut buf) => {
+            r = line.read(&mut buf), if !deaf => {
                 let n = match r { Ok(0) | Err(_) => return, Ok(n) => n };
                 let mut bytes = buf[..n].to_vec();
                 if !rate_ok(&line, rate) {
@@ -199,6 +207,7 @@ pub async fn serve<L: Line>(mut line: L, cfg: FakeConfig, m: Shared) {
                         (false, Command::Open) => {
                             g.open = true;
                             g.motors = true;
+                            deaf = cfg.deaf_after_open;
                         }
                         (true, Command::Close) | (true, Command::Sync2) => {
                             g.open = false;
@@ -274,7 +283,7 @@ pub fn duplex_connector(
     impl FnMut() -> std::future::Ready<std::io::Result<tokio::io::DuplexStream>> + Send + 'static,
 > {
     p3d::transport::FnConnector::new("fake robot", None, move || {
-        let (client, server) = tokio::io::duplex(4096);
+        let (client, server) = tokio::io::duplex(cfg.duplex_capacity);
         tokio::spawn(serve(server, cfg.clone(), m.clone()));
         std::future::ready(Ok(client))
     })
