@@ -12,13 +12,18 @@
 //! What it holds the controller to, measured when this was written (50 worlds):
 //! * MobileSim's one-ray sonar: no collision in any world, closest approach at least 50 mm,
 //!   time in the 350-450 mm band at least 85% at the median and 75% at the 10th percentile
-//!   (measured 89% / 86%, worst 78%).
-//! * The realistic sonar (30° cones, specular surfaces, multipath, artefacts): the robot
-//!   keeps moving and following in most worlds, but bumps into walls its sonar never heard
-//!   (door jambs and wall ends met edge-on, smooth walls at a glancing angle) in about 60%
-//!   of the worlds, and is in band 62% of the time at the median. The targets
-//!   (no collision, 85% / 75%) are not met with that sonar; the bounds below are the
-//!   measured state, so that it does not get worse unnoticed.
+//!   (measured 89.1% / 86.0%, worst 78.0% in random:44, closest approach 146 mm).
+//! * The realistic sonar (30° cones, specular surfaces, multipath, artefacts, echoing
+//!   edges): no collision in any world, closest approach at least 50 mm (measured 146 mm),
+//!   band at least 70% at the median and 60% at the 10th percentile (measured 73.1% /
+//!   66.2%, worst 59.1% in random:44). The 85% / 75% are not met with this sonar.
+//!   Before the sonar model let edges and corners echo (a smooth wall's end met obliquely
+//!   was silent up to contact), the robot touched door jambs and pillar corners in 32 of
+//!   the 50 worlds, and the band was 62% / 10%.
+//! * Bundled worlds, seeds 0-9 (`bundled_worlds_ten_seeds_no_collision`): no collision in
+//!   the 100 runs; band with the realistic sonar world1 87-89%, world2 88-91%, world3
+//!   82-84%, mapping-room 74-77%, box10m 57-60% (orbiting the block); with MobileSim's
+//!   88-100%.
 
 use p3d::controller::Params;
 use p3d::scenario::{run_scenario, ScenarioConfig, SonarChoice};
@@ -143,19 +148,19 @@ fn generated_worlds_with_mobilesims_sonar() {
 fn generated_worlds_with_the_realistic_sonar() {
     let runs = suite(SonarChoice::Realistic);
     let s = report(SonarChoice::Realistic, &runs);
-    // The measured state (see the module doc), not the targets.
-    assert!(s.median_band >= 0.55, "median band {}", s.median_band);
+    // The measured state (see the module doc), not the band targets.
+    assert_eq!(s.collided, 0, "collisions");
     assert!(
-        s.collided * 10 <= runs.len() * 7,
-        "collisions in {} of {} worlds",
-        s.collided,
-        runs.len()
+        s.min_clearance >= 50.0,
+        "closest approach {}",
+        s.min_clearance
     );
+    assert!(s.median_band >= 0.70, "median band {}", s.median_band);
+    assert!(s.p10_band >= 0.60, "p10 band {}", s.p10_band);
 }
 
-/// Every bundled world, seeds 0-9, both sonar models: no collision (measured: none in the 100
-/// runs; band 88-100% with MobileSim's sonar; with the realistic one 87-91% in world1 and
-/// world2, 81-85% in world3, 77-79% in mapping-room and 62-67% round box10m's block).
+/// Every bundled world, seeds 0-9, both sonar models: no collision. Prints each world's
+/// band range per sonar (see the module doc for the measured figures).
 #[test]
 fn bundled_worlds_ten_seeds_no_collision() {
     let worlds = ["world1", "world2", "world3", "mapping-room", "box10m"];
@@ -167,18 +172,25 @@ fn bundled_worlds_ten_seeds_no_collision() {
                 .flat_map(move |s| (0..10).map(move |seed| (*w, s, seed)))
         })
         .collect();
-    let failures: Vec<String> = std::thread::scope(|sc| {
+    let runs: Vec<(&str, SonarChoice, f64, Option<String>)> = std::thread::scope(|sc| {
         let handles: Vec<_> = jobs
             .chunks(jobs.len().div_ceil(2))
             .map(|chunk| {
                 sc.spawn(move || {
                     chunk
                         .iter()
-                        .filter_map(|(w, s, seed)| {
+                        .map(|(w, s, seed)| {
                             let mut cfg = ScenarioConfig::new(w, *s, Params::fixed());
                             cfg.seed = *seed;
-                            let r = run_scenario(&cfg, &mut |_| {}).ok()?;
-                            (r.metrics.collisions > 0).then(|| r.summary())
+                            match run_scenario(&cfg, &mut |_| {}) {
+                                Ok(r) => (
+                                    *w,
+                                    *s,
+                                    r.metrics.band_share,
+                                    (r.metrics.collisions > 0).then(|| r.summary()),
+                                ),
+                                Err(e) => (*w, *s, f64::NAN, Some(format!("{w} seed {seed}: {e}"))),
+                            }
                         })
                         .collect::<Vec<_>>()
                 })
@@ -189,5 +201,24 @@ fn bundled_worlds_ten_seeds_no_collision() {
             .flat_map(|h| h.join().unwrap_or_default())
             .collect()
     });
+    assert_eq!(runs.len(), jobs.len(), "every run ran");
+    for w in worlds {
+        for s in [SonarChoice::Realistic, SonarChoice::MobileSim] {
+            let band: Vec<f64> = runs
+                .iter()
+                .filter(|r| r.0 == w && r.1 == s)
+                .map(|r| r.2)
+                .collect();
+            let lo = band.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = band.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            eprintln!(
+                "{w:>12} {:9} seeds 0-9: band {:.0}-{:.0}%",
+                s.name(),
+                100.0 * lo,
+                100.0 * hi
+            );
+        }
+    }
+    let failures: Vec<&String> = runs.iter().filter_map(|r| r.3.as_ref()).collect();
     assert!(failures.is_empty(), "{failures:#?}");
 }

@@ -27,7 +27,12 @@
 //!     `p3d demo` in world1 and mapping-room are artefacts (20% in box10m, where less is
 //!     near), and 6-20% in `realistic_phenomena_have_their_measured_shares`.
 //!
-//! [`RealisticSonar::ideal`] (`--sonar textbook`) is the model without the last two.
+//!   - edges and corners: where the nearest point in the cone is a wall's end or a corner,
+//!     the pulse is scattered back whatever the incidence (up to `edge_max_range`, 3 m), so
+//!     door jambs, pillar corners and block corners are heard when met obliquely; without
+//!     this a smooth wall's end met edge-on was silent up to contact.
+//!
+//! [`RealisticSonar::ideal`] (`--sonar textbook`) is the model without the last three.
 //!
 //! Which arrays fire comes from the robot model: with the front array only (REAR_SONAR 0,
 //! `p3d sim --no-rear-sonar`) one transducer fires every 40 ms, as on such a robot.
@@ -63,6 +68,15 @@ pub struct RealisticSonar {
     pub artefact_probability: f64,
     /// The artefact's fixed range, mm.
     pub artefact_range: f64,
+    /// Edges and corners echo whatever the incidence, up to this range, mm (0: never).
+    /// When the nearest surface point in the cone is a segment's end (a wall's end, a door
+    /// jamb, a pillar's or a block's corner, or the joint of a concave corner), the pulse is
+    /// scattered back (an edge diffracts; a concave corner is a retro-reflector) instead of
+    /// being mirrored away, so a smooth surface's end is heard even when it is met
+    /// obliquely. Edge echoes are weak, hence the shorter range (3,000 mm, an estimate
+    /// from the sonar literature, Kuc & Siegel 1987 and Leonard & Durrant-Whyte 1992, not
+    /// a measurement of ours).
+    pub edge_max_range: f64,
 }
 
 impl Default for RealisticSonar {
@@ -78,17 +92,19 @@ impl Default for RealisticSonar {
             multipath_probability: 0.5,
             artefact_probability: 0.05,
             artefact_range: 2465.0,
+            edge_max_range: 3000.0,
         }
     }
 }
 
 impl RealisticSonar {
-    /// The model without the real sonar's multipath and artefact readings (the
+    /// The model without the real sonar's multipath, artefact and edge readings (the
     /// textbook sonar: cone, specular loss, noise).
     pub fn ideal() -> Self {
         Self {
             multipath_probability: 0.0,
             artefact_probability: 0.0,
+            edge_max_range: 0.0,
             ..Self::default()
         }
     }
@@ -229,7 +245,9 @@ impl SonarRing {
         };
         let segment = world.segments().get(hit.segment_index);
         let smooth = segment.is_some_and(|s| s.surface == Surface::Smooth);
-        let distance = if smooth && hit.incidence_angle > p.specular_limit {
+        // An edge or corner scatters the pulse back whatever the incidence.
+        let edge = hit.distance <= p.edge_max_range && world.is_edge(hit.segment_index, hit.point);
+        let distance = if smooth && hit.incidence_angle > p.specular_limit && !edge {
             match segment.filter(|_| multipath) {
                 Some(s) => match mirrored_path(world, origin, hit.point, s, p.max_range) {
                     Some(d) => d,
@@ -412,6 +430,62 @@ mod tests {
                 assert_eq!(echo, want, "heading {heading} {surface:?}: {r}");
             }
         }
+    }
+
+    /// One firing of a unit at the origin pointing along +x, without noise or the random
+    /// phenomena: the raw range.
+    fn fire_once(p: RealisticSonar, w: &World) -> u16 {
+        let p = RealisticSonar {
+            noise_base: 0.0,
+            noise_per_mm: 0.0,
+            multipath_probability: 0.0,
+            artefact_probability: 0.0,
+            ..p
+        };
+        let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
+        ring.step(0.0, &Isometry2::identity(), w, &mut rng());
+        ring.take_for_sip(&Isometry2::identity(), w, &mut rng())[0].range_raw
+    }
+
+    #[test]
+    fn edges_and_corners_echo_at_any_incidence_but_joints_of_a_wall_do_not() {
+        // A smooth wall running away from the beam at 60° to its axis, ending 1000 mm ahead:
+        // its nearest point in the cone is its end, met 60° off its normal.
+        let end = Point2::new(1000.0, 0.0);
+        let far = end + Vector2::new(60f64.to_radians().cos(), 60f64.to_radians().sin()) * 2000.0;
+        let wall = |pieces: &[(Point2<f64>, Point2<f64>)]| {
+            World::from_segments(
+                pieces
+                    .iter()
+                    .map(|(a, b)| Segment {
+                        a: *a,
+                        b: *b,
+                        surface: Surface::Smooth,
+                    })
+                    .collect(),
+                Isometry2::identity(),
+            )
+        };
+        let alone = wall(&[(end, far)]);
+        let r = fire_once(RealisticSonar::default(), &alone);
+        assert!(
+            (f64::from(r) - 1000.0).abs() <= 1.0,
+            "the wall's end echoes: {r}"
+        );
+        // The textbook sonar has no edges: silent.
+        assert_eq!(fire_once(RealisticSonar::ideal(), &alone), 5000);
+        // Beyond the edges' range, silent too.
+        let shifted = wall(&[(end * 3.2, end * 3.2 + (far - end))]);
+        assert_eq!(fire_once(RealisticSonar::default(), &shifted), 5000);
+        // The same wall drawn in two collinear pieces: their joint is no edge, their far
+        // ends are.
+        let behind = end - (far - end);
+        let w = wall(&[(behind, end), (end, far)]);
+        assert!(!w.is_edge(0, end) && !w.is_edge(1, end));
+        assert!(w.is_edge(0, behind) && w.is_edge(1, far));
+        // A convex corner at the same place is an edge.
+        let corner = wall(&[(end, far), (end, end + Vector2::new(0.0, -800.0))]);
+        assert!(corner.is_edge(0, end) && corner.is_edge(1, end));
     }
 
     #[test]

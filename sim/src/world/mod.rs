@@ -115,6 +115,64 @@ pub struct World {
     start: Isometry2<f64>,
     origin: Option<LatLongAlt>,
     bounds: Aabb,
+    /// Per segment, whether each end (a, b) is an edge or corner rather than the joint of
+    /// two collinear pieces of one wall.
+    ends: Vec<[bool; 2]>,
+}
+
+/// Ends closer than this are one point, mm.
+const JOINT_MM: f64 = 1.0;
+
+/// For every segment end: `false` where another segment continues it in a straight line (a
+/// wall drawn in pieces), `true` otherwise (a wall's end, a convex or a concave corner).
+fn segment_ends(segments: &[Segment]) -> Vec<[bool; 2]> {
+    use std::collections::HashMap;
+    let key = |p: Point2<f64>| {
+        (
+            (p.x / JOINT_MM).round() as i64,
+            (p.y / JOINT_MM).round() as i64,
+        )
+    };
+    let mut at: HashMap<(i64, i64), Vec<(usize, bool)>> = HashMap::new();
+    for (i, s) in segments.iter().enumerate() {
+        at.entry(key(s.a)).or_default().push((i, false));
+        at.entry(key(s.b)).or_default().push((i, true));
+    }
+    // The direction pointing away from the joint along segment i.
+    let away = |i: usize, is_b: bool| -> Option<nalgebra::Vector2<f64>> {
+        let s = segments.get(i)?;
+        let d = if is_b { s.a - s.b } else { s.b - s.a };
+        d.try_normalize(1e-9)
+    };
+    segments
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let mut ends = [true, true];
+            for (slot, (p, is_b)) in [(s.a, false), (s.b, true)].into_iter().enumerate() {
+                let (kx, ky) = key(p);
+                let Some(mine) = away(i, is_b) else { continue };
+                let continued = (-1..=1).any(|dx| {
+                    (-1..=1).any(|dy| {
+                        at.get(&(kx + dx, ky + dy)).is_some_and(|v| {
+                            v.iter().any(|&(j, jb)| {
+                                j != i
+                                    && segments.get(j).is_some_and(|o| {
+                                        let q = if jb { o.b } else { o.a };
+                                        (q - p).norm() <= JOINT_MM
+                                    })
+                                    && away(j, jb).is_some_and(|other| mine.dot(&other) < -0.9998)
+                            })
+                        })
+                    })
+                });
+                if let Some(e) = ends.get_mut(slot) {
+                    *e = !continued;
+                }
+            }
+            ends
+        })
+        .collect()
 }
 
 impl World {
@@ -151,6 +209,7 @@ impl World {
             .unzip();
         let grid = Grid::build(&prepared);
         let bounds = build::bounds(&segments, start.translation.vector.into());
+        let ends = segment_ends(&segments);
         World {
             segments,
             prepared,
@@ -158,12 +217,23 @@ impl World {
             start,
             origin: None,
             bounds,
+            ends,
         }
     }
 
     /// A world without obstacles (MobileSim's `--nomap`), robot at the origin.
     pub fn empty() -> World {
         World::from_segments(Vec::new(), Isometry2::identity())
+    }
+
+    /// Whether `point` is an end of segment `index` that is an edge or a corner (a wall's
+    /// end, a convex or concave corner), not the joint of two collinear pieces of one wall.
+    pub fn is_edge(&self, index: usize, point: Point2<f64>) -> bool {
+        let (Some(s), Some(ends)) = (self.segments.get(index), self.ends.get(index)) else {
+            return false;
+        };
+        ((point - s.a).norm() <= JOINT_MM && ends[0])
+            || ((point - s.b).norm() <= JOINT_MM && ends[1])
     }
 
     pub fn segments(&self) -> &[Segment] {
