@@ -9,21 +9,22 @@
 //! P3D_SUITE_WORLDS=200 cargo test --release --test controller_suite -- --nocapture
 //! ```
 //!
-//! What it holds the controller to, measured when this was written (50 worlds):
+//! What it holds the controller to, measured when this was written (50 worlds, the
+//! follower's target 370 mm; see `FollowParams::target_mm` for how it was chosen on other
+//! worlds, random:100-119):
 //! * MobileSim's one-ray sonar: no collision in any world, closest approach at least 50 mm,
 //!   time in the 350-450 mm band at least 85% at the median and 75% at the 10th percentile
-//!   (measured 89.1% / 86.0%, worst 78.0% in random:44, closest approach 146 mm).
+//!   (measured 87.4% / 83.8%, worst 78.7% in random:46, closest approach 118 mm).
 //! * The realistic sonar (30° cones, specular surfaces, multipath, artefacts, echoing
-//!   edges): no collision in any world, closest approach at least 50 mm (measured 146 mm),
-//!   band at least 70% at the median and 60% at the 10th percentile (measured 73.1% /
-//!   66.2%, worst 59.1% in random:44). The issue's 85% / 75% are not met with this sonar.
-//!   Before the sonar model let edges and corners echo (a smooth wall's end met obliquely
-//!   was silent up to contact), the robot touched door jambs and pillar corners in 32 of
-//!   the 50 worlds, and the band was 62% / 10%.
+//!   edges): the same bounds (measured 85.5% / 81.2%, worst 72.4% in random:44, no
+//!   collision, closest approach 148 mm). Before the sonar model let edges and corners echo
+//!   (a smooth wall's end met obliquely was silent up to contact) the robot touched door
+//!   jambs and pillar corners in 32 of the 50 worlds; before the target moved from 400 to
+//!   370 mm the band was 73.1% / 66.2%.
 //! * Bundled worlds, seeds 0-9 (`bundled_worlds_ten_seeds_no_collision`): no collision in
-//!   the 100 runs; band with the realistic sonar world1 87-89%, world2 88-91%, world3
-//!   82-84%, mapping-room 74-77%, box10m 57-60% (orbiting the block); with MobileSim's
-//!   88-100%.
+//!   the 100 runs and at least 80% in band in every run; measured with the realistic sonar
+//!   world1 91%, world2 93%, world3 91-92%, mapping-room 83-84%, box10m 81-84% (orbiting
+//!   the block); with MobileSim's 86-100%.
 
 use p3d::controller::Params;
 use p3d::scenario::{run_scenario, ScenarioConfig, SonarChoice};
@@ -148,19 +149,18 @@ fn generated_worlds_with_mobilesims_sonar() {
 fn generated_worlds_with_the_realistic_sonar() {
     let runs = suite(SonarChoice::Realistic);
     let s = report(SonarChoice::Realistic, &runs);
-    // The measured state (see the module doc), not the issue's band targets.
     assert_eq!(s.collided, 0, "collisions");
     assert!(
         s.min_clearance >= 50.0,
         "closest approach {}",
         s.min_clearance
     );
-    assert!(s.median_band >= 0.70, "median band {}", s.median_band);
-    assert!(s.p10_band >= 0.60, "p10 band {}", s.p10_band);
+    assert!(s.median_band >= 0.85, "median band {}", s.median_band);
+    assert!(s.p10_band >= 0.75, "p10 band {}", s.p10_band);
 }
 
-/// Every bundled world, seeds 0-9, both sonar models: no collision. Prints each world's
-/// band range per sonar (see the module doc for the measured figures).
+/// Every bundled world, seeds 0-9, both sonar models: no collision and at least 80% in
+/// band. Prints each world's band range per sonar (see the module doc for the figures).
 #[test]
 fn bundled_worlds_ten_seeds_no_collision() {
     let worlds = ["world1", "world2", "world3", "mapping-room", "box10m"];
@@ -221,4 +221,10 @@ fn bundled_worlds_ten_seeds_no_collision() {
     }
     let failures: Vec<&String> = runs.iter().filter_map(|r| r.3.as_ref()).collect();
     assert!(failures.is_empty(), "{failures:#?}");
+    let low: Vec<String> = runs
+        .iter()
+        .filter(|r| !(r.2 >= 0.80))
+        .map(|r| format!("{} {}: band {:.3}", r.0, r.1.name(), r.2))
+        .collect();
+    assert!(low.is_empty(), "below 80% in band: {low:#?}");
 }

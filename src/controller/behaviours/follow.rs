@@ -49,7 +49,15 @@ pub struct FollowParams {
     pub enabled: bool,
     /// Priority.
     pub priority: i32,
-    /// The distance from the body kept, mm (the thesis band 350-450 is centred on 400).
+    /// The distance from the body kept to the nearest remembered echo, mm. 370, below the
+    /// centre of the thesis band (350-450): a 30° cone's echo comes from the nearest point
+    /// anywhere in the cone but is remembered on the transducer's axis, so an oblique
+    /// transducer's echoes of a wall sit nearer the robot than the wall does, and the body
+    /// ends up farther from the wall than the echo it keeps at the target. Chosen with
+    /// `examples/suite.rs` on generated worlds random:100-119 with both sonar models
+    /// (realistic band median 76.8% at 400, 85.2% at 370, 87.1% at 360; MobileSim's one
+    /// ray 88.1%, 86.3%, 85.4%), then checked on worlds the choice never saw (the suite's
+    /// random:0-49 and the bundled worlds, tests/controller_suite.rs).
     pub target_mm: f64,
     /// Follow only something closer than this to the body, mm.
     pub wall_range_mm: f64,
@@ -103,7 +111,7 @@ impl Default for FollowParams {
         Self {
             enabled: true,
             priority: 90,
-            target_mm: 400.0,
+            target_mm: 370.0,
             wall_range_mm: 1200.0,
             sector_deg: [-165.0, 15.0],
             max_age_s: 2.0,
