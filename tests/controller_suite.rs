@@ -223,7 +223,7 @@ fn bundled_worlds_ten_seeds_no_collision() {
     assert!(failures.is_empty(), "{failures:#?}");
     let low: Vec<String> = runs
         .iter()
-        .filter(|r| !(r.2 >= 0.80))
+        .filter(|r| r.2.is_nan() || r.2 < 0.80)
         .map(|r| format!("{} {}: band {:.3}", r.0, r.1.name(), r.2))
         .collect();
     assert!(low.is_empty(), "below 80% in band: {low:#?}");
