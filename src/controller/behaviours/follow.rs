@@ -311,20 +311,20 @@ mod tests {
 
     #[test]
     fn a_wall_abeam_at_the_target_is_followed_straight() {
-        // 650 mm from the centre = 400 from the body, straight abeam.
-        let p = Scripted::at(0.0, 0.0, 0.0, 1.0).recent(0.0, -650.0).build();
+        // 620 mm from the centre = 370 from the body (the target), straight abeam.
+        let p = Scripted::at(0.0, 0.0, 0.0, 1.0).recent(0.0, -620.0).build();
         let d = fire(&p);
         assert!(rot(&d).abs() < 1e-9);
         assert_eq!(d.value(ChannelKind::Vel), Some(200.0));
         // Too close: away (left); too far: toward (right).
         assert!(
             rot(&fire(
-                &Scripted::at(0.0, 0.0, 0.0, 1.0).recent(0.0, -550.0).build()
+                &Scripted::at(0.0, 0.0, 0.0, 1.0).recent(0.0, -520.0).build()
             )) > 0.0
         );
         assert!(
             rot(&fire(
-                &Scripted::at(0.0, 0.0, 0.0, 1.0).recent(0.0, -750.0).build()
+                &Scripted::at(0.0, 0.0, 0.0, 1.0).recent(0.0, -720.0).build()
             )) < 0.0
         );
     }
