@@ -53,9 +53,14 @@ impl Body {
 
     /// Distance from a robot-frame point to the outline (0 inside it), mm.
     pub fn distance(&self, x: f64, y: f64) -> f64 {
+        self.distance_sq(x, y).sqrt()
+    }
+
+    /// The square of [`Body::distance`], mm² (no square root: for comparisons).
+    pub fn distance_sq(&self, x: f64, y: f64) -> f64 {
         let dx = (x - self.front_mm).max(-self.rear_mm - x).max(0.0);
         let dy = (y.abs() - self.half_width_mm).max(0.0);
-        dx.hypot(dy)
+        dx * dx + dy * dy
     }
 
     /// The largest distance of an outline corner from the centre, mm.
@@ -81,6 +86,28 @@ impl RecentEcho {
     /// Distance from the robot centre, mm.
     pub fn range_mm(&self) -> f64 {
         self.x_mm.hypot(self.y_mm)
+    }
+
+    /// Whether [`RecentEcho::range_mm`] is at most `r`, exactly as that comparison would say,
+    /// without its square root where the answer is plain from the squares.
+    pub fn within(&self, r: f64) -> bool {
+        if r.is_nan() || r < 0.0 {
+            return false;
+        }
+        let q = self.x_mm * self.x_mm + self.y_mm * self.y_mm;
+        let r2 = r * r;
+        if q < r2 * (1.0 - 1e-9) {
+            return true;
+        }
+        if q > r2 * (1.0 + 1e-9) {
+            return false;
+        }
+        self.range_mm() <= r
+    }
+
+    /// Whether the echo is plainly (by more than rounding) farther than `r` from the centre.
+    pub fn plainly_beyond(&self, r: f64) -> bool {
+        r >= 0.0 && self.x_mm * self.x_mm + self.y_mm * self.y_mm > r * r * (1.0 + 1e-9)
     }
 
     /// Bearing from the robot's heading, degrees (+ = left).

@@ -143,7 +143,7 @@ impl Safety {
         let pts: Vec<&RecentEcho> = input
             .recent
             .iter()
-            .filter(|e| e.age_s <= self.p.max_age_s && e.range_mm() <= reach)
+            .filter(|e| e.age_s <= self.p.max_age_s && e.within(reach))
             .collect();
         if pts.is_empty() {
             self.blocked_since = None;
@@ -156,7 +156,7 @@ impl Safety {
         // the clearance (or at least brings nothing nearer).
         let motion_ok = |vv: f64, rot: f64| {
             let dist = vv * p.latency_s + vv * vv.abs() / (2.0 * p.decel_mm_s2.max(1.0));
-            sweep_min(&body, &pts, dist, rot) >= p.clearance_mm.min(now - 1.0)
+            sweep_clear(&body, &pts, dist, rot, p.clearance_mm.min(now - 1.0))
         };
         let rot_of = |w: f64| w * p.latency_s + w * w.abs() / (2.0 * p.rot_decel_deg_s2.max(1.0));
         let escape = |total: &mut Desired, ev: f64, ew: f64| {
@@ -260,22 +260,29 @@ impl Safety {
     }
 }
 
-/// Smallest distance from the body to the points along a motion from the robot's pose that
-/// covers `dist` mm while turning `rot_deg` degrees evenly (an arc), mm.
-fn sweep_min(body: &Body, pts: &[&RecentEcho], dist: f64, rot_deg: f64) -> f64 {
-    (1..=STEPS)
-        .map(|k| {
-            let f = k as f64 / STEPS as f64;
-            let th = (rot_deg * f).to_radians();
-            let (x, y) = if th.abs() < 1e-6 {
-                (dist * f, 0.0)
-            } else {
-                let r = dist * f / th;
-                (r * th.sin(), r * (1.0 - th.cos()))
-            };
-            nearest(body, pts, x, y, th)
+/// Whether the body stays at least `clearance` mm from every point along a motion from the
+/// robot's pose that covers `dist` mm while turning `rot_deg` degrees evenly (an arc). Stops
+/// at the first point too near; compares squared distances.
+fn sweep_clear(body: &Body, pts: &[&RecentEcho], dist: f64, rot_deg: f64, clearance: f64) -> bool {
+    if clearance <= 0.0 {
+        return true;
+    }
+    let limit = clearance * clearance;
+    (1..=STEPS).all(|k| {
+        let f = k as f64 / STEPS as f64;
+        let th = (rot_deg * f).to_radians();
+        let (x, y) = if th.abs() < 1e-6 {
+            (dist * f, 0.0)
+        } else {
+            let r = dist * f / th;
+            (r * th.sin(), r * (1.0 - th.cos()))
+        };
+        let (s, c) = th.sin_cos();
+        pts.iter().all(|e| {
+            let (dx, dy) = (e.x_mm - x, e.y_mm - y);
+            body.distance_sq(dx * c + dy * s, -dx * s + dy * c) >= limit
         })
-        .fold(f64::INFINITY, f64::min)
+    })
 }
 
 /// Smallest distance from the body at robot-frame pose (x, y, th) to the points, mm.
@@ -284,9 +291,10 @@ fn nearest(body: &Body, pts: &[&RecentEcho], x: f64, y: f64, th: f64) -> f64 {
     pts.iter()
         .map(|e| {
             let (dx, dy) = (e.x_mm - x, e.y_mm - y);
-            body.distance(dx * c + dy * s, -dx * s + dy * c)
+            body.distance_sq(dx * c + dy * s, -dx * s + dy * c)
         })
         .fold(f64::INFINITY, f64::min)
+        .sqrt()
 }
 
 #[cfg(test)]

@@ -169,6 +169,10 @@ impl Follow {
         let [lo, hi] = self.p.sector_deg;
         let mut best: Option<(&RecentEcho, f64)> = None;
         for e in input.recent.iter().filter(|e| e.age_s <= self.p.max_age_s) {
+            // Plainly farther than the best so far: no square root needed.
+            if best.is_some_and(|(_, b)| e.plainly_beyond(b + input.radius_mm)) {
+                continue;
+            }
             let d = e.range_mm() - input.radius_mm;
             // The bearing (an arctangent) only for a point that would be the nearest.
             if best.is_some_and(|(_, b)| d >= b) {
