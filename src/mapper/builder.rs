@@ -390,7 +390,7 @@ impl MapBuilder {
             x_mm: pose.x_mm,
             y_mm: pose.y_mm,
             th_deg: pose.th_deg,
-            compass_deg: 2.0 * f64::from(sip.compass_raw),
+            compass_deg: p3d_protocol::units::compass_deg(sip.compass_raw),
         });
         let held = HeldSip {
             t,
@@ -503,7 +503,11 @@ impl MapBuilder {
             });
         }
         let robot_pose = to_isometry(&pose);
-        let compass = Some(self.cfg.calibration.apply(2.0 * f64::from(h.compass_raw)));
+        let compass = Some(
+            self.cfg
+                .calibration
+                .apply(p3d_protocol::units::compass_deg(h.compass_raw)),
+        );
         if self.cfg.method == Method::Thesis {
             // The thesis program read sonar 7 and 8 with getSonarRange every cycle: the
             // latest reading of each, however old. Supply them when this SIP has none.

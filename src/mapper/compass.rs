@@ -307,7 +307,9 @@ impl HeadingEstimator {
         if self.source == HeadingSource::Odometry {
             return odo_deg;
         }
-        let cal = self.calibration.apply(2.0 * f64::from(compass_raw));
+        let cal = self
+            .calibration
+            .apply(p3d_protocol::units::compass_deg(compass_raw));
         if compass_raw == 0 && self.offset.is_none() {
             return odo_deg;
         }
