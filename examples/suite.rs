@@ -13,7 +13,9 @@
 use std::process::ExitCode;
 
 use p3d::controller::Params;
+use p3d::scenario::metrics::quantile;
 use p3d::scenario::{run_scenario, ScenarioConfig, SonarChoice};
+use rayon::prelude::*;
 
 #[derive(Debug, Clone)]
 struct Run {
@@ -22,13 +24,6 @@ struct Run {
     collisions: u32,
     clearance: f64,
     line: String,
-}
-
-fn quantile(v: &[f64], q: f64) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let i = ((s.len() as f64 - 1.0) * q).round() as usize;
-    s.get(i).copied().unwrap_or(f64::NAN)
 }
 
 fn main() -> ExitCode {
@@ -164,28 +159,17 @@ fn main() -> ExitCode {
             }
         }
     };
-    let threads = threads.max(1);
-    let mut runs: Vec<(usize, Run)> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads)
-            .map(|t| {
-                let jobs = &jobs;
-                let run_one = &run_one;
-                s.spawn(move || {
-                    jobs.iter()
-                        .enumerate()
-                        .filter(|(k, _)| k % threads == t)
-                        .map(|(k, j)| (k, run_one(j)))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap_or_default())
-            .collect()
-    });
-    runs.sort_by_key(|(k, _)| *k);
-    let runs: Vec<Run> = runs.into_iter().map(|(_, r)| r).collect();
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+    {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("cannot start {threads} threads: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let runs: Vec<Run> = pool.install(|| jobs.par_iter().map(run_one).collect());
     let band: Vec<f64> = runs.iter().map(|r| r.band).collect();
     let collided: Vec<&str> = runs
         .iter()

@@ -27,7 +27,9 @@
 //!   the block); with MobileSim's 86-100%.
 
 use p3d::controller::Params;
+use p3d::scenario::metrics::quantile;
 use p3d::scenario::{run_scenario, ScenarioConfig, SonarChoice};
+use rayon::prelude::*;
 
 #[derive(Debug, Clone)]
 struct Run {
@@ -56,34 +58,13 @@ fn suite(sonar: SonarChoice) -> Vec<Run> {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(50);
-    let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(4)) as u64;
-    let mut runs: Vec<Run> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads)
-            .map(|t| {
-                s.spawn(move || {
-                    (0..n)
-                        .filter(|k| k % threads == t)
-                        .map(|k| run_world(k, sonar))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap_or_default())
-            .collect()
-    });
+    let mut runs: Vec<Run> = (0..n)
+        .into_par_iter()
+        .map(|k| run_world(k, sonar))
+        .collect();
     runs.sort_by_key(|r| r.seed);
     assert_eq!(runs.len() as u64, n, "every world ran");
     runs
-}
-
-/// The `q` quantile of `v` (nearest rank).
-fn quantile(v: &[f64], q: f64) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let i = ((s.len() as f64 - 1.0) * q).round() as usize;
-    s.get(i).copied().unwrap_or(f64::NAN)
 }
 
 struct Summary {
@@ -172,35 +153,22 @@ fn bundled_worlds_ten_seeds_no_collision() {
                 .flat_map(move |s| (0..10).map(move |seed| (*w, s, seed)))
         })
         .collect();
-    let runs: Vec<(&str, SonarChoice, f64, Option<String>)> = std::thread::scope(|sc| {
-        let handles: Vec<_> = jobs
-            .chunks(jobs.len().div_ceil(2))
-            .map(|chunk| {
-                sc.spawn(move || {
-                    chunk
-                        .iter()
-                        .map(|(w, s, seed)| {
-                            let mut cfg = ScenarioConfig::new(w, *s, Params::fixed());
-                            cfg.seed = *seed;
-                            match run_scenario(&cfg, &mut |_| {}) {
-                                Ok(r) => (
-                                    *w,
-                                    *s,
-                                    r.metrics.band_share,
-                                    (r.metrics.collisions > 0).then(|| r.summary()),
-                                ),
-                                Err(e) => (*w, *s, f64::NAN, Some(format!("{w} seed {seed}: {e}"))),
-                            }
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap_or_default())
-            .collect()
-    });
+    let runs: Vec<(&str, SonarChoice, f64, Option<String>)> = jobs
+        .par_iter()
+        .map(|(w, s, seed)| {
+            let mut cfg = ScenarioConfig::new(w, *s, Params::fixed());
+            cfg.seed = *seed;
+            match run_scenario(&cfg, &mut |_| {}) {
+                Ok(r) => (
+                    *w,
+                    *s,
+                    r.metrics.band_share,
+                    (r.metrics.collisions > 0).then(|| r.summary()),
+                ),
+                Err(e) => (*w, *s, f64::NAN, Some(format!("{w} seed {seed}: {e}"))),
+            }
+        })
+        .collect();
     assert_eq!(runs.len(), jobs.len(), "every run ran");
     for w in worlds {
         for s in [SonarChoice::Realistic, SonarChoice::MobileSim] {

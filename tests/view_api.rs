@@ -2,10 +2,12 @@
 //! map deltas that rebuild the mapper's grid, a drive command reaching the simulator, the
 //! token rule, and hostile messages refused and counted without closing the viewer.
 
+mod view_support;
+
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
-use futures_util::{SinkExt, StreamExt};
+use futures_util::SinkExt;
 use p3d::mapper::{MapBuildConfig, MapBuilder};
 use p3d::view::{server, sim_feed, Control, ViewHub};
 use p3d_protocol::capture::{Capture, Record};
@@ -14,23 +16,7 @@ use p3d_sim::world::{bundled, MapFile, World};
 use p3d_sim::{SimConfig, Simulator};
 use tokio::net::TcpListener;
 use tokio_tungstenite::tungstenite::Message;
-
-type Ws =
-    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
-
-/// The next text frame, parsed (within a generous deadline: the frames come every 100 ms).
-async fn next_json(ws: &mut Ws) -> serde_json::Value {
-    loop {
-        let m = tokio::time::timeout(Duration::from_secs(20), ws.next())
-            .await
-            .expect("a frame")
-            .expect("open")
-            .expect("valid");
-        if let Message::Text(t) = m {
-            return serde_json::from_str(t.as_str()).expect("JSON");
-        }
-    }
-}
+use view_support::{next_json, Ws};
 
 async fn until_type(ws: &mut Ws, kind: &str) -> serde_json::Value {
     loop {

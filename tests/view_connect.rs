@@ -3,12 +3,15 @@
 //! deltas from the live mapper, the page's wall-following switch pausing and resuming the
 //! controller, a drive command reaching the robot, and the demo's world and map.
 
+mod view_support;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command as Proc, Stdio};
 use std::time::Duration;
 
-use futures_util::{SinkExt, StreamExt};
+use futures_util::SinkExt;
 use tokio_tungstenite::tungstenite::Message;
+use view_support::{next_json, Ws};
 
 struct Kill(Child);
 
@@ -50,6 +53,39 @@ fn spawn(args: &[&str], marker: &'static str) -> (Kill, String) {
     (Kill(child), line)
 }
 
+/// `p3d sim --port 0 ARGS…` and the robot's address.
+fn sim(args: &[&str]) -> (Kill, String) {
+    let mut all = vec!["sim", "--port", "0"];
+    all.extend_from_slice(args);
+    let (child, line) = spawn(&all, "listening on ");
+    let addr = line
+        .split("listening on ")
+        .nth(1)
+        .and_then(|r| r.split(',').next())
+        .unwrap_or_else(|| panic!("no address in {line:?}"))
+        .to_string();
+    (child, addr)
+}
+
+/// `p3d connect ROBOT --view 127.0.0.1:0 --duration 120 ARGS…`, and a WebSocket on its page.
+async fn connect_view(robot: &str, args: &[&str]) -> (Kill, Ws) {
+    let mut all = vec![
+        "connect",
+        robot,
+        "--view",
+        "127.0.0.1:0",
+        "--duration",
+        "120",
+    ];
+    all.extend_from_slice(args);
+    let (child, line) = spawn(&all, "live view at");
+    let view = url_in(&line);
+    let (ws, _) = tokio_tungstenite::connect_async(format!("ws://{view}/ws"))
+        .await
+        .unwrap();
+    (child, ws)
+}
+
 /// `http://127.0.0.1:PORT/` in a line.
 fn url_in(line: &str) -> String {
     line.split_whitespace()
@@ -58,22 +94,6 @@ fn url_in(line: &str) -> String {
         .trim_end_matches('/')
         .trim_start_matches("http://")
         .to_string()
-}
-
-type Ws =
-    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
-
-async fn next_json(ws: &mut Ws) -> serde_json::Value {
-    loop {
-        let m = tokio::time::timeout(Duration::from_secs(20), ws.next())
-            .await
-            .expect("a frame")
-            .expect("open")
-            .expect("valid");
-        if let Message::Text(t) = m {
-            return serde_json::from_str(t.as_str()).expect("JSON");
-        }
-    }
 }
 
 /// The first frame of `kind` for which `ok` holds, within `n` frames.
@@ -98,30 +118,8 @@ async fn send(ws: &mut Ws, v: serde_json::Value) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn connect_view_shows_behaviour_and_map_and_the_page_drives() {
-    let (_sim, line) = spawn(&["sim", "--port", "0", "--map", "world1"], "listening on ");
-    let addr = line
-        .split("listening on ")
-        .nth(1)
-        .and_then(|r| r.split(',').next())
-        .unwrap()
-        .to_string();
-    let (_client, line) = spawn(
-        &[
-            "connect",
-            &addr,
-            "--behave",
-            "wallfollow",
-            "--view",
-            "127.0.0.1:0",
-            "--duration",
-            "120",
-        ],
-        "live view at",
-    );
-    let view = url_in(&line);
-    let (mut ws, _) = tokio_tungstenite::connect_async(format!("ws://{view}/ws"))
-        .await
-        .unwrap();
+    let (_sim, addr) = sim(&["--map", "world1"]);
+    let (_client, mut ws) = connect_view(&addr, &["--behave", "wallfollow"]).await;
     let hello = next_json(&mut ws).await;
     assert_eq!(hello["controls"], true, "loopback: the page may drive");
     // The controller's behaviour is shown with the robot's state.
@@ -172,28 +170,8 @@ async fn connect_view_shows_behaviour_and_map_and_the_page_drives() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn connect_view_without_a_controller_says_wall_following_needs_one() {
-    let (_sim, line) = spawn(&["sim", "--port", "0"], "listening on ");
-    let addr = line
-        .split("listening on ")
-        .nth(1)
-        .and_then(|r| r.split(',').next())
-        .unwrap()
-        .to_string();
-    let (_client, line) = spawn(
-        &[
-            "connect",
-            &addr,
-            "--view",
-            "127.0.0.1:0",
-            "--duration",
-            "120",
-        ],
-        "live view at",
-    );
-    let view = url_in(&line);
-    let (mut ws, _) = tokio_tungstenite::connect_async(format!("ws://{view}/ws"))
-        .await
-        .unwrap();
+    let (_sim, addr) = sim(&[]);
+    let (_client, mut ws) = connect_view(&addr, &[]).await;
     wait_for(&mut ws, "state", 200, |v| v["behaviour"].is_null()).await;
     send(
         &mut ws,

@@ -245,9 +245,12 @@ impl SonarRing {
         };
         let segment = world.segments().get(hit.segment_index);
         let smooth = segment.is_some_and(|s| s.surface == Surface::Smooth);
-        // An edge or corner scatters the pulse back whatever the incidence.
-        let edge = hit.distance <= p.edge_max_range && world.is_edge(hit.segment_index, hit.point);
-        let distance = if smooth && hit.incidence_angle > p.specular_limit && !edge {
+        // A glancing smooth surface mirrors the pulse away, unless the point met is an edge
+        // or a corner, which scatters it back whatever the incidence.
+        let mirrored = smooth
+            && hit.incidence_angle > p.specular_limit
+            && !(hit.distance <= p.edge_max_range && world.is_edge(hit.segment_index, hit.point));
+        let distance = if mirrored {
             match segment.filter(|_| multipath) {
                 Some(s) => match mirrored_path(world, origin, hit.point, s, p.max_range) {
                     Some(d) => d,

@@ -561,12 +561,7 @@ impl Page {
         c: &crate::view::Control,
     ) {
         match crate::view::live::apply(robot, switch, c).await {
-            Ok(Some(text)) => {
-                if text.starts_with("wall following paused") {
-                    self.notes.set_behaviour(Some("paused".into()));
-                }
-                self.hub.info(&text);
-            }
+            Ok(Some(text)) => self.hub.info(&text),
             Ok(None) => {}
             Err(e) => self.hub.info(&format!("the robot did not take it: {e}")),
         }
@@ -627,8 +622,8 @@ async fn behave(
             _ = broken => {}
         }
     };
-    let (switch, paused) = WallFollowSwitch::new();
     let notes = page.as_deref().map(|p| p.notes.clone());
+    let (switch, paused) = WallFollowSwitch::new(notes.clone());
     let mut on_cycle = |c: &crate::controller::Cycle| {
         if let Some(n) = &notes {
             n.set_behaviour(c.winner());

@@ -424,6 +424,15 @@ fn corner_passes(
     }
 }
 
+/// The `q` quantile of `v` (nearest rank; NaN for no values): how the scenario suite
+/// reports its distributions.
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let i = ((s.len() as f64 - 1.0) * q).round() as usize;
+    s.get(i).copied().unwrap_or(f64::NAN)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -69,22 +69,30 @@ pub async fn feed(
     }
 }
 
-/// The wall-following switch the page flips; `None` when no controller runs.
+/// The wall-following switch the page flips; `None` when no controller runs. Pausing shows
+/// "paused" as the behaviour until the controller's next cycle names its winner again.
 #[derive(Debug)]
 pub struct WallFollowSwitch {
     paused: watch::Sender<bool>,
+    notes: Option<Arc<Notes>>,
 }
 
 impl WallFollowSwitch {
     /// A switch, on (not paused), and the receiver the controller watches.
-    pub fn new() -> (Self, watch::Receiver<bool>) {
+    pub fn new(notes: Option<Arc<Notes>>) -> (Self, watch::Receiver<bool>) {
         let (tx, rx) = watch::channel(false);
-        (Self { paused: tx }, rx)
+        (Self { paused: tx, notes }, rx)
     }
 
+    /// Switches; returns whether it was on.
     fn set(&self, on: bool) -> bool {
         let was_on = !*self.paused.borrow();
         let _ = self.paused.send(!on);
+        if !on {
+            if let Some(n) = &self.notes {
+                n.set_behaviour(Some("paused".into()));
+            }
+        }
         was_on
     }
 }
