@@ -9,16 +9,15 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use nalgebra::Point2;
-use p3d_protocol::capture::Record;
 use serde::Serialize;
 
-use crate::client::Recorder;
+use crate::client::stream::SUBSCRIPTION_QUEUE;
+use crate::client::{subscription, Recorder, Taps};
 use crate::controller::Params;
 use crate::fsutil::StagingDir;
 use crate::mapper::builder::{PoseSource, SonarModelChoice};
 use crate::mapper::output::{write_outputs, OutputFiles};
 use crate::mapper::scoring::{pose_deg, score_against_world};
-use crate::mapper::tap::TapWriter;
 use crate::mapper::{BuildStats, HeadingSource, MapBuildConfig, MapBuilder};
 use crate::mapping::{MapScore, Method};
 use crate::scenario::{run_scenario_recorded, ScenarioConfig, ScenarioError, SonarChoice};
@@ -213,12 +212,14 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     let stage = staging.path().to_path_buf();
     let session_tmp = stage.join("session.jsonl");
     let file = std::fs::File::create(&session_tmp).map_err(werr(&session_tmp))?;
-    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
-    // On the scenario's own thread: paused time, nothing real to wait for, every line kept.
-    let recorder = Recorder::inline(
-        Box::new(TapWriter::new(tx, Some(Box::new(file)))),
-        Instant::now(),
-    );
+    // On the scenario's own thread: paused time, nothing real to wait for, every line kept;
+    // the map is built from the link's decoded stream at every SIP.
+    let recorder = Recorder::inline(Box::new(file), Instant::now());
+    let (subscriber, mut packets) = subscription(SUBSCRIPTION_QUEUE);
+    let taps = Taps {
+        recorder: Some(recorder),
+        subscribers: vec![subscriber],
+    };
     let mut cfg = ScenarioConfig::new(&o.world, o.sonar, o.params.clone());
     cfg.duration_s = o.minutes * 60.0;
     cfg.seed = o.seed;
@@ -226,32 +227,32 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     cfg.true_pose = o.pose == PoseSource::True;
     cfg.rear_sonar = o.rear_sonar;
     let started = Instant::now();
+    let mut drain = |builders: &mut [MapBuilder]| {
+        while let Some(item) = packets.try_recv() {
+            for b in builders.iter_mut() {
+                b.on_timed(&item);
+            }
+        }
+    };
     let report = match &o.view {
-        None => run_scenario_recorded(&cfg, &mut |_| {}, Some(recorder))?,
+        None => run_scenario_recorded(&cfg, &mut |_| drain(&mut builders), taps)?,
         Some(v) => {
             let params = p3d_protocol::params::RobotParams::for_subclass(&cfg.sim_config().model);
             let mut shown = Shown::new(v, &world, &o.world, o.sonar);
             let mut hook = |st: &crate::client::RobotState| {
-                // The map is built as the run goes, from the same records in the same order.
-                while let Ok(r) = rx.try_recv() {
-                    if let Record::Data(d) = r {
-                        for b in &mut builders {
-                            b.on_record(&d);
-                        }
-                    }
-                }
+                drain(&mut builders);
                 shown.sip(st, &params, builders.first());
             };
-            run_scenario_recorded(&cfg, &mut hook, Some(recorder))?
+            run_scenario_recorded(&cfg, &mut hook, taps)?
         }
     };
-    // The session is over and the recorder gone: every record is in the channel.
-    while let Ok(r) = rx.try_recv() {
-        if let Record::Data(d) = r {
-            for b in &mut builders {
-                b.on_record(&d);
-            }
-        }
+    // The session is over: everything it published is queued.
+    drain(&mut builders);
+    if packets.dropped() > 0 {
+        return Err(DemoError::Options(format!(
+            "the mapper missed {} of the robot's packets; the map would not be the recording's",
+            packets.dropped()
+        )));
     }
     let start = report
         .trajectory

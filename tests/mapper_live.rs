@@ -1,10 +1,10 @@
-//! A map built live (from the session's recording tap) equals the map built afterwards from
+//! A map built live (from the link's decoded stream) equals the map built afterwards from
 //! the recording file; `p3d map` on that file writes the same map.
 
 use std::time::Duration;
 
-use p3d::client::{ClientConfig, Recorder, Robot};
-use p3d::mapper::tap::{feed_until_closed, TapWriter};
+use p3d::client::{subscription, ClientConfig, Recorder, Robot, Taps};
+use p3d::mapper::feed::feed_until_closed;
 use p3d::mapper::{MapBuildConfig, MapBuilder};
 use p3d::mapping::{Method, OccupancyMap};
 use p3d::transport::FnConnector;
@@ -34,18 +34,19 @@ async fn live_map_equals_offline_map() {
         let link = s.connect_in_process(Some(idx));
         async move { Ok(link) }
     });
-    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+    let (tx, rx) = subscription(p3d::client::stream::SUBSCRIPTION_QUEUE);
     let file = std::fs::File::create(&rec_path).unwrap();
-    let recorder = Recorder::new(
-        Box::new(TapWriter::new(tx, Some(Box::new(file)))),
-        tokio::time::Instant::now().into_std(),
-    );
+    let recorder = Recorder::new(Box::new(file), tokio::time::Instant::now().into_std());
     let cfg = MapBuildConfig {
         method: Method::LogOdds,
         ..MapBuildConfig::default()
     };
     let live = tokio::spawn(feed_until_closed(rx, MapBuilder::new(cfg.clone()).unwrap()));
-    let robot = Robot::connect_with(connector, ClientConfig::default(), Some(recorder))
+    let taps = Taps {
+        recorder: Some(recorder),
+        subscribers: vec![tx],
+    };
+    let robot = Robot::connect_with_taps(connector, ClientConfig::default(), taps)
         .await
         .unwrap();
     robot.enable_motors().await.unwrap();

@@ -10,6 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::frame::{DecoderStats, FrameDecoder, FrameRef};
+
 /// Which way bytes went.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Direction {
@@ -183,6 +185,53 @@ fn parse_line(raw: &str, line: usize) -> Result<Record, String> {
         (Some(_), None, _) => Err("data record without \"hex\"".into()),
         _ => Err("neither a data record (dir + hex) nor an event (ev)".into()),
     }
+}
+
+/// A time on a recording's clock: seconds since its start, to the microsecond, as a
+/// recording writes it. Everything that timestamps the link (the recorder, the client's
+/// decoded stream) goes through here, so a time read back from a file equals the time a
+/// live consumer was given, bit for bit: `{t:.6}` prints this value's microseconds
+/// exactly, and parsing them back divides the same two integers.
+pub fn seconds(since_start: std::time::Duration) -> f64 {
+    let micros = u64::try_from(since_start.as_micros()).unwrap_or(u64::MAX);
+    micros as f64 / 1e6
+}
+
+/// Every frame in `records` (one direction's, in order), with the record that completed
+/// it: one decoder per connection, each ended with [`FrameDecoder::finish`] (the bytes of
+/// one connection never complete a frame of the next). Returns the summed counters.
+pub fn for_each_frame<'a>(
+    records: impl IntoIterator<Item = &'a DataRecord>,
+    mut f: impl FnMut(&'a DataRecord, FrameRef<'_>),
+) -> DecoderStats {
+    let mut d = FrameDecoder::new();
+    let mut total = DecoderStats::default();
+    let mut last: Option<&'a DataRecord> = None;
+    for rec in records {
+        if last.is_some_and(|l| l.conn != rec.conn) {
+            end_connection(&mut d, last, &mut total, &mut f);
+        }
+        d.push(&rec.bytes);
+        while let Some(frame) = d.next_frame() {
+            f(rec, frame);
+        }
+        last = Some(rec);
+    }
+    end_connection(&mut d, last, &mut total, &mut f);
+    total
+}
+
+fn end_connection<'a>(
+    d: &mut FrameDecoder,
+    last: Option<&'a DataRecord>,
+    total: &mut DecoderStats,
+    f: &mut impl FnMut(&'a DataRecord, FrameRef<'_>),
+) {
+    if let Some(rec) = last {
+        d.finish(|frame| f(rec, frame));
+    }
+    total.add(&d.stats());
+    *d = FrameDecoder::new();
 }
 
 /// One data line for a recording (no trailing newline).

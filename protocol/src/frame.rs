@@ -91,6 +91,17 @@ pub struct DecoderStats {
     pub abandoned: u64,
 }
 
+impl DecoderStats {
+    /// Adds another decoder's counters (a stream decoded in parts).
+    pub fn add(&mut self, o: &DecoderStats) {
+        self.frames += o.frames;
+        self.bad_checksum += o.bad_checksum;
+        self.bytes_skipped += o.bytes_skipped;
+        self.resyncs += o.resyncs;
+        self.abandoned += o.abandoned;
+    }
+}
+
 /// Result of scanning a buffer for the next frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Scan {
@@ -299,6 +310,20 @@ impl FrameDecoder {
         true
     }
 
+    /// Ends a finite stream (a recording, a closed link): hands `f` every frame still in the
+    /// buffer, giving up each incomplete candidate in turn (it will never complete) so the
+    /// bytes behind it are scanned again. The buffer is empty afterwards.
+    pub fn finish(&mut self, mut f: impl FnMut(FrameRef<'_>)) {
+        loop {
+            while let Some(frame) = self.next_frame() {
+                f(frame);
+            }
+            if !self.abandon_partial() {
+                break;
+            }
+        }
+    }
+
     /// Drops buffered bytes (after a baud change, say), counting them as skipped.
     pub fn clear(&mut self) {
         let n = self.buffered();
@@ -367,16 +392,7 @@ pub fn decode_all(bytes: &[u8]) -> (Vec<Frame>, DecoderStats) {
     let mut d = FrameDecoder::new();
     d.push(bytes);
     let mut frames = Vec::new();
-    loop {
-        while let Some(f) = d.next_frame() {
-            frames.push(f.to_owned());
-        }
-        // The stream is over: an incomplete candidate will never complete, so look again
-        // at the bytes behind it.
-        if !d.abandon_partial() {
-            break;
-        }
-    }
+    d.finish(|f| frames.push(f.to_owned()));
     (frames, d.stats())
 }
 

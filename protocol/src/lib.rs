@@ -19,6 +19,7 @@
 pub mod capture;
 pub mod checksum;
 pub mod command;
+pub mod decode;
 pub mod error;
 pub mod frame;
 pub mod odometry;
@@ -28,6 +29,7 @@ pub mod units;
 mod wire;
 
 pub use command::{ByteString, Command, SimCtrl};
+pub use decode::PacketDecoder;
 pub use error::{EncodeError, ParseError};
 pub use frame::{decode_all, DecoderStats, Frame, FrameCodec, FrameDecoder, FrameRef};
 pub use packet::ServerPacket;

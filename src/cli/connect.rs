@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use crate::client::config::{ReconnectPolicy, SerialHandshake};
-use crate::client::{ClientConfig, Recorder, Robot, RobotState};
+use crate::client::{ClientConfig, Recorder, Robot, RobotState, Taps};
 use crate::controller::{task, Controller, EndReason, Params, Preset, TraceWriter};
 use crate::fsutil::StagedFile;
 use crate::transport::{Target, DEFAULT_BAUD};
@@ -161,17 +161,7 @@ impl LinkArgs {
         cfg.link_timeout =
             Bound::positive("--link-timeout", 3600.0, " s").seconds(self.link_timeout)?;
         if let Some(p) = &self.params {
-            let text = crate::fsutil::read_text_io(p, crate::fsutil::MAX_TEXT_BYTES).map_err(
-                |source| CliError::Read {
-                    path: p.clone(),
-                    source,
-                },
-            )?;
-            let params = RobotParams::parse(&text).map_err(|e| CliError::BadFile {
-                path: p.clone(),
-                reason: e.to_string(),
-            })?;
-            cfg.handshake.params = Some(params);
+            cfg.handshake.params = Some(load_params(p)?);
         }
         Ok((target, cfg))
     }
@@ -192,30 +182,38 @@ impl LinkArgs {
         self.connect_tapped(cfg, target, record, None).await
     }
 
-    /// Connects; every recorded line also goes to `tap` (live mapping), whether or not the
+    /// Connects; the decoded stream also goes to `tap` (live mapping), whether or not the
     /// session is written to a file.
     pub async fn connect_tapped(
         &self,
         cfg: ClientConfig,
         target: &Target,
         record: Option<std::fs::File>,
-        tap: Option<tokio::sync::mpsc::UnboundedSender<p3d_protocol::capture::Record>>,
+        tap: Option<crate::client::Subscriber>,
     ) -> Result<Robot, CliError> {
-        let file: Option<Box<dyn Write + Send>> =
-            record.map(|f| Box::new(f) as Box<dyn Write + Send>);
         let start = tokio::time::Instant::now().into_std();
-        let recorder = match (tap, file) {
-            (Some(tx), file) => Some(Recorder::new(
-                Box::new(crate::mapper::tap::TapWriter::new(tx, file)),
-                start,
-            )),
-            (None, Some(file)) => Some(Recorder::new(file, start)),
-            (None, None) => None,
+        let taps = Taps {
+            recorder: record.map(|f| Recorder::new(Box::new(f), start)),
+            subscribers: tap.into_iter().collect(),
         };
-        Robot::connect(target, self.baud, cfg, recorder)
+        Robot::connect_tapped(target, self.baud, cfg, taps)
             .await
             .map_err(|e| CliError::Other(e.to_string()))
     }
+}
+
+/// An ARIA parameter file (`--params`).
+pub(super) fn load_params(p: &std::path::Path) -> Result<RobotParams, CliError> {
+    let text = crate::fsutil::read_text_io(p, crate::fsutil::MAX_TEXT_BYTES).map_err(|source| {
+        CliError::Read {
+            path: p.to_path_buf(),
+            source,
+        }
+    })?;
+    RobotParams::parse(&text).map_err(|e| CliError::BadFile {
+        path: p.to_path_buf(),
+        reason: e.to_string(),
+    })
 }
 
 /// A file for `path` under a temporary name beside it, or the reason it cannot be written.
@@ -299,8 +297,10 @@ pub fn run(a: ConnectArgs) -> Result<(), CliError> {
                 .methods()
                 .into_iter()
                 .map(|m| {
-                    crate::mapper::MapBuilder::new(a.map.build_config(m)?)
-                        .map_err(|e| CliError::Other(e.to_string()))
+                    // The robot's parameters as the handshake takes them (`--params`).
+                    let mut bc = a.map.build_config(m)?;
+                    bc.params = cfg.handshake.params.clone();
+                    crate::mapper::MapBuilder::new(bc).map_err(|e| CliError::Other(e.to_string()))
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             if let Some(dir) = dir {
@@ -377,7 +377,7 @@ async fn session(
     let notes = Arc::new(Notes::default());
     let (tap, mapper) = match builders {
         Some(builders) => {
-            let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+            let (tx, rx) = crate::client::subscription(crate::client::stream::SUBSCRIPTION_QUEUE);
             let every = Duration::from_secs_f64(a.map_every);
             let shown = view.as_ref().map(|v| (v.hub.clone(), notes.clone()));
             (
@@ -743,10 +743,10 @@ fn write_err(source: std::io::Error) -> CliError {
     }
 }
 
-/// Maps from the recording tap while the session runs, writing snapshots; the last one when
-/// the session ends (the tap's sender goes away with the recorder).
+/// Maps from the link's decoded stream while the session runs, writing snapshots; the last
+/// one when the session ends (the stream ends with the connection).
 async fn live_map(
-    mut rx: tokio::sync::mpsc::UnboundedReceiver<p3d_protocol::capture::Record>,
+    mut rx: crate::client::Subscription,
     mut builders: Vec<crate::mapper::MapBuilder>,
     dir: Option<PathBuf>,
     every: Duration,
@@ -790,12 +790,11 @@ async fn live_map(
     loop {
         tokio::select! {
             r = rx.recv() => match r {
-                Some(p3d_protocol::capture::Record::Data(d)) => {
+                Some(item) => {
                     for b in &mut builders {
-                        b.on_record(&d);
+                        b.on_timed(&item);
                     }
                 }
-                Some(_) => {}
                 None => break,
             },
             _ = tick.tick(), if dir.is_some() => write(&mut builders, false)?,
@@ -803,6 +802,13 @@ async fn live_map(
         }
     }
     show_map(&builders, view.as_ref());
+    if rx.dropped() > 0 {
+        note!(
+            "p3d: the live map missed {} of the robot's packets (the mapper fell behind); \
+             `p3d map` on the recording gives the complete map",
+            rx.dropped()
+        );
+    }
     write(&mut builders, true)
 }
 
@@ -830,7 +836,7 @@ async fn finish_map(
     to_files: bool,
 ) -> Result<Option<CliError>, CliError> {
     let Some(task) = mapper else { return ended };
-    // Closing the link drops the recorder, which ends the tap.
+    // Closing the link ends the decoded stream, and with it the mapper.
     let closed = robot.disconnect_in_place().await;
     let mapped = task
         .await

@@ -118,6 +118,10 @@ pub struct MapArgs {
     /// world's RobotHome.
     #[arg(long, value_parser = super::sim::parse_pose, allow_hyphen_values = true)]
     pub start: Option<(f64, f64, f64)>,
+    /// The robot's ARIA parameter file (`.p`), as given to `p3d connect --params` for the
+    /// session (default: the one for the subclass the robot named).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
 }
 
 /// Runs `p3d map`. Everything is checked before anything is written, and the maps replace
@@ -129,10 +133,17 @@ pub fn run(a: MapArgs) -> Result<(), CliError> {
         Some(w) => Some(super::sim::load_world(w)?),
         None => None,
     };
+    let params = a
+        .params
+        .as_deref()
+        .map(super::connect::load_params)
+        .transpose()?;
     let mut builders = methods
         .iter()
         .map(|m| {
-            MapBuilder::new(a.map.build_config(*m)?).map_err(|e| CliError::Other(e.to_string()))
+            let mut bc = a.map.build_config(*m)?;
+            bc.params = params.clone();
+            MapBuilder::new(bc).map_err(|e| CliError::Other(e.to_string()))
         })
         .collect::<Result<Vec<_>, _>>()?;
     // A map that would be empty, or a method the robot cannot serve (the thesis method on a

@@ -16,9 +16,9 @@ use tokio::sync::{mpsc, oneshot, watch};
 use super::config::ClientConfig;
 use super::error::{ClientError, ConnectError};
 use super::handshake::Connected;
-use super::record::Recorder;
 use super::session::{Output, Request, Resume, Session};
 use super::state::{RobotEvent, RobotState};
+use super::stream::{LinkEvent, Publisher, Taps};
 use crate::transport::{Connect, Link};
 
 /// A message to the connection task.
@@ -55,8 +55,9 @@ pub(crate) async fn run<C: Connect>(
     mut connector: C,
     mut cfg: ClientConfig,
     mut ch: Channels,
-    mut recorder: Option<Recorder>,
+    taps: Taps,
 ) -> Result<(), ClientError> {
+    let mut publ = Publisher::new(taps, now());
     let target = connector.describe();
     if let Some(b) = connector.serial_baud() {
         let mut serial = cfg
@@ -84,99 +85,102 @@ pub(crate) async fn run<C: Connect>(
                 }
                 let reason = format!("cannot open {target}: {e}");
                 match backoff(&cfg, &mut failures, &reason, &mut ch, &mut disconnect_ack).await {
-                    Wait::Retry => {}
+                    Wait::Retry => continue,
                     Wait::Stop => return Ok(()),
                     Wait::GiveUp => return Err(ClientError::Reconnect(reason)),
                 }
-                continue;
             }
         };
         conn += 1;
         let t = now();
-        if let Some(r) = recorder.as_mut() {
-            r.event(t, "connected", conn);
-        }
+        publ.link(t, conn, LinkEvent::Connected);
         let mut session = match resume.take() {
             Some(r) => Session::resume(cfg.clone(), t, r),
             None => Session::new(cfg.clone(), t),
         };
+        if publ.wants_packets() {
+            session.publish();
+        }
         let end = drive(
             link,
             &mut session,
             &mut ch,
-            &mut recorder,
+            &mut publ,
             conn,
             &mut disconnect_ack,
             cfg.write_timeout,
         )
         .await;
-        if let Some(r) = recorder.as_mut() {
-            r.event(now(), "closed", conn);
+        // What the last bytes complete once the stream is known to be over is stamped
+        // with their time, as a recording's reader stamps it.
+        session.end_stream();
+        let t = now();
+        let last = session.last_input().unwrap_or(t);
+        while let Some(p) = session.poll_packet() {
+            publ.packet(last, conn, p);
         }
+        publ.link(t, conn, LinkEvent::Closed);
         let state = session.state().clone();
         ch.state_tx.send_replace(state);
-        match end {
+        // Before the handshake finished, the caller of `connect` hears why.
+        let early = |e: ConnectError, ch: &mut Channels| match ch.ready.take() {
+            Some(r) => {
+                let _ = r.send(Err(e));
+                true
+            }
+            None => false,
+        };
+        let reason = match end {
             End::Closed => {
                 // Everything recorded is written before the caller hears the link closed.
-                if let Some(r) = recorder.take() {
-                    r.finish();
-                }
+                publ.finish_recording();
                 if let Some(a) = disconnect_ack.take() {
                     let _ = a.send(());
                 }
                 return Ok(());
             }
             End::Failed(e) => {
-                if let Some(r) = ch.ready.take() {
-                    let _ = r.send(Err(ConnectError::Handshake {
-                        target: target.clone(),
-                        source: e,
-                    }));
+                let reason = e.to_string();
+                let err = ConnectError::Handshake {
+                    target: target.clone(),
+                    source: e,
+                };
+                if early(err, &mut ch) {
                     return Err(ClientError::Closed);
                 }
-                resume = Some(session.into_resume());
-                let reason = e.to_string();
-                match backoff(&cfg, &mut failures, &reason, &mut ch, &mut disconnect_ack).await {
-                    Wait::Retry => {}
-                    Wait::Stop => return Ok(()),
-                    Wait::GiveUp => return Err(ClientError::Reconnect(reason)),
-                }
+                reason
             }
             End::LinkError(e) => {
-                if let Some(r) = ch.ready.take() {
-                    let err = if e.kind() == io::ErrorKind::UnexpectedEof {
-                        ConnectError::Closed {
-                            target: target.clone(),
-                        }
-                    } else {
-                        ConnectError::Io {
-                            target: target.clone(),
-                            source: e,
-                        }
-                    };
-                    let _ = r.send(Err(err));
+                let reason = e.to_string();
+                let err = if e.kind() == io::ErrorKind::UnexpectedEof {
+                    ConnectError::Closed {
+                        target: target.clone(),
+                    }
+                } else {
+                    ConnectError::Io {
+                        target: target.clone(),
+                        source: e,
+                    }
+                };
+                if early(err, &mut ch) {
                     return Err(ClientError::Closed);
                 }
-                resume = Some(session.into_resume());
-                let reason = e.to_string();
-                match backoff(&cfg, &mut failures, &reason, &mut ch, &mut disconnect_ack).await {
-                    Wait::Retry => {}
-                    Wait::Stop => return Ok(()),
-                    Wait::GiveUp => return Err(ClientError::Reconnect(reason)),
-                }
+                reason
             }
             End::Lost(reason) => {
                 if cfg.reconnect.is_none() {
                     return Err(ClientError::LinkLost(reason));
                 }
+                // The link worked: the next attempt starts the backoff afresh.
                 failures = 0;
-                resume = Some(session.into_resume());
-                match backoff(&cfg, &mut failures, &reason, &mut ch, &mut disconnect_ack).await {
-                    Wait::Retry => {}
-                    Wait::Stop => return Ok(()),
-                    Wait::GiveUp => return Err(ClientError::Reconnect(reason)),
-                }
+                reason
             }
+        };
+        resume = Some(session.into_resume());
+        match backoff(&cfg, &mut failures, &reason, &mut ch, &mut disconnect_ack).await {
+            Wait::Retry => {}
+            Wait::Stop => return Ok(()),
+            Wait::GiveUp => return Err(ClientError::Reconnect(reason)),
         }
     }
 }
@@ -226,7 +230,7 @@ async fn drive<L: Link>(
     mut link: L,
     s: &mut Session,
     ch: &mut Channels,
-    rec: &mut Option<Recorder>,
+    publ: &mut Publisher,
     conn: u32,
     disconnect_ack: &mut Option<oneshot::Sender<()>>,
     write_timeout: Duration,
@@ -247,7 +251,7 @@ async fn drive<L: Link>(
                 }
                 Output::SendRaw(b) => wbuf.extend_from_slice(b),
                 Output::SetBaud(b) => {
-                    if let Err(e) = write_out(&mut link, &mut wbuf, rec, conn, limit).await {
+                    if let Err(e) = write_out(&mut link, &mut wbuf, publ, conn, limit).await {
                         s.on_link_error(now(), &e.to_string());
                         continue;
                     }
@@ -261,21 +265,21 @@ async fn drive<L: Link>(
                     }
                 }
                 Output::Failed(e) => {
-                    let _ = write_out(&mut link, &mut wbuf, rec, conn, limit).await;
+                    let _ = write_out(&mut link, &mut wbuf, publ, conn, limit).await;
                     return End::Failed(e);
                 }
                 Output::LinkLost(r) => {
-                    let _ = write_out(&mut link, &mut wbuf, rec, conn, limit).await;
+                    let _ = write_out(&mut link, &mut wbuf, publ, conn, limit).await;
                     return End::Lost(r);
                 }
                 Output::Closed => {
-                    let _ = write_out(&mut link, &mut wbuf, rec, conn, limit).await;
+                    let _ = write_out(&mut link, &mut wbuf, publ, conn, limit).await;
                     let _ = link.shutdown().await;
                     return End::Closed;
                 }
             }
         }
-        if let Err(e) = write_out(&mut link, &mut wbuf, rec, conn, limit).await {
+        if let Err(e) = write_out(&mut link, &mut wbuf, publ, conn, limit).await {
             if !s.is_running() {
                 return End::LinkError(e);
             }
@@ -298,7 +302,7 @@ async fn drive<L: Link>(
                 let t = now();
                 match r {
                     Ok(0) => {
-                        if let Some(r) = rec.as_mut() { r.event(t, "s2c_eof", conn); }
+                        publ.link(t, conn, LinkEvent::Eof);
                         if !s.is_running() {
                             return End::LinkError(io::ErrorKind::UnexpectedEof.into());
                         }
@@ -306,8 +310,11 @@ async fn drive<L: Link>(
                     }
                     Ok(n) => {
                         let bytes = rbuf.get(..n).unwrap_or_default();
-                        if let Some(r) = rec.as_mut() { r.data(t, Direction::S2c, conn, bytes); }
+                        publ.bytes(t, Direction::S2c, conn, bytes);
                         s.on_bytes(t, bytes);
+                        while let Some(p) = s.poll_packet() {
+                            publ.packet(t, conn, p);
+                        }
                     }
                     Err(e) => {
                         if !s.is_running() {
@@ -346,7 +353,7 @@ async fn sleep_opt(t: Option<tokio::time::Instant>) {
 async fn write_out<L: Link>(
     link: &mut L,
     wbuf: &mut BytesMut,
-    rec: &mut Option<Recorder>,
+    publ: &mut Publisher,
     conn: u32,
     limit: Duration,
 ) -> io::Result<()> {
@@ -367,9 +374,7 @@ async fn write_out<L: Link>(
             ),
         ))
     });
-    if let Some(rc) = rec.as_mut() {
-        rc.data(now(), Direction::C2s, conn, wbuf);
-    }
+    publ.bytes(now(), Direction::C2s, conn, wbuf);
     wbuf.clear();
     r
 }

@@ -43,6 +43,7 @@ pub mod robot;
 pub mod session;
 pub mod sonar;
 pub mod state;
+pub mod stream;
 pub mod verify;
 
 pub use config::ClientConfig;
@@ -53,3 +54,4 @@ pub use robot::Robot;
 pub use session::{Request, Session};
 pub use sonar::Closest;
 pub use state::{Implausible, RobotEvent, RobotState};
+pub use stream::{subscription, LinkEvent, StreamItem, Subscriber, Subscription, Taps, Timed};

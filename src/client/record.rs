@@ -141,7 +141,12 @@ impl Recorder {
     }
 
     fn t(&self, now: Instant) -> f64 {
-        now.saturating_duration_since(self.start).as_secs_f64()
+        p3d_protocol::capture::seconds(now.saturating_duration_since(self.start))
+    }
+
+    /// Where the recording's clock starts.
+    pub fn start(&self) -> Instant {
+        self.start
     }
 
     /// Bytes that went one way.

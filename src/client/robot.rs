@@ -19,6 +19,7 @@ use super::record::Recorder;
 use super::reflector::Limit;
 use super::session::Request;
 use super::state::{RobotEvent, RobotState};
+use super::stream::Taps;
 use crate::transport::{Connect, Target, TargetConnector};
 
 /// A connected robot.
@@ -46,11 +47,35 @@ impl Robot {
         Self::connect_with(connector, cfg, recorder).await
     }
 
+    /// Connects to a serial port or TCP target, publishing to `taps` (a recorder,
+    /// subscribers of the decoded stream: see [`super::stream`]).
+    pub async fn connect_tapped(
+        target: &Target,
+        baud: u32,
+        cfg: ClientConfig,
+        taps: Taps,
+    ) -> Result<Robot, ConnectError> {
+        let connector = TargetConnector {
+            target: target.clone(),
+            baud,
+        };
+        Self::connect_with_taps(connector, cfg, taps).await
+    }
+
     /// Connects through any [`Connect`] (tests use `tokio::io::duplex` pairs).
     pub async fn connect_with<C: Connect>(
         connector: C,
         cfg: ClientConfig,
         recorder: Option<Recorder>,
+    ) -> Result<Robot, ConnectError> {
+        Self::connect_with_taps(connector, cfg, Taps::recorder(recorder)).await
+    }
+
+    /// Connects through any [`Connect`], publishing to `taps`.
+    pub async fn connect_with_taps<C: Connect>(
+        connector: C,
+        cfg: ClientConfig,
+        taps: Taps,
     ) -> Result<Robot, ConnectError> {
         let (cmd_tx, cmd_rx) = mpsc::channel(cfg.command_queue.max(1));
         let (event_tx, event_rx) = mpsc::channel(cfg.event_queue.max(1));
@@ -62,7 +87,7 @@ impl Robot {
             event_tx,
             ready: Some(ready_tx),
         };
-        let task = tokio::spawn(connection::run(connector, cfg, ch, recorder));
+        let task = tokio::spawn(connection::run(connector, cfg, ch, taps));
         match ready_rx.await {
             Ok(Ok(info)) => Ok(Robot {
                 cmd: cmd_tx,

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use p3d_protocol::odometry::PoseMm;
 use p3d_protocol::packet::{ConfigPacket, ServerPacket};
 use p3d_protocol::params::RobotParams;
-use p3d_protocol::{Command, FrameDecoder};
+use p3d_protocol::{Command, PacketDecoder, ParseError};
 
 use super::config::{aria, ClientConfig};
 use super::handshake::{Action, Connected, Handshake, HandshakeError};
@@ -134,7 +134,12 @@ enum Phase {
 pub struct Session {
     cfg: ClientConfig,
     phase: Phase,
-    decoder: FrameDecoder,
+    decoder: PacketDecoder,
+    /// Every packet decoded, for the link's stream (`Some` once [`Session::publish`] is
+    /// called; nothing is copied otherwise).
+    published: Option<VecDeque<ServerPacket>>,
+    /// When bytes last arrived.
+    last_input: Option<Instant>,
     out: VecDeque<Output>,
     cmds: VecDeque<Command>,
     events: VecDeque<RobotEvent>,
@@ -176,7 +181,9 @@ impl Session {
         Self {
             cfg,
             phase: Phase::Handshake(Box::new(hs)),
-            decoder: FrameDecoder::new(),
+            decoder: PacketDecoder::new(),
+            published: None,
+            last_input: None,
             out: VecDeque::new(),
             cmds: VecDeque::new(),
             events: VecDeque::new(),
@@ -264,21 +271,42 @@ impl Session {
         }
     }
 
+    /// Keeps a copy of every packet decoded from now on, for [`Session::poll_packet`].
+    pub fn publish(&mut self) {
+        self.published.get_or_insert_with(VecDeque::new);
+    }
+
+    /// The next packet decoded since the last call (with [`Session::publish`]), in order.
+    pub fn poll_packet(&mut self) -> Option<ServerPacket> {
+        self.published.as_mut()?.pop_front()
+    }
+
+    /// When bytes last arrived from the robot.
+    pub fn last_input(&self) -> Option<Instant> {
+        self.last_input
+    }
+
+    /// The link is gone: the packets behind incomplete frame candidates, if any, are
+    /// decoded for the stream (as a recording's reader will find them), not acted on.
+    pub fn end_stream(&mut self) {
+        let mut d = std::mem::take(&mut self.decoder);
+        d.finish(|p| {
+            if let (Ok(p), Some(q)) = (p, self.published.as_mut()) {
+                q.push_back(p);
+            }
+        });
+        self.decoder = d;
+    }
+
     /// Bytes arrived from the robot.
     pub fn on_bytes(&mut self, now: Instant, bytes: &[u8]) {
         if let Phase::Handshake(h) = &mut self.phase {
             h.note_input(bytes.len(), 0);
         }
-        self.decoder.push(bytes);
-        while let Some(frame) = self.decoder.next_frame() {
-            match ServerPacket::parse(frame) {
-                Ok(p) => self.on_packet(now, &p),
-                Err(e) => {
-                    self.state.link.parse_errors += 1;
-                    tracing::debug!(error = %e, "packet did not parse");
-                }
-            }
-        }
+        self.last_input = Some(now);
+        let mut d = std::mem::take(&mut self.decoder);
+        d.push(bytes, |p| self.on_parsed(now, p));
+        self.decoder = d;
         let stats = self.decoder.stats();
         if let Phase::Handshake(h) = &mut self.phase {
             h.note_input(0, stats.bad_checksum - self.last_bad);
@@ -290,6 +318,21 @@ impl Session {
         l.resyncs = stats.resyncs;
         l.bytes_skipped = stats.bytes_skipped;
         self.after(now);
+    }
+
+    fn on_parsed(&mut self, now: Instant, p: Result<ServerPacket, ParseError>) {
+        match p {
+            Ok(p) => {
+                self.on_packet(now, &p);
+                if let Some(q) = self.published.as_mut() {
+                    q.push_back(p);
+                }
+            }
+            Err(e) => {
+                self.state.link.parse_errors += 1;
+                tracing::debug!(error = %e, "packet did not parse");
+            }
+        }
     }
 
     fn on_packet(&mut self, now: Instant, p: &ServerPacket) {
@@ -428,7 +471,7 @@ impl Session {
                     Action::Send(c) => Output::Send(c),
                     Action::SendRaw(b) => Output::SendRaw(b),
                     Action::SetBaud(b) => {
-                        self.decoder.clear();
+                        self.decoder.frames_mut().clear();
                         Output::SetBaud(b)
                     }
                 });

@@ -30,7 +30,7 @@ use p3d_protocol::odometry::{Odometry, PoseMm};
 use p3d_protocol::packet::{ServerPacket, SimStat, Sip, SonarReading};
 use p3d_protocol::params::{RobotParams, SonarUnit};
 use p3d_protocol::units::fix_angle_deg;
-use p3d_protocol::FrameDecoder;
+use p3d_protocol::PacketDecoder;
 use serde::Serialize;
 
 use self::artefact::{ArtefactConfig, ArtefactDetector};
@@ -134,6 +134,10 @@ pub struct MapBuildConfig {
     pub contradiction: ContradictionConfig,
     /// The update rules' own parameters.
     pub updaters: UpdaterConfigs,
+    /// The robot's parameters (`--params FILE`, as the client's handshake uses them);
+    /// `None`: from the subclass the robot names in its SYNC2 reply, as the handshake does
+    /// without a file.
+    pub params: Option<RobotParams>,
 }
 
 impl Default for MapBuildConfig {
@@ -155,6 +159,7 @@ impl Default for MapBuildConfig {
             artefacts: ArtefactConfig::default(),
             contradiction: ContradictionConfig::default(),
             updaters: UpdaterConfigs::default(),
+            params: None,
         }
     }
 }
@@ -263,7 +268,10 @@ struct HeldSip {
 /// A map under construction.
 pub struct MapBuilder {
     cfg: MapBuildConfig,
-    decoder: FrameDecoder,
+    /// For bytes fed offline ([`MapBuilder::on_record`]); the connection the bytes came on
+    /// and the time of its last record.
+    decoder: PacketDecoder,
+    decoding: Option<(u32, f64)>,
     params: RobotParams,
     odo: Option<Odometry>,
     heading: HeadingEstimator,
@@ -306,14 +314,16 @@ impl MapBuilder {
             ))),
             m => Updater::Other(new_updater_with(m, geometry, &cfg.updaters)),
         };
+        let params = cfg.params.clone().unwrap_or_else(RobotParams::p3dx);
         Ok(Self {
             updater,
             heading: HeadingEstimator::new(cfg.heading, cfg.calibration.clone()),
             source: SonarSource::new(cfg.sonar_model),
             artefacts: ArtefactDetector::new(cfg.artefacts),
             cfg,
-            decoder: FrameDecoder::new(),
-            params: RobotParams::p3dx(),
+            decoder: PacketDecoder::new(),
+            decoding: None,
+            params,
             odo: None,
             last: None,
             latest: vec![None; 256],
@@ -327,44 +337,81 @@ impl MapBuilder {
         })
     }
 
-    /// Feeds one record of a capture; only robot-to-client bytes matter.
+    /// Feeds one record of a capture; only robot-to-client bytes matter. Each connection's
+    /// bytes are decoded on their own and ended as the live client ends them (see
+    /// [`p3d_protocol::capture::for_each_frame`]), so a recording gives the packets the live
+    /// stream gave.
     pub fn on_record(&mut self, rec: &DataRecord) {
-        if rec.dir == Direction::S2c {
-            self.on_bytes(rec.t, &rec.bytes);
+        if rec.dir != Direction::S2c {
+            return;
         }
+        if self.decoding.is_some_and(|(conn, _)| conn != rec.conn) {
+            self.end_bytes();
+        }
+        self.decoding = Some((rec.conn, rec.t));
+        self.on_bytes(rec.t, &rec.bytes);
     }
 
     /// Feeds bytes the robot sent, received at time `t` (seconds).
     pub fn on_bytes(&mut self, t: f64, bytes: &[u8]) {
-        self.decoder.push(bytes);
-        while let Some(frame) = self.decoder.next_frame() {
-            match ServerPacket::parse(frame) {
-                Ok(ServerPacket::RobotId(id)) => {
-                    // A new session: its odometry starts again.
-                    self.flush_held(SonarModelKind::Ray);
-                    self.params = RobotParams::for_subclass(&id.subclass);
-                    self.source.on_robot_id(&id);
-                    self.odo = None;
-                    self.last = None;
-                    self.true_pose = None;
-                }
-                Ok(ServerPacket::Config(c)) => self.source.on_config(&c),
-                Ok(ServerPacket::SimInfo(info)) => {
-                    self.source.on_sim_info(&info);
-                    self.release_held();
-                }
-                Ok(ServerPacket::SimStat(s)) => self.true_pose = Some(true_pose_of(&s)),
-                Ok(ServerPacket::Sip(sip)) => {
-                    let odo = self
-                        .odo
-                        .get_or_insert_with(|| Odometry::new(self.params.conversions()));
-                    odo.on_sip(sip.x_raw, sip.y_raw, sip.th_raw);
-                    let pose = odo.pose();
-                    self.on_sip(t, &sip, pose);
-                }
-                Ok(_) => {}
-                Err(_) => self.stats.parse_errors += 1,
+        let mut d = std::mem::take(&mut self.decoder);
+        d.push(bytes, |p| self.on_parsed(t, p));
+        self.decoder = d;
+    }
+
+    /// The bytes fed so far end (a connection closed): packets behind incomplete frame
+    /// candidates are decoded, with the time of the last bytes.
+    fn end_bytes(&mut self) {
+        let t = self.decoding.take().map_or(0.0, |(_, t)| t);
+        let mut d = std::mem::take(&mut self.decoder);
+        d.finish(|p| self.on_parsed(t, p));
+    }
+
+    /// One item of a live client's decoded stream ([`crate::client::stream`]).
+    pub fn on_timed(&mut self, item: &crate::client::Timed) {
+        if let crate::client::StreamItem::Packet(p) = &item.item {
+            self.on_packet(item.t, p);
+        }
+    }
+
+    fn on_parsed(&mut self, t: f64, p: Result<ServerPacket, p3d_protocol::ParseError>) {
+        match p {
+            Ok(p) => self.on_packet(t, &p),
+            Err(_) => self.stats.parse_errors += 1,
+        }
+    }
+
+    /// A packet the robot sent, received at time `t` (seconds).
+    pub fn on_packet(&mut self, t: f64, p: &ServerPacket) {
+        match p {
+            ServerPacket::RobotId(id) => {
+                // A new session: its odometry starts again.
+                self.flush_held(SonarModelKind::Ray);
+                self.params = self
+                    .cfg
+                    .params
+                    .clone()
+                    .unwrap_or_else(|| RobotParams::for_subclass(&id.subclass));
+                self.source.on_robot_id(id);
+                self.odo = None;
+                self.last = None;
+                self.true_pose = None;
             }
+            ServerPacket::Config(c) => self.source.on_config(c),
+            ServerPacket::SimInfo(info) => {
+                self.source.on_sim_info(info);
+                self.release_held();
+            }
+            ServerPacket::SimStat(s) => self.true_pose = Some(true_pose_of(s)),
+            ServerPacket::Sip(sip) => {
+                let odo = self
+                    .odo
+                    .get_or_insert_with(|| Odometry::new(self.params.conversions()));
+                odo.on_sip(sip.x_raw, sip.y_raw, sip.th_raw);
+                let pose = odo.pose();
+                self.on_sip(t, sip, pose);
+            }
+            _ => {}
         }
     }
 
@@ -596,6 +643,7 @@ impl MapBuilder {
     /// Ends the stream: readings still waiting for a simulator's SIMINFO are read with the
     /// ray model. Then says whether the map is usable, and if not, why.
     pub fn finish(&mut self) -> Result<(), MapBuildError> {
+        self.end_bytes();
         self.flush_held(SonarModelKind::Ray);
         self.check()
     }

@@ -2,15 +2,16 @@
 //!
 //! [`builder::MapBuilder`] turns SIPs into sonar observations and feeds an update rule of
 //! [`crate::mapping`]; [`compass`] calibrates the compass and picks the heading source;
-//! [`output`] writes the map files; [`tap`] gives a live session's bytes to a builder exactly
-//! as they are recorded, so a map built live equals one built later from the recording.
+//! [`output`] writes the map files; [`feed`] gives a live client's decoded stream to a builder,
+//! with the times its recording holds, so a map built live equals one built later from the
+//! recording.
 
 pub mod builder;
 pub mod calibrate;
 pub mod compass;
+pub mod feed;
 pub mod output;
 pub mod scoring;
-pub mod tap;
 
 pub use builder::{BuildStats, MapBuildConfig, MapBuilder, PathPoint};
 pub use compass::{CalibrationError, CompassCalibration, HeadingEstimator, HeadingSource};

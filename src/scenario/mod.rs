@@ -42,7 +42,7 @@ use p3d_sim::world::{resolve, MapError, World};
 use p3d_sim::{SimConfig, Simulator};
 use serde::Serialize;
 
-use crate::client::{ClientConfig, ConnectError, Recorder, Robot, RobotEvent, RobotState};
+use crate::client::{ClientConfig, ConnectError, Robot, RobotEvent, RobotState, Taps};
 use crate::controller::{task, Controller, ControllerError, Params, Preset, RunStats, TraceWriter};
 use crate::transport::FnConnector;
 
@@ -262,23 +262,23 @@ pub fn run_scenario(
     cfg: &ScenarioConfig,
     hook: &mut dyn FnMut(&RobotState),
 ) -> Result<ScenarioReport, ScenarioError> {
-    run_scenario_recorded(cfg, hook, None)
+    run_scenario_recorded(cfg, hook, Taps::default())
 }
 
-/// [`run_scenario`] with the client's session recorded byte for byte (see
-/// [`crate::client::Recorder`]; with a [`crate::mapper::tap::TapWriter`] behind it the
-/// session can be mapped exactly as a later `p3d map` of the recording would).
+/// [`run_scenario`] with taps on the client's link: a byte-for-byte recording (see
+/// [`crate::client::Recorder`]) and subscribers of its decoded stream (a live mapper gets
+/// exactly what a later `p3d map` of the recording reads).
 pub fn run_scenario_recorded(
     cfg: &ScenarioConfig,
     hook: &mut dyn FnMut(&RobotState),
-    recorder: Option<Recorder>,
+    taps: Taps,
 ) -> Result<ScenarioReport, ScenarioError> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .start_paused(true)
         .build()
         .map_err(ScenarioError::Runtime)?;
-    rt.block_on(run_scenario_async_recorded(cfg, hook, recorder))
+    rt.block_on(run_scenario_async_recorded(cfg, hook, taps))
 }
 
 /// [`run_scenario`] on the caller's runtime. For a deterministic run at CPU speed that
@@ -288,14 +288,14 @@ pub async fn run_scenario_async(
     cfg: &ScenarioConfig,
     hook: &mut dyn FnMut(&RobotState),
 ) -> Result<ScenarioReport, ScenarioError> {
-    run_scenario_async_recorded(cfg, hook, None).await
+    run_scenario_async_recorded(cfg, hook, Taps::default()).await
 }
 
-/// [`run_scenario_async`] with a recorder on the client's link.
+/// [`run_scenario_async`] with taps on the client's link.
 pub async fn run_scenario_async_recorded(
     cfg: &ScenarioConfig,
     hook: &mut dyn FnMut(&RobotState),
-    recorder: Option<Recorder>,
+    taps: Taps,
 ) -> Result<ScenarioReport, ScenarioError> {
     let duration = Duration::try_from_secs_f64(cfg.duration_s)
         .ok()
@@ -318,7 +318,7 @@ pub async fn run_scenario_async_recorded(
         true_pose: cfg.true_pose,
         ..ClientConfig::default()
     };
-    let result = drive(cfg, duration, &sim, connector, client, hook, recorder).await;
+    let result = drive(cfg, duration, &sim, connector, client, hook, taps).await;
     sim.shutdown().await;
     let (run, started_at_s, stalls, bumps) = result?;
     let (traj, world, sim_collisions) = sim.with_core(|c| {
@@ -354,7 +354,7 @@ async fn drive<F, Fut>(
     connector: FnConnector<F>,
     client: ClientConfig,
     hook: &mut dyn FnMut(&RobotState),
-    recorder: Option<Recorder>,
+    taps: Taps,
 ) -> Result<Drive, ScenarioError>
 where
     F: FnMut() -> Fut + Send + 'static,
@@ -370,7 +370,7 @@ where
         ),
         None => None,
     };
-    let mut robot = Robot::connect_with(connector, client, recorder).await?;
+    let mut robot = Robot::connect_with_taps(connector, client, taps).await?;
     let mut events = robot.take_events();
     let mut controller = Controller::from_params(&cfg.params);
     let started = sim.with_core(|c| c.time());
