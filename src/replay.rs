@@ -11,7 +11,7 @@ use p3d_protocol::capture::{BadLine, Capture, DataRecord, Direction};
 use p3d_protocol::odometry::{Odometry, PoseMm};
 use p3d_protocol::packet::{RobotId, ServerPacket};
 use p3d_protocol::params::RobotParams;
-use p3d_protocol::{Command, DecoderStats, FrameDecoder, FrameRef};
+use p3d_protocol::{Command, DecoderStats, FrameRef};
 use serde::Serialize;
 
 /// Counters of one direction.
@@ -127,29 +127,13 @@ struct Decoded<'a> {
     frame: FrameRef<'a>,
 }
 
-/// Feeds one connection's chunks of one direction through a decoder, calling `f` per frame.
+/// Feeds one connection's chunks of one direction through a decoder, calling `f` per frame
+/// (see [`p3d_protocol::capture::for_each_frame`]).
 fn decode_direction<'a>(
     records: impl Iterator<Item = &'a DataRecord>,
     mut f: impl FnMut(Decoded<'_>),
 ) -> DecoderStats {
-    let mut d = FrameDecoder::new();
-    let mut last: Option<&DataRecord> = None;
-    for rec in records {
-        d.push(&rec.bytes);
-        while let Some(frame) = d.next_frame() {
-            f(Decoded { rec, frame });
-        }
-        last = Some(rec);
-    }
-    // End of the recording: give up candidates that can never complete.
-    if let Some(rec) = last {
-        while d.abandon_partial() {
-            while let Some(frame) = d.next_frame() {
-                f(Decoded { rec, frame });
-            }
-        }
-    }
-    d.stats()
+    p3d_protocol::capture::for_each_frame(records, |rec, frame| f(Decoded { rec, frame }))
 }
 
 fn key(id: u8) -> String {

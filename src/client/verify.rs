@@ -23,7 +23,7 @@ use std::fmt;
 use std::time::{Duration, Instant};
 
 use p3d_protocol::capture::{Capture, DataRecord, Direction, Record};
-use p3d_protocol::{Command, FrameDecoder};
+use p3d_protocol::Command;
 
 use super::config::ClientConfig;
 use super::session::{Output, Request, Session};
@@ -199,23 +199,19 @@ enum Inject {
 fn frames_with_times<'a>(
     data: impl Iterator<Item = &'a DataRecord>,
 ) -> Vec<(f64, u8, Vec<u8>, Command)> {
-    let mut d = FrameDecoder::new();
     let mut out = Vec::new();
-    for r in data {
-        d.push(&r.bytes);
-        while let Some(f) = d.next_frame() {
-            out.push((r.t, f.id, f.payload.to_vec(), Command::parse(f)));
-        }
-    }
+    p3d_protocol::capture::for_each_frame(data, |r, f| {
+        out.push((r.t, f.id, f.payload.to_vec(), Command::parse(f)));
+    });
     out
 }
 
 /// Client frames with their time and the time of the last robot bytes before them in the
 /// file (what the recorded client had read when it sent them).
 fn c2s_frames(cap: &Capture, conn: u32) -> Vec<(f64, f64, Command)> {
-    let mut d = FrameDecoder::new();
     let mut last_s2c = f64::NEG_INFINITY;
-    let mut out = Vec::new();
+    // The time of the last robot bytes before each client record.
+    let mut before = Vec::new();
     for r in &cap.records {
         let Record::Data(r) = r else { continue };
         if r.conn != conn {
@@ -223,14 +219,19 @@ fn c2s_frames(cap: &Capture, conn: u32) -> Vec<(f64, f64, Command)> {
         }
         match r.dir {
             Direction::S2c => last_s2c = r.t,
-            Direction::C2s => {
-                d.push(&r.bytes);
-                while let Some(f) = d.next_frame() {
-                    out.push((r.t, last_s2c, Command::parse(f)));
-                }
-            }
+            Direction::C2s => before.push((r, last_s2c)),
         }
     }
+    let mut out = Vec::new();
+    let mut k = 0;
+    p3d_protocol::capture::for_each_frame(before.iter().map(|(r, _)| *r), |r, f| {
+        // Records are visited in order; find this frame's record among them.
+        while before.get(k).is_some_and(|(b, _)| !std::ptr::eq(*b, r)) {
+            k += 1;
+        }
+        let s2c = before.get(k).map_or(f64::NEG_INFINITY, |(_, t)| *t);
+        out.push((r.t, s2c, Command::parse(f)));
+    });
     out
 }
 

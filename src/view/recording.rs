@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use p3d_protocol::capture::{DataRecord, Direction};
 use p3d_protocol::params::RobotParams;
-use p3d_protocol::{FrameDecoder, ServerPacket};
+use p3d_protocol::ServerPacket;
 
 use super::feed::{robot_view, Frame};
 use super::hub::{RobotView, ViewHub};
@@ -40,35 +40,31 @@ impl Timeline {
         let mut state = RobotState::new(&sonar);
         let mut tracker = Tracker::new(&params, None, sonar, &mut state);
         let mut events = VecDeque::new();
-        let mut decoder = FrameDecoder::new();
         let mut views = Vec::new();
         let mut ray = false;
-        for r in &records {
-            decoder.push(&r.bytes);
-            while let Some(f) = decoder.next_frame() {
-                let Ok(p) = ServerPacket::parse(f) else {
-                    continue;
-                };
-                if let ServerPacket::RobotId(id) = &p {
-                    params = RobotParams::for_subclass(&id.subclass);
-                    state = RobotState::new(&sonar);
-                    tracker = Tracker::new(&params, None, sonar, &mut state);
-                    ray = matches!(id.name.as_str(), "MobileSim" | "AMRISim");
-                }
-                if let ServerPacket::SimInfo(info) = &p {
-                    ray = !info
-                        .devices
-                        .iter()
-                        .any(|d| d.kind == p3d_protocol::packet::simulator::SONAR_BEAM_DEVICE);
-                }
-                let sip = tracker.on_packet(r.t, &p, &mut state, &mut events);
-                events.clear();
-                if sip {
-                    state.t_s = r.t;
-                    views.push(robot_view(0, &state, &params, &frame, false, ray, None));
-                }
+        p3d_protocol::capture::for_each_frame(&records, |r, f| {
+            let Ok(p) = ServerPacket::parse(f) else {
+                return;
+            };
+            if let ServerPacket::RobotId(id) = &p {
+                params = RobotParams::for_subclass(&id.subclass);
+                state = RobotState::new(&sonar);
+                tracker = Tracker::new(&params, None, sonar, &mut state);
+                ray = matches!(id.name.as_str(), "MobileSim" | "AMRISim");
             }
-        }
+            if let ServerPacket::SimInfo(info) = &p {
+                ray = !info
+                    .devices
+                    .iter()
+                    .any(|d| d.kind == p3d_protocol::packet::simulator::SONAR_BEAM_DEVICE);
+            }
+            let sip = tracker.on_packet(r.t, &p, &mut state, &mut events);
+            events.clear();
+            if sip {
+                state.t_s = r.t;
+                views.push(robot_view(0, &state, &params, &frame, false, ray, None));
+            }
+        });
         Self {
             views,
             records,
