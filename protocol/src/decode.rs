@@ -1,6 +1,6 @@
 //! Bytes from a robot to typed server packets: the one loop over [`FrameDecoder`] and
-//! [`ServerPacket::parse`] that the client's session, the map builder and the recording
-//! views share, so each sees exactly the packets the others see.
+//! [`ServerPacket::parse`] that the client's session and the map builder share, so each sees
+//! exactly the packets the other sees.
 
 use crate::error::ParseError;
 use crate::frame::{DecoderStats, FrameDecoder};
@@ -50,7 +50,7 @@ mod tests {
     use crate::packet::RobotId;
 
     #[test]
-    fn packets_across_chunks_and_behind_a_broken_candidate() {
+    fn packets_across_chunks_and_a_dangling_candidate_ended() {
         let id = ServerPacket::RobotId(RobotId {
             name: "MobileSim".into(),
             class: "Pioneer".into(),
@@ -58,22 +58,20 @@ mod tests {
         });
         let mut bytes = bytes::BytesMut::new();
         id.encode(&mut bytes).unwrap();
-        let one = bytes.to_vec();
-        // A header whose COUNT promises more than the stream holds, then a whole packet:
-        // only `finish` finds the packet behind the broken candidate.
-        let mut stream = vec![0xFA, 0xFB, 0xF0];
-        stream.extend_from_slice(&one);
+        // A packet, then a header whose COUNT promises more than the stream will ever hold.
+        let mut stream = bytes.to_vec();
+        stream.extend_from_slice(&[0xFA, 0xFB, 0xF0, 0x01, 0x02]);
         let mut d = PacketDecoder::new();
         let mut got = Vec::new();
-        for b in one.chunks(3) {
+        for b in stream.chunks(3) {
             d.push(b, |p| got.push(p));
         }
-        assert_eq!(got, vec![Ok(id.clone())]);
-        got.clear();
-        d.push(&stream, |p| got.push(p));
-        assert!(got.is_empty(), "{got:?}");
-        d.finish(|p| got.push(p));
         assert_eq!(got, vec![Ok(id)]);
-        assert_eq!(d.stats().abandoned, 1);
+        got.clear();
+        assert_eq!(d.stats().abandoned, 0);
+        d.finish(|p| got.push(p));
+        assert!(got.is_empty(), "{got:?}");
+        assert_eq!(d.stats().abandoned, 1, "the dangling candidate is given up");
+        assert!(d.stats().bytes_skipped >= 5);
     }
 }
