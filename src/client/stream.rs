@@ -56,6 +56,9 @@ impl LinkEvent {
 }
 
 /// One item of the stream.
+// Nearly every item is a packet: boxing it would cost an allocation per item and save no
+// memory.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum StreamItem {
     /// A link event.
