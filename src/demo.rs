@@ -5,6 +5,11 @@
 //! recorded byte for byte (`session.jsonl`); the maps are built from those very records, so
 //! `p3d map OUT/session.jsonl` rebuilds them.
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 use std::path::PathBuf;
 use std::time::Instant;
 

@@ -2,6 +2,11 @@
 //! simulator), and every write is atomic, so a crash or a failed run never leaves a
 //! half-written file or erases an earlier one.
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -5,6 +5,11 @@
 //! client uses. The pose is integrated exactly as ARIA would, with the parameters for the
 //! subclass the robot announced in its SYNC2 reply.
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 use std::collections::BTreeMap;
 
 use p3d_protocol::capture::{BadLine, Capture, DataRecord, Direction};

@@ -1,6 +1,11 @@
 //! The `p3d` command line: argument types and dispatch. Each subcommand lives in its own
 //! module; `main.rs` only installs logging and turns errors into a message and exit code.
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 /// `eprintln!` that cannot panic: after a hangup the terminal is gone, and a failed write to
 /// it must not turn a clean shutdown into a crash.
 macro_rules! note {

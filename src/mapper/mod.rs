@@ -6,6 +6,11 @@
 //! with the times its recording holds, so a map built live equals one built later from the
 //! recording.
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 pub mod builder;
 pub mod calibrate;
 pub mod compass;

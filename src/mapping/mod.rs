@@ -18,6 +18,11 @@
 //! The maths follows `../shared/reference/thesis-digest.md` section 4 and the thesis chapters 3
 //! and 4.8; deviations from the thesis code are documented where they are made.
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 pub mod grid;
 pub mod output;
 mod raster;

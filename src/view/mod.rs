@@ -13,6 +13,11 @@
 //! up a token and prints it in the URL; without it a page is read-only (commands are refused
 //! and counted).
 
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 pub mod feed;
 pub mod hub;
 pub mod live;
