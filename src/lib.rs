@@ -4,6 +4,9 @@
 //! what runs on the robot's computer: replay of recorded sessions, the robot client, the
 //! behaviour controller, mapping, and the command line.
 
+#![deny(unsafe_code)]
+#![warn(unreachable_pub)]
+
 pub mod cli;
 pub mod client;
 pub mod controller;

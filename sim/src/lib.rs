@@ -10,6 +10,8 @@
 //! [`session`] (the protocol for one client, sans-IO), [`core`] (all robots and clients, one
 //! physics step at a time), [`server`] (sockets, pseudo-terminals and the clock).
 
+#![forbid(unsafe_code)]
+#![warn(unreachable_pub)]
 #![cfg_attr(
     not(test),
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)

@@ -25,7 +25,7 @@ pub struct CalibrateArgs {
 }
 
 /// Runs `p3d calibrate-compass`.
-pub fn run(a: CalibrateArgs) -> Result<(), CliError> {
+pub(super) fn run(a: CalibrateArgs) -> Result<(), CliError> {
     if !(1..=36).contains(&a.sectors) {
         return Err(CliError::Other(format!(
             "--sectors must be between 1 and 36, got {}",

@@ -257,7 +257,7 @@ impl Staged {
 
 /// A runtime for one command: two worker threads, so that blocking work on one (a map
 /// snapshot's PNG and PGM files, a slow terminal) never holds up the link task on the other.
-pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
+pub(super) fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
     tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -266,7 +266,7 @@ pub fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
 }
 
 /// Runs `p3d connect`.
-pub fn run(a: ConnectArgs) -> Result<(), CliError> {
+pub(super) fn run(a: ConnectArgs) -> Result<(), CliError> {
     a.behave.check()?;
     let params = match a.behave.behave {
         Behave::Wallfollow => Some(a.behave.params()?),

@@ -71,7 +71,7 @@ pub struct DemoArgs {
 }
 
 /// Runs `p3d demo`.
-pub fn run(a: DemoArgs) -> Result<(), CliError> {
+pub(super) fn run(a: DemoArgs) -> Result<(), CliError> {
     Bound::positive("--minutes", 1440.0, "").check(a.minutes)?;
     let methods = match a.method {
         MethodArg::One(m) => vec![m],

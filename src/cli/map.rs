@@ -25,7 +25,7 @@ pub enum MethodArg {
 }
 
 /// Parses `--method`.
-pub fn parse_method(s: &str) -> Result<MethodArg, String> {
+pub(super) fn parse_method(s: &str) -> Result<MethodArg, String> {
     if s.eq_ignore_ascii_case("all") {
         return Ok(MethodArg::All);
     }
@@ -126,7 +126,7 @@ pub struct MapArgs {
 
 /// Runs `p3d map`. Everything is checked before anything is written, and the maps replace
 /// the previous run's in `--out` as a whole (see [`crate::fsutil::StagingDir`]).
-pub fn run(a: MapArgs) -> Result<(), CliError> {
+pub(super) fn run(a: MapArgs) -> Result<(), CliError> {
     let cap = load_capture(&a.recording, RawDir::S2c)?;
     let methods = a.map.methods();
     let world = match &a.world {
@@ -268,7 +268,7 @@ fn read_trajectory(path: &Path) -> Result<Vec<Point2<f64>>, CliError> {
 }
 
 /// Runs `p3d map-score`.
-pub fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
+pub(super) fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
     // The reader's errors name the file already.
     let map =
         crate::mapping::output::read_ros_map(&a.map).map_err(|e| CliError::Other(e.to_string()))?;

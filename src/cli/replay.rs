@@ -40,7 +40,7 @@ pub enum RawDir {
 }
 
 /// Loads a capture file, telling the user about skipped lines on stderr.
-pub fn load_capture(path: &Path, raw_dir: RawDir) -> Result<Capture, CliError> {
+pub(super) fn load_capture(path: &Path, raw_dir: RawDir) -> Result<Capture, CliError> {
     let bytes =
         crate::fsutil::read_bytes_io(path, crate::fsutil::MAX_CAPTURE_BYTES).map_err(|source| {
             CliError::Read {
@@ -93,7 +93,7 @@ pub fn load_capture(path: &Path, raw_dir: RawDir) -> Result<Capture, CliError> {
 }
 
 /// Runs `p3d replay`. A closed pipe (`p3d replay … | head`) ends the output quietly.
-pub fn run(a: ReplayArgs) -> Result<(), CliError> {
+pub(super) fn run(a: ReplayArgs) -> Result<(), CliError> {
     match print(a) {
         Err(CliError::Write { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
             Ok(())

@@ -11,7 +11,7 @@
 use tokio::signal::unix::{signal, Signal, SignalKind};
 
 /// Pending interrupt and terminate signals.
-pub struct Interrupts {
+pub(super) struct Interrupts {
     int: Signal,
     term: Signal,
     hup: Signal,
@@ -19,7 +19,7 @@ pub struct Interrupts {
 
 impl Interrupts {
     /// Installs the handlers.
-    pub fn new() -> Result<Self, super::CliError> {
+    pub(super) fn new() -> Result<Self, super::CliError> {
         let install = |k| {
             signal(k)
                 .map_err(|e| super::CliError::Other(format!("cannot install signal handlers: {e}")))
@@ -32,7 +32,7 @@ impl Interrupts {
     }
 
     /// Waits for the next SIGINT, SIGTERM or SIGHUP.
-    pub async fn recv(&mut self) {
+    pub(super) async fn recv(&mut self) {
         tokio::select! {
             _ = self.int.recv() => {}
             _ = self.term.recv() => {}

@@ -266,7 +266,7 @@ pub(crate) fn load_world(spec: &str) -> Result<World, CliError> {
 }
 
 /// Runs `p3d sim`.
-pub fn run(a: SimArgs) -> Result<(), CliError> {
+pub(super) fn run(a: SimArgs) -> Result<(), CliError> {
     let cfg = a.config()?;
     let world = load_world(&a.map)?;
     let rt = tokio::runtime::Builder::new_current_thread()

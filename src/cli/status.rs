@@ -3,7 +3,7 @@
 use crate::client::RobotState;
 
 /// One character per transducer: fuller = closer (█ at 250 mm or less, space at 5 m).
-pub fn sonar_bar(st: &RobotState) -> String {
+pub(super) fn sonar_bar(st: &RobotState) -> String {
     const LEVELS: [char; 9] = [' ', '▁', '▂', '▃', '▄', '▅', '▆', '▇', '█'];
     st.sonar
         .iter()
@@ -28,7 +28,7 @@ fn segments(mask: u8, n: u8) -> String {
 
 /// Columns a redrawn line may use on the controlling terminal: one less than its width, so
 /// the cursor never reaches the last column (some terminals wrap there); 80 if unknown.
-pub fn terminal_width() -> usize {
+pub(super) fn terminal_width() -> usize {
     crossterm::terminal::size()
         .map(|(cols, _)| usize::from(cols).saturating_sub(1))
         .unwrap_or(79)
@@ -38,7 +38,7 @@ pub fn terminal_width() -> usize {
 /// a line that wraps scrolls on every refresh instead of being redrawn in place). Fields go
 /// least important first: link counters, sonar bar, motor flags, battery, bumpers, stall,
 /// velocities; the pose and the alarms (LINK DOWN, ESTOP) stay, cut to fit as a last resort.
-pub fn status_line(st: &RobotState, width: Option<usize>) -> String {
+pub(super) fn status_line(st: &RobotState, width: Option<usize>) -> String {
     // (importance: lower stays longer, text), in display order.
     let mut fields: Vec<(u8, String)> = Vec::with_capacity(10);
     if st.link.stale {

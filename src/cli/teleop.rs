@@ -72,7 +72,7 @@ fn key(e: KeyEvent) -> Option<Key> {
 }
 
 /// Runs `p3d teleop`.
-pub fn run(a: TeleopArgs) -> Result<(), CliError> {
+pub(super) fn run(a: TeleopArgs) -> Result<(), CliError> {
     Bound::positive("--step", 1000.0, " mm/s").check(a.step)?;
     Bound::positive("--turn-step", 100.0, " deg/s").check(a.turn_step)?;
     Bound::positive("--max-speed", 3000.0, " mm/s").check(a.max_speed)?;

@@ -41,7 +41,7 @@ fn parse_addr(s: &str) -> Result<SocketAddr, String> {
 }
 
 /// Runs `p3d view`.
-pub fn run(a: ViewArgs) -> Result<(), CliError> {
+pub(super) fn run(a: ViewArgs) -> Result<(), CliError> {
     if let Some(d) = a.duration {
         if !(d.is_finite() && d > 0.0 && d <= 365.0 * 86400.0) {
             return Err(CliError::Other(format!(

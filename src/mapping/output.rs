@@ -95,7 +95,7 @@ pub(crate) struct StateRaster {
 
 impl StateRaster {
     /// Classify every known cell of `map` inside `rect` (unknown elsewhere).
-    pub fn new<M: OccupancyMap + ?Sized>(
+    pub(crate) fn new<M: OccupancyMap + ?Sized>(
         map: &M,
         thresholds: &Thresholds,
         rect: CellRect,
@@ -125,7 +125,7 @@ impl StateRaster {
     }
 
     /// The rectangle to draw for `map`: its known cells (a single cell if none).
-    pub fn default_rect<M: OccupancyMap + ?Sized>(map: &M) -> CellRect {
+    pub(crate) fn default_rect<M: OccupancyMap + ?Sized>(map: &M) -> CellRect {
         map.known_bounds()
             .unwrap_or(CellRect::point(CellIndex::new(0, 0)))
     }

@@ -149,13 +149,13 @@ impl Iterator for Rows {
 
 impl Sector {
     /// Whether this is a ray (a strip along the axis) rather than a cone.
-    pub fn is_ray(&self) -> bool {
+    pub(crate) fn is_ray(&self) -> bool {
         self.half_angle == 0.0 && self.half_width > 0.0
     }
 
     /// Every non-empty row span of the sector on `geom`, bottom row first. Empty for a
     /// degenerate sector (non-finite values, non-positive radius, neither a cone nor a ray).
-    pub fn rows(&self, geom: &GridGeometry) -> Rows {
+    pub(crate) fn rows(&self, geom: &GridGeometry) -> Rows {
         let s = *self;
         let cone = s.half_angle > 0.0 && s.half_angle < std::f64::consts::FRAC_PI_2;
         let valid = [

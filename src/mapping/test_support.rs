@@ -6,7 +6,7 @@ use super::grid::{CellIndex, CellRect, GridGeometry, OccupancyGrid};
 use super::update::OccupancyMap;
 
 /// A hand-made map: each written cell's value is its occupancy.
-pub struct FixedMap(pub OccupancyGrid<f32>);
+pub(super) struct FixedMap(pub OccupancyGrid<f32>);
 
 impl OccupancyMap for FixedMap {
     fn geometry(&self) -> GridGeometry {
@@ -27,10 +27,10 @@ impl OccupancyMap for FixedMap {
 }
 
 /// A fresh directory under the system temp dir, removed on drop.
-pub struct TempDir(pub PathBuf);
+pub(super) struct TempDir(pub PathBuf);
 
 impl TempDir {
-    pub fn new(tag: &str) -> Self {
+    pub(super) fn new(tag: &str) -> Self {
         static N: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let p = std::env::temp_dir().join(format!("p3d-mapping-{tag}-{}-{n}", std::process::id()));

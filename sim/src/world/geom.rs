@@ -18,7 +18,7 @@ pub(crate) struct Prepared {
 
 impl Prepared {
     /// `None` for a degenerate (zero-length or non-finite) segment, which no query could hit sensibly.
-    pub fn new(a: Point2<f64>, b: Point2<f64>) -> Option<Prepared> {
+    pub(super) fn new(a: Point2<f64>, b: Point2<f64>) -> Option<Prepared> {
         let d = b - a;
         let len2 = d.norm_squared();
         let finite = a.x.is_finite() && a.y.is_finite() && b.x.is_finite() && b.y.is_finite();
@@ -31,7 +31,7 @@ impl Prepared {
     }
 
     /// Unit normal (either side; callers take absolute values).
-    pub fn normal(&self) -> Vector2<f64> {
+    pub(super) fn normal(&self) -> Vector2<f64> {
         Vector2::new(-self.d.y, self.d.x) * self.inv_len
     }
 }
@@ -93,13 +93,13 @@ pub(crate) struct Wedge {
 }
 
 impl Wedge {
-    pub fn new(o: Point2<f64>, heading: f64, half_width: f64, max: f64) -> Wedge {
+    pub(super) fn new(o: Point2<f64>, heading: f64, half_width: f64, max: f64) -> Wedge {
         Wedge::from_sin_cos(o, heading.sin_cos(), half_width.sin_cos(), max)
     }
 
     /// From `(sin, cos)` of heading and half-width, so callers that already have them skip the
     /// trigonometry: the edges are the axis rotated by -/+ half_width.
-    pub fn from_sin_cos(
+    pub(super) fn from_sin_cos(
         o: Point2<f64>,
         (sh, ch): (f64, f64),
         (sw, cw): (f64, f64),
@@ -131,7 +131,7 @@ impl Wedge {
     /// minimise `|a + t d - o|^2` over what is left; the minimiser of a convex quadratic over an
     /// interval is the clamped vertex, so the answer is exact.
     #[inline]
-    pub fn closest(&self, seg: &Prepared, best: f64, best2: f64) -> Option<(f64, f64)> {
+    pub(super) fn closest(&self, seg: &Prepared, best: f64, best2: f64) -> Option<(f64, f64)> {
         let a = seg.a - self.o;
         // Perpendicular distance to the carrier line bounds the answer from below.
         if cross(a, seg.d).abs() * seg.inv_len > best {
@@ -170,7 +170,7 @@ impl Wedge {
     /// Whether the closed axis-aligned box `[lo, hi]` may touch the wedge: false only if the box lies
     /// entirely outside one of the half-planes (conservative near the apex, never wrong the other way).
     #[inline]
-    pub fn may_touch_box(&self, lo: Point2<f64>, hi: Point2<f64>) -> bool {
+    pub(super) fn may_touch_box(&self, lo: Point2<f64>, hi: Point2<f64>) -> bool {
         self.g.iter().all(|g| {
             let x = if g.x >= 0.0 { hi.x } else { lo.x };
             let y = if g.y >= 0.0 { hi.y } else { lo.y };
@@ -190,7 +190,7 @@ pub(crate) struct ConvexPolygon {
 
 impl ConvexPolygon {
     /// `None` for fewer than 3 vertices, non-finite vertices or zero area.
-    pub fn new(vertices: &[Point2<f64>]) -> Option<ConvexPolygon> {
+    pub(super) fn new(vertices: &[Point2<f64>]) -> Option<ConvexPolygon> {
         if vertices.len() < 3
             || vertices
                 .iter()
@@ -227,7 +227,7 @@ impl ConvexPolygon {
 
     /// The parameter range `[t0, t1]` of `seg` inside the closed polygon, if any.
     #[inline]
-    pub fn clip(&self, seg: &Prepared) -> Option<(f64, f64)> {
+    pub(super) fn clip(&self, seg: &Prepared) -> Option<(f64, f64)> {
         let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
         for (v, n) in &self.edges {
             let c0 = n.dot(&(seg.a - v));

@@ -35,7 +35,7 @@ pub(crate) struct Grid {
 
 impl Grid {
     /// Builds the grid over `segments` (all finite and non-degenerate), covering their bounding box.
-    pub fn build(segments: &[Prepared]) -> Grid {
+    pub(super) fn build(segments: &[Prepared]) -> Grid {
         let (lo, hi) = bounds(segments);
         let (w, h) = ((hi.x - lo.x).max(1.0), (hi.y - lo.y).max(1.0));
         let n = segments.len().max(1);
@@ -78,7 +78,7 @@ impl Grid {
 
     /// The segment indices registered in cell `(i, j)`; empty outside the grid.
     #[inline]
-    pub fn cell_items(&self, i: usize, j: usize) -> &[u32] {
+    pub(super) fn cell_items(&self, i: usize, j: usize) -> &[u32] {
         if i >= self.nx || j >= self.ny {
             return &[];
         }
@@ -90,7 +90,7 @@ impl Grid {
     }
 
     /// The grid's covered area.
-    pub fn hi(&self) -> Point2<f64> {
+    pub(super) fn hi(&self) -> Point2<f64> {
         Point2::new(
             self.lo.x + self.nx as f64 * self.cell,
             self.lo.y + self.ny as f64 * self.cell,
@@ -99,18 +99,18 @@ impl Grid {
 
     /// Cell column containing `x`, unclamped (may be negative or past the end).
     #[inline]
-    pub fn col(&self, x: f64) -> i64 {
+    pub(super) fn col(&self, x: f64) -> i64 {
         floor_i64((x - self.lo.x) * self.inv_cell)
     }
 
     #[inline]
-    pub fn row(&self, y: f64) -> i64 {
+    pub(super) fn row(&self, y: f64) -> i64 {
         floor_i64((y - self.lo.y) * self.inv_cell)
     }
 
     /// Lower-left corner of cell `(i, j)`.
     #[inline]
-    pub fn cell_lo(&self, i: usize, j: usize) -> Point2<f64> {
+    pub(super) fn cell_lo(&self, i: usize, j: usize) -> Point2<f64> {
         Point2::new(
             self.lo.x + i as f64 * self.cell,
             self.lo.y + j as f64 * self.cell,
@@ -118,7 +118,7 @@ impl Grid {
     }
 
     /// Clamped column/row index ranges covering the box `[lo, hi]`, or `None` if it misses the grid.
-    pub fn cell_range(
+    pub(super) fn cell_range(
         &self,
         lo: Point2<f64>,
         hi: Point2<f64>,

@@ -24,7 +24,7 @@ pub(super) struct Best {
 }
 
 impl Best {
-    pub fn offer(best: &mut Option<Best>, key: f64, index: usize, t: f64) {
+    pub(super) fn offer(best: &mut Option<Best>, key: f64, index: usize, t: f64) {
         let better = match best {
             None => true,
             Some(b) => key < b.key || (key == b.key && index < b.index),

@@ -73,7 +73,7 @@ pub(super) struct ArtefactDetector {
 }
 
 impl ArtefactDetector {
-    pub fn new(cfg: ArtefactConfig) -> Self {
+    pub(super) fn new(cfg: ArtefactConfig) -> Self {
         Self {
             cfg,
             values: HashMap::new(),
@@ -84,7 +84,7 @@ impl ArtefactDetector {
     /// Records an echo of raw range `raw` by transducer `number` with the robot at
     /// `(x_mm, y_mm)`, and says whether that value is an artefact. `transducers` is how many
     /// the robot has.
-    pub fn observe(
+    pub(super) fn observe(
         &mut self,
         raw: u16,
         number: u8,
@@ -142,7 +142,7 @@ impl ArtefactDetector {
     }
 
     /// The raw values flagged so far, in the order they were.
-    pub fn flagged(&self) -> &[u16] {
+    pub(super) fn flagged(&self) -> &[u16] {
         &self.flagged
     }
 }

@@ -59,7 +59,7 @@ pub(super) struct SonarSource {
 }
 
 impl SonarSource {
-    pub fn new(choice: SonarModelChoice) -> Self {
+    pub(super) fn new(choice: SonarModelChoice) -> Self {
         Self {
             choice,
             simulator: false,
@@ -72,7 +72,7 @@ impl SonarSource {
     }
 
     /// A new session starts (SYNC2 reply).
-    pub fn on_robot_id(&mut self, id: &RobotId) {
+    pub(super) fn on_robot_id(&mut self, id: &RobotId) {
         self.simulator = SIMULATOR_NAMES.contains(&id.name.as_str());
         self.identified = true;
         self.announced = None;
@@ -81,7 +81,7 @@ impl SonarSource {
         self.arrays_from_config = false;
     }
 
-    pub fn on_config(&mut self, c: &ConfigPacket) {
+    pub(super) fn on_config(&mut self, c: &ConfigPacket) {
         self.simulator |= c.serial_number == "SIM";
         self.identified = true;
         self.front_array = c.front_sonar != 0;
@@ -89,7 +89,7 @@ impl SonarSource {
         self.arrays_from_config = true;
     }
 
-    pub fn on_sim_info(&mut self, info: &SimInfo) {
+    pub(super) fn on_sim_info(&mut self, info: &SimInfo) {
         let announced = info.devices.iter().find_map(|d| match d.kind.as_str() {
             SONAR_BEAM_DEVICE => Some(SonarModelKind::Beam),
             SONAR_RAY_DEVICE => Some(SonarModelKind::Ray),
@@ -100,7 +100,7 @@ impl SonarSource {
     }
 
     /// Fixes the model for the rest of the session.
-    pub fn settle(&mut self, kind: SonarModelKind) {
+    pub(super) fn settle(&mut self, kind: SonarModelKind) {
         if self.announced.is_none() {
             self.announced = Some(kind);
         }
@@ -108,7 +108,7 @@ impl SonarSource {
 
     /// The model to read readings with, or `None` while a simulator's SIMINFO may still come
     /// (`held` SIPs are already waiting for it).
-    pub fn kind(&self, held: usize) -> Option<SonarModelKind> {
+    pub(super) fn kind(&self, held: usize) -> Option<SonarModelKind> {
         match self.choice {
             SonarModelChoice::Ray => Some(SonarModelKind::Ray),
             SonarModelChoice::Beam => Some(SonarModelKind::Beam),
@@ -124,7 +124,7 @@ impl SonarSource {
     }
 
     /// Whether the robot has the transducer numbered `number` (0-7 front, 8-15 rear).
-    pub fn has_transducer(&self, number: u8) -> bool {
+    pub(super) fn has_transducer(&self, number: u8) -> bool {
         if number < 8 {
             self.front_array
         } else {
@@ -134,7 +134,7 @@ impl SonarSource {
 
     /// How many banks fire at once: one reading every fire period from each array the robot
     /// has (at least one: a robot whose CONFIG claims no sonar but sends readings has one).
-    pub fn banks(&self) -> usize {
+    pub(super) fn banks(&self) -> usize {
         (usize::from(self.front_array) + usize::from(self.rear_array)).max(1)
     }
 }

@@ -10,13 +10,13 @@ use crate::mapping::grid::{CellRect, GridGeometry};
 use crate::mapping::update::{CellState, OccupancyMap, Thresholds};
 
 /// Colour of free cells.
-pub const FREE_RGB: [u8; 3] = [255, 255, 255];
+pub(super) const FREE_RGB: [u8; 3] = [255, 255, 255];
 /// Colour of occupied cells.
-pub const OCCUPIED_RGB: [u8; 3] = [0, 0, 0];
+pub(super) const OCCUPIED_RGB: [u8; 3] = [0, 0, 0];
 /// Colour of unknown cells (ROS's 205 grey).
-pub const UNKNOWN_RGB: [u8; 3] = [205, 205, 205];
+pub(super) const UNKNOWN_RGB: [u8; 3] = [205, 205, 205];
 /// Colour of the scale bar.
-pub const SCALE_BAR_RGB: [u8; 3] = [220, 30, 30];
+pub(super) const SCALE_BAR_RGB: [u8; 3] = [220, 30, 30];
 
 /// Gap between the scale bar and the image border, pixels.
 const BAR_MARGIN_PX: i64 = 6;

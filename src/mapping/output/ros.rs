@@ -28,13 +28,13 @@ const KEYS: [&str; 7] = [
     "mode",
 ];
 /// Finest pixel accepted, m (1 mm).
-pub const MIN_RESOLUTION_M: f64 = 0.001;
+pub(super) const MIN_RESOLUTION_M: f64 = 0.001;
 /// Coarsest pixel accepted, m (10 m: a pixel bigger than a room is no map).
-pub const MAX_RESOLUTION_M: f64 = 10.0;
+pub(super) const MAX_RESOLUTION_M: f64 = 10.0;
 
-pub const PGM_FREE: u8 = 254;
-pub const PGM_OCCUPIED: u8 = 0;
-pub const PGM_UNKNOWN: u8 = 205;
+pub(super) const PGM_FREE: u8 = 254;
+pub(super) const PGM_OCCUPIED: u8 = 0;
+pub(super) const PGM_UNKNOWN: u8 = 205;
 
 /// How map_server turns pixels into occupancy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -99,7 +99,7 @@ pub struct BayesUpdater {
 /// Eq. 3.13 for one cell: prior `p` = P(H | s_n-1), sensor `s` = P(s_n | H), with
 /// P(s_n | not H) = 1 - s.
 #[inline(always)]
-pub fn bayes_update(p: f32, s: f32) -> f32 {
+pub(super) fn bayes_update(p: f32, s: f32) -> f32 {
     let num = s * p;
     num / (num + (1.0 - s) * (1.0 - p))
 }

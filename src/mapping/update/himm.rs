@@ -18,7 +18,7 @@ use crate::mapping::grid::{GridGeometry, OccupancyGrid};
 use crate::mapping::sensor_model::{NoEcho, SonarObservation};
 
 /// Stored value of a cell HIMM has never touched.
-pub const HIMM_UNKNOWN: u8 = u8::MAX;
+pub(super) const HIMM_UNKNOWN: u8 = u8::MAX;
 
 /// Configuration of [`HimmUpdater`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

@@ -23,7 +23,7 @@ pub(super) struct MurphyKernel {
 }
 
 impl MurphyKernel {
-    pub fn new(model: &MurphyModel, plan: &MurphyPlan, res_mm: f64) -> Self {
+    pub(super) fn new(model: &MurphyModel, plan: &MurphyPlan, res_mm: f64) -> Self {
         let (cos, sin) = (plan.sector.cos, plan.sector.sin);
         Self {
             cos: cos as f32,
@@ -46,7 +46,7 @@ impl MurphyKernel {
     /// Forward and lateral offsets (along / across the acoustic axis) of a row slice's first
     /// cell at (dx0, dy) from the transducer.
     #[inline(always)]
-    pub fn start(&self, dx0: f32, dy: f32) -> (f32, f32) {
+    pub(super) fn start(&self, dx0: f32, dy: f32) -> (f32, f32) {
         (
             dx0 * self.cos + dy * self.sin,
             dy * self.cos - dx0 * self.sin,
@@ -64,7 +64,12 @@ impl MurphyKernel {
     /// three terms of the arctangent series are accurate to 1.2e-4 rad (1.4e-5 at 15 degrees),
     /// without the general version's range reduction.
     #[inline(always)]
-    pub fn cell<const NARROW: bool>(&self, forward0: f32, lateral0: f32, i: i32) -> (bool, f32) {
+    pub(super) fn cell<const NARROW: bool>(
+        &self,
+        forward0: f32,
+        lateral0: f32,
+        i: i32,
+    ) -> (bool, f32) {
         let fi = i as f32;
         let forward = forward0 + fi * self.step_forward;
         let lateral = (lateral0 + fi * self.step_lateral).abs();

@@ -12,11 +12,11 @@ use crate::world::{MapFile, World};
 type P = Point2<f64>;
 
 /// Grid pitch of the flood fills, mm.
-pub const CELL_MM: f64 = 50.0;
+pub(super) const CELL_MM: f64 = 50.0;
 /// A P3-DX's turning radius (0.33 m) and 50 mm to spare.
-pub const DISC_MM: f64 = 380.0;
+pub(super) const DISC_MM: f64 = 380.0;
 
-pub fn point_segment(p: P, a: P, b: P) -> (f64, P) {
+pub(super) fn point_segment(p: P, a: P, b: P) -> (f64, P) {
     let d = b - a;
     let l2 = d.norm_squared();
     let t = if l2 > 0.0 {
@@ -29,7 +29,7 @@ pub fn point_segment(p: P, a: P, b: P) -> (f64, P) {
 }
 
 /// Distance between two segments and the closest pair of points.
-pub fn closest_pair(a0: P, a1: P, b0: P, b1: P) -> (f64, P, P) {
+pub(super) fn closest_pair(a0: P, a1: P, b0: P, b1: P) -> (f64, P, P) {
     let cross = |o: P, a: P, b: P| (a - o).perp(&(b - o));
     if cross(a0, a1, b0) * cross(a0, a1, b1) < 0.0 && cross(b0, b1, a0) * cross(b0, b1, a1) < 0.0 {
         return (0.0, a0, a0);
@@ -137,13 +137,13 @@ impl Grid {
 /// A free-side corner at a vertex: `angle_deg` is the free-space angle for a concave corner and
 /// the solid angle for a convex one.
 #[derive(Debug, Clone, Copy)]
-pub struct Corner {
+pub(super) struct Corner {
     pub angle_deg: f64,
     pub convex: bool,
 }
 
 #[derive(Debug)]
-pub struct Analysis {
+pub(super) struct Analysis {
     /// The point flood fill from the start reached the edge of the walls' bounding box.
     pub leaks: bool,
     /// Segment ends that no other segment shares: gaps in the outline.
@@ -201,7 +201,7 @@ fn open_between(segs: &[(P, P)], p: P, q: P) -> bool {
     })
 }
 
-pub fn analyse(map: &MapFile) -> Analysis {
+pub(super) fn analyse(map: &MapFile) -> Analysis {
     let segs: Vec<(P, P)> = map.lines.iter().map(|l| (l.a, l.b)).collect();
     let world = World::from_map(map);
     let start = world.start_pose();

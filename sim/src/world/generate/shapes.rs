@@ -152,14 +152,14 @@ pub(super) struct Region {
 }
 
 impl Region {
-    pub fn edges(&self) -> impl Iterator<Item = (P, P, Tag)> + '_ {
+    pub(super) fn edges(&self) -> impl Iterator<Item = (P, P, Tag)> + '_ {
         ring(&self.v)
             .zip(self.tags.iter())
             .map(|((a, b), &t)| (a, b, t))
     }
 
     /// Extent of the region along the unit vector `n`: (min, max) of `n . v`.
-    pub fn extent(&self, n: V) -> (f64, f64) {
+    pub(super) fn extent(&self, n: V) -> (f64, f64) {
         self.v
             .iter()
             .map(|p| p.coords.dot(&n))
@@ -168,7 +168,7 @@ impl Region {
             })
     }
 
-    pub fn area(&self) -> f64 {
+    pub(super) fn area(&self) -> f64 {
         area2(&self.v) / 2.0
     }
 }
@@ -184,11 +184,11 @@ pub(super) struct Wall {
 
 impl Wall {
     /// The point at distance `s` along the wall on face `side`.
-    pub fn face_point(&self, s: f64, side: i8) -> P {
+    pub(super) fn face_point(&self, s: f64, side: i8) -> P {
         self.o + self.u * s + self.n * (f64::from(side) * self.t / 2.0)
     }
 
-    pub fn along(&self, p: P) -> f64 {
+    pub(super) fn along(&self, p: P) -> f64 {
         (p - self.o).dot(&self.u)
     }
 }
