@@ -73,8 +73,8 @@ pub(super) fn run(a: CalibrateArgs) -> Result<(), CliError> {
         let _ = robot.disable_motors().await;
         let _ = robot.disconnect().await;
         let (cal, samples) = match result {
-            Some(r) => r.map_err(|e| CliError::Other(e.to_string()))?,
-            None => return Err(CliError::Other("interrupted; nothing saved".into())),
+            Some(r) => r.map_err(CliError::from)?,
+            None => return Err(CliError::Interrupted("before the calibration was made; nothing saved")),
         };
         Ok((cal, samples))
     });

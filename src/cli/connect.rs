@@ -120,11 +120,11 @@ impl BehaveArgs {
         let preset = self.preset;
         let mut p = match &self.param_file {
             Some(path) => Params::from_file(path, preset.unwrap_or_default(), preset.is_some())
-                .map_err(|e| CliError::Other(e.to_string()))?,
+                .map_err(CliError::from)?,
             None => Params::preset(preset.unwrap_or_default()),
         };
         for a in &self.param {
-            p.set(a).map_err(|e| CliError::Other(e.to_string()))?;
+            p.set(a).map_err(CliError::from)?;
         }
         Ok(p)
     }
@@ -146,10 +146,7 @@ impl BehaveArgs {
 impl LinkArgs {
     /// The parsed target and the client configuration these options describe.
     pub fn config(&self) -> Result<(Target, ClientConfig), CliError> {
-        let target: Target = self
-            .target
-            .parse()
-            .map_err(|e: crate::transport::TargetError| CliError::Other(e.to_string()))?;
+        let target: Target = self.target.parse().map_err(CliError::from)?;
         let mut cfg = ClientConfig::default();
         if let Target::Serial { .. } = target {
             cfg.handshake.serial = Some(SerialHandshake::new(self.baud));
@@ -198,7 +195,7 @@ impl LinkArgs {
         };
         Robot::connect_tapped(target, self.baud, cfg, taps)
             .await
-            .map_err(|e| CliError::Other(e.to_string()))
+            .map_err(CliError::from)
     }
 }
 
@@ -262,7 +259,10 @@ pub(super) fn runtime() -> Result<tokio::runtime::Runtime, CliError> {
         .worker_threads(2)
         .enable_all()
         .build()
-        .map_err(|e| CliError::Other(format!("cannot start the runtime: {e}")))
+        .map_err(|e| CliError::Setup {
+            what: "the runtime",
+            source: e,
+        })
 }
 
 /// Runs `p3d connect`.
@@ -300,7 +300,7 @@ pub(super) fn run(a: ConnectArgs) -> Result<(), CliError> {
                     // The robot's parameters as the handshake takes them (`--params`).
                     let mut bc = a.map.build_config(m)?;
                     bc.params = cfg.handshake.params.clone();
-                    crate::mapper::MapBuilder::new(bc).map_err(|e| CliError::Other(e.to_string()))
+                    crate::mapper::MapBuilder::new(bc).map_err(CliError::from)
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             if let Some(dir) = dir {
@@ -367,11 +367,7 @@ async fn session(
     let mut interrupts = super::signals::Interrupts::new()?;
     // The view's port is taken before connecting, so a busy port fails before the robot moves.
     let view = match a.view {
-        Some(addr) => Some(
-            crate::view::bind(addr)
-                .await
-                .map_err(|e| CliError::Other(e.to_string()))?,
-        ),
+        Some(addr) => Some(crate::view::bind(addr).await.map_err(CliError::from)?),
         None => None,
     };
     let notes = Arc::new(Notes::default());
@@ -395,7 +391,7 @@ async fn session(
     };
     let mut robot = tokio::select! {
         r = a.link.connect_tapped(cfg, &target, record, tap) => r?,
-        _ = interrupts.recv() => return Err(CliError::Other("interrupted while connecting".into())),
+        _ = interrupts.recv() => return Err(CliError::Interrupted("while connecting")),
     };
     *connected = true;
     let info = robot.info();
@@ -479,10 +475,7 @@ async fn session(
     let ended = finish_map(ended, &mut robot, mapper, a.map_out.is_some()).await;
     match ended {
         Err(CliError::Write { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
-            robot
-                .disconnect()
-                .await
-                .map_err(|e| CliError::Other(e.to_string()))
+            robot.disconnect().await.map_err(CliError::from)
         }
         Err(e) => {
             let _ = robot.disconnect().await;
@@ -490,10 +483,7 @@ async fn session(
         }
         Ok(Some(e)) => Err(e),
         Ok(None) => {
-            robot
-                .disconnect()
-                .await
-                .map_err(|e| CliError::Other(e.to_string()))?;
+            robot.disconnect().await.map_err(CliError::from)?;
             note!("p3d: disconnected (motors disabled, robot closed)");
             Ok(())
         }
@@ -528,7 +518,7 @@ async fn watch(
             }
             c = next_control(&mut page) => c,
             r = robot.wait() => {
-                return Ok(r.err().map(|e| CliError::Other(e.to_string())));
+                return Ok(r.err().map(CliError::from));
             }
         };
         if let Some(p) = page.as_deref() {
@@ -648,7 +638,7 @@ async fn behave(
         s = run => s,
         never = controls => never,
     }
-    .map_err(|e| CliError::Other(e.to_string()))?;
+    .map_err(CliError::from)?;
     if let Some(e) = out_err {
         return Err(e);
     }
@@ -710,7 +700,7 @@ impl Monitor {
             if !new_sip {
                 return Ok(());
             }
-            let l = serde_json::to_string(st).map_err(|e| CliError::Other(e.to_string()))?;
+            let l = serde_json::to_string(st).map_err(CliError::from)?;
             return self.line(&l);
         }
         if self.tty {
@@ -774,8 +764,7 @@ async fn live_map(
             } else {
                 dir.clone()
             };
-            crate::mapper::output::write_outputs(&d, b)
-                .map_err(|e| CliError::Other(e.to_string()))?;
+            crate::mapper::output::write_outputs(&d, b).map_err(CliError::from)?;
         }
         if problems.is_empty() {
             Ok(())
@@ -838,9 +827,10 @@ async fn finish_map(
     let Some(task) = mapper else { return ended };
     // Closing the link ends the decoded stream, and with it the mapper.
     let closed = robot.disconnect_in_place().await;
-    let mapped = task
-        .await
-        .map_err(|e| CliError::Other(format!("the mapper failed: {e}")))?;
+    let mapped = task.await.map_err(|e| CliError::Task {
+        what: "the mapper",
+        source: e,
+    })?;
     if let Err(e) = &mapped {
         note!("p3d: {e}");
     } else if to_files {
@@ -849,7 +839,7 @@ async fn finish_map(
     match (ended, closed) {
         (Err(e), _) => Err(e),
         (Ok(Some(e)), _) => Ok(Some(e)),
-        (Ok(None), Err(e)) => Ok(Some(CliError::Other(e.to_string()))),
+        (Ok(None), Err(e)) => Ok(Some(CliError::from(e))),
         (Ok(None), Ok(())) => mapped.map(|_| None),
     }
 }

@@ -123,7 +123,7 @@ pub(super) fn run(a: DemoArgs) -> Result<(), CliError> {
             speed: a.speed,
         }),
     };
-    crate::demo::load_world(&a.world).map_err(|e| CliError::Other(e.to_string()))?;
+    crate::demo::load_world(&a.world).map_err(CliError::from)?;
     if !a.json {
         note!(
             "p3d demo: {} simulated minutes of right-wall following in {} ({} sonar, {} preset), mapping with {}…",
@@ -138,7 +138,7 @@ pub(super) fn run(a: DemoArgs) -> Result<(), CliError> {
                 .join(", ")
         );
     }
-    let r = run_demo(&opts).map_err(|e| CliError::Other(e.to_string()));
+    let r = run_demo(&opts).map_err(CliError::from);
     let r = match view {
         Some(v) => {
             let r = r?;
@@ -164,10 +164,13 @@ fn start_view(addr: std::net::SocketAddr) -> Result<DemoPage, CliError> {
         .worker_threads(1)
         .enable_all()
         .build()
-        .map_err(|e| CliError::Other(format!("cannot start the view's runtime: {e}")))?;
+        .map_err(|e| CliError::Setup {
+            what: "the view's runtime",
+            source: e,
+        })?;
     let b = rt
         .block_on(crate::view::bind(addr))
-        .map_err(|e| CliError::Other(e.to_string()))?;
+        .map_err(CliError::from)?;
     note!("p3d demo: live view at {}", b.url);
     let hub = b.hub.clone();
     rt.spawn(crate::view::server::run(

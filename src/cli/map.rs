@@ -77,7 +77,7 @@ impl MapOptions {
         }
         .check(self.thesis_threshold)?;
         let calibration = match &self.calibration {
-            Some(p) => CompassCalibration::load(p).map_err(|e| CliError::Other(e.to_string()))?,
+            Some(p) => CompassCalibration::load(p).map_err(CliError::from)?,
             None => CompassCalibration::identity(),
         };
         Ok(MapBuildConfig {
@@ -143,7 +143,7 @@ pub(super) fn run(a: MapArgs) -> Result<(), CliError> {
         .map(|m| {
             let mut bc = a.map.build_config(*m)?;
             bc.params = params.clone();
-            MapBuilder::new(bc).map_err(|e| CliError::Other(e.to_string()))
+            MapBuilder::new(bc).map_err(CliError::from)
         })
         .collect::<Result<Vec<_>, _>>()?;
     // A map that would be empty, or a method the robot cannot serve (the thesis method on a
@@ -163,7 +163,10 @@ pub(super) fn run(a: MapArgs) -> Result<(), CliError> {
     // With several methods the others stand; when nothing could be made, fail before any
     // file is touched (earlier output stays as it was).
     if let Some((m, e)) = failed.first().filter(|_| failed.len() == methods.len()) {
-        return Err(CliError::Other(format!("{m}: {e}")));
+        return Err(CliError::MapBuild {
+            method: *m,
+            source: e.clone(),
+        });
     }
     let werr = |source| CliError::Write {
         what: a.out.display().to_string(),
@@ -178,7 +181,7 @@ pub(super) fn run(a: MapArgs) -> Result<(), CliError> {
         } else {
             staging.path().to_path_buf()
         };
-        let files = write_outputs(&dir, b).map_err(|e| CliError::Other(e.to_string()))?;
+        let files = write_outputs(&dir, b).map_err(CliError::from)?;
         let st = b.stats();
         lines.push(format!(
             "{method}: {} SIPs, {} sonar readings ({} model{}{}) -> {}",
@@ -270,8 +273,7 @@ fn read_trajectory(path: &Path) -> Result<Vec<Point2<f64>>, CliError> {
 /// Runs `p3d map-score`.
 pub(super) fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
     // The reader's errors name the file already.
-    let map =
-        crate::mapping::output::read_ros_map(&a.map).map_err(|e| CliError::Other(e.to_string()))?;
+    let map = crate::mapping::output::read_ros_map(&a.map).map_err(CliError::from)?;
     let world = super::sim::load_world(&a.world)?;
     let start = match a.start {
         Some((x, y, th)) => pose_deg(x, y, th),
@@ -287,10 +289,7 @@ pub(super) fn run_score(a: MapScoreArgs) -> Result<(), CliError> {
     };
     let score = score_against_world(&map, &world, &start, &traj);
     if a.json {
-        say!(
-            "{}",
-            serde_json::to_string(&score).map_err(|e| CliError::Other(e.to_string()))?
-        );
+        say!("{}", serde_json::to_string(&score).map_err(CliError::from)?);
     } else {
         say!("map {} against world {}:", a.map.display(), a.world);
         say!("{score}");

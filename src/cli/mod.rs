@@ -74,7 +74,70 @@ pub enum CliError {
         /// Why.
         source: std::io::Error,
     },
-    /// Anything else, already phrased for the user.
+    /// Connecting to the robot failed.
+    #[error(transparent)]
+    Connect(#[from] crate::client::ConnectError),
+    /// The robot link failed or refused a command.
+    #[error(transparent)]
+    Client(#[from] crate::client::ClientError),
+    /// A target (serial port or host:port) that does not parse.
+    #[error(transparent)]
+    Target(#[from] crate::transport::TargetError),
+    /// The behaviour controller stopped with an error.
+    #[error(transparent)]
+    Controller(#[from] crate::controller::task::ControllerError),
+    /// Controller parameters that do not hold.
+    #[error(transparent)]
+    Params(#[from] crate::controller::presets::ParamsError),
+    /// The demo failed.
+    #[error(transparent)]
+    Demo(#[from] crate::demo::DemoError),
+    /// A map grid that cannot be made (cell size).
+    #[error(transparent)]
+    Geometry(#[from] crate::mapping::GeometryError),
+    /// A map file that cannot be read or written.
+    #[error(transparent)]
+    MapIo(#[from] crate::mapping::output::MapIoError),
+    /// A compass calibration that cannot be loaded or saved.
+    #[error(transparent)]
+    Calibration(#[from] crate::mapper::CalibrationError),
+    /// The browser view could not start.
+    #[error(transparent)]
+    View(#[from] crate::view::ViewError),
+    /// The simulator's serial pseudo-terminal could not be made.
+    #[error(transparent)]
+    Serial(#[from] p3d_sim::serial::SerialError),
+    /// Output that could not be serialised.
+    #[error("cannot format the output as JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// The async runtime (or another OS resource a command needs) could not be set up.
+    #[error("cannot start {what}: {source}")]
+    Setup {
+        /// What was being set up.
+        what: &'static str,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A map could not be made from the stream.
+    #[error("{method}: {source}")]
+    MapBuild {
+        /// The method.
+        method: crate::mapping::Method,
+        /// Why.
+        source: crate::mapper::builder::MapBuildError,
+    },
+    /// A task of the command's failed (it panicked).
+    #[error("{what} failed: {source}")]
+    Task {
+        /// Which task.
+        what: &'static str,
+        /// Why.
+        source: tokio::task::JoinError,
+    },
+    /// A signal stopped the command before it had anything to keep.
+    #[error("interrupted {0}")]
+    Interrupted(&'static str),
+    /// Arguments that do not hold together, or anything else already phrased for the user.
     #[error("{0}")]
     Other(String),
 }

@@ -114,7 +114,7 @@ fn print(a: ReplayArgs) -> Result<(), CliError> {
         let report =
             crate::client::verify::verify(&cap, crate::client::verify::VerifyOptions::default());
         if a.summary_json {
-            let s = serde_json::to_string(&report).map_err(|e| CliError::Other(e.to_string()))?;
+            let s = serde_json::to_string(&report).map_err(CliError::from)?;
             writeln!(out, "{s}").map_err(write_err)?;
         } else {
             writeln!(out, "{report}").map_err(write_err)?;
@@ -129,12 +129,11 @@ fn print(a: ReplayArgs) -> Result<(), CliError> {
     }
     if a.packets_json {
         for p in packets(&cap) {
-            let line = serde_json::to_string(&p).map_err(|e| CliError::Other(e.to_string()))?;
+            let line = serde_json::to_string(&p).map_err(CliError::from)?;
             writeln!(out, "{line}").map_err(write_err)?;
         }
     } else if a.summary_json {
-        let s =
-            serde_json::to_string(&summarize(&cap)).map_err(|e| CliError::Other(e.to_string()))?;
+        let s = serde_json::to_string(&summarize(&cap)).map_err(CliError::from)?;
         writeln!(out, "{s}").map_err(write_err)?;
     } else {
         write!(out, "{}", summarize(&cap)).map_err(write_err)?;

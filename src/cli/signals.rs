@@ -21,8 +21,10 @@ impl Interrupts {
     /// Installs the handlers.
     pub(super) fn new() -> Result<Self, super::CliError> {
         let install = |k| {
-            signal(k)
-                .map_err(|e| super::CliError::Other(format!("cannot install signal handlers: {e}")))
+            signal(k).map_err(|e| super::CliError::Setup {
+                what: "signal handlers",
+                source: e,
+            })
         };
         Ok(Self {
             int: install(SignalKind::interrupt())?,

@@ -237,9 +237,7 @@ async fn start_view(
     addr: SocketAddr,
     title: String,
 ) -> Result<(), CliError> {
-    let b = crate::view::bind(addr)
-        .await
-        .map_err(|e| CliError::Other(e.to_string()))?;
+    let b = crate::view::bind(addr).await.map_err(CliError::from)?;
     say!("p3d sim: live view at {}", b.url);
     let cancel = sim.cancelled();
     tokio::spawn(crate::view::server::run(
@@ -272,7 +270,10 @@ pub(super) fn run(a: SimArgs) -> Result<(), CliError> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
-        .map_err(|e| CliError::Other(format!("cannot start the runtime: {e}")))?;
+        .map_err(|e| CliError::Setup {
+            what: "the runtime",
+            source: e,
+        })?;
     let code = rt.block_on(serve(a, cfg, world))?;
     match code {
         Some(c) if c != 0 => std::process::exit(c),
@@ -304,8 +305,8 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
     };
     if let Some(path) = &a.serial {
         let sim = p3d_sim::Simulator::start(cfg, world);
-        let robot = p3d_sim::serial::SerialRobot::open(&sim, path, a.baud)
-            .map_err(|e| CliError::Other(e.to_string()))?;
+        let robot =
+            p3d_sim::serial::SerialRobot::open(&sim, path, a.baud).map_err(CliError::from)?;
         say!(
             "p3d sim: robot ({}) on serial link {} -> {} at {} baud, map {}",
             a.model,

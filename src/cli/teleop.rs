@@ -34,8 +34,10 @@ struct RawMode;
 
 impl RawMode {
     fn on() -> Result<Self, CliError> {
-        crossterm::terminal::enable_raw_mode()
-            .map_err(|e| CliError::Other(format!("cannot put the terminal in raw mode: {e}")))?;
+        crossterm::terminal::enable_raw_mode().map_err(|e| CliError::Setup {
+            what: "the terminal in raw mode",
+            source: e,
+        })?;
         Ok(Self)
     }
 }
@@ -99,7 +101,7 @@ pub(super) fn run(a: TeleopArgs) -> Result<(), CliError> {
         let closed = robot.disconnect().await;
         note!("\r\np3d: motors disabled, robot closed");
         r?;
-        closed.map_err(|e| CliError::Other(e.to_string()))
+        closed.map_err(CliError::from)
     });
     let kept = staged.finish(connected);
     r.and(kept)
@@ -110,7 +112,7 @@ async fn drive(
     a: &TeleopArgs,
     interrupts: &mut super::signals::Interrupts,
 ) -> Result<(), CliError> {
-    let other = |e: crate::client::ClientError| CliError::Other(e.to_string());
+    let other = CliError::from;
     robot.enable_motors().await.map_err(other)?;
     let _raw = RawMode::on()?;
     note_inline!("arrows (or WASD) drive, space stops, q quits\r\n");

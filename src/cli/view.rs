@@ -84,11 +84,12 @@ pub(super) fn run(a: ViewArgs) -> Result<(), CliError> {
         .worker_threads(2)
         .enable_all()
         .build()
-        .map_err(|e| CliError::Other(format!("cannot start the runtime: {e}")))?;
+        .map_err(|e| CliError::Setup {
+            what: "the runtime",
+            source: e,
+        })?;
     rt.block_on(async move {
-        let b = crate::view::bind(a.view)
-            .await
-            .map_err(|e| CliError::Other(e.to_string()))?;
+        let b = crate::view::bind(a.view).await.map_err(CliError::from)?;
         say!(
             "p3d view: {} ({} SIPs, {:.1} s) at {}",
             a.recording.display(),
