@@ -79,6 +79,32 @@ fn bench(c: &mut Criterion) {
         )
     });
 
+    // The same with the decoded stream published (a subscriber attached): every packet is
+    // kept for the link task to send on; measured side by side with the line above.
+    g.bench_function("session per stream, publishing packets", |b| {
+        b.iter_batched(
+            || {
+                let (mut s, t0) = connected_session();
+                s.publish();
+                (s, t0)
+            },
+            |(mut s, t0)| {
+                let mut now = t0;
+                let mut packets = 0usize;
+                for chunk in bytes.chunks(bytes.len() / n) {
+                    now += Duration::from_millis(100);
+                    s.on_bytes(now, chunk);
+                    while s.poll_output().is_some() {}
+                    while s.poll_packet().is_some() {
+                        packets += 1;
+                    }
+                }
+                (s, packets)
+            },
+            BatchSize::SmallInput,
+        )
+    });
+
     // Publishing: the clone the connection task puts on the watch after every SIP.
     let (mut s, _) = connected_session();
     s.on_bytes(Instant::now(), &bytes);

@@ -87,7 +87,7 @@ enum Rot {
 
 /// Turns resolved desires into orders, remembering what was last asked.
 #[derive(Debug, Clone)]
-pub struct Commands {
+pub struct OrderTranslator {
     defaults: Defaults,
     vel: Option<i16>,
     rot: Option<Rot>,
@@ -95,7 +95,7 @@ pub struct Commands {
     rot_dir: Option<(i16, i16)>,
 }
 
-impl Commands {
+impl OrderTranslator {
     /// A converter for a robot whose current limits are `defaults` (0 = unknown: left alone).
     pub fn new(defaults: Defaults) -> Self {
         Self {
@@ -231,7 +231,7 @@ mod tests {
 
     #[test]
     fn delta_heading_becomes_an_absolute_head_in_the_raw_frame() {
-        let mut c = Commands::new(DEFAULTS);
+        let mut c = OrderTranslator::new(DEFAULTS);
         // Global heading 100°, raw odometric heading 40° (after a moveTo): +10° is HEAD 50.
         let o = c.convert(&desired(&[(ChannelKind::DeltaHeading, 10.0)]), 100.0, 40.0);
         assert_eq!(
@@ -254,7 +254,7 @@ mod tests {
 
     #[test]
     fn a_delta_that_rounds_to_zero_is_rvel_0() {
-        let mut c = Commands::new(DEFAULTS);
+        let mut c = OrderTranslator::new(DEFAULTS);
         let o = c.convert(&desired(&[(ChannelKind::DeltaHeading, 0.4)]), 0.0, 0.0);
         assert_eq!(o, vec![Order::Vel(0), Order::RotVel(0)]);
         // ARIA's rounding: −0.5 rounds to −1 (add 0.49, floor), so that is a HEAD.
@@ -267,7 +267,7 @@ mod tests {
 
     #[test]
     fn only_changes_are_sent() {
-        let mut c = Commands::new(DEFAULTS);
+        let mut c = OrderTranslator::new(DEFAULTS);
         let d = desired(&[(ChannelKind::Vel, 200.0), (ChannelKind::DeltaHeading, 5.0)]);
         assert_eq!(c.convert(&d, 0.0, 0.0).len(), 2);
         assert!(c.convert(&d, 0.0, 0.0).is_empty(), "same VEL, same HEAD");
@@ -285,7 +285,7 @@ mod tests {
 
     #[test]
     fn max_vel_clips_vel_and_goes_out_as_setv_on_change() {
-        let mut c = Commands::new(DEFAULTS);
+        let mut c = OrderTranslator::new(DEFAULTS);
         let d = desired(&[(ChannelKind::Vel, 400.0), (ChannelKind::MaxVel, 250.0)]);
         let o = c.convert(&d, 0.0, 0.0);
         assert_eq!(
@@ -319,7 +319,7 @@ mod tests {
 
     #[test]
     fn rot_vel_is_clipped_by_the_maxima_and_sets_srv_and_setrvdir() {
-        let mut c = Commands::new(DEFAULTS);
+        let mut c = OrderTranslator::new(DEFAULTS);
         let d = desired(&[(ChannelKind::RotVel, -80.0), (ChannelKind::MaxRotVel, 60.0)]);
         let o = c.convert(&d, 0.0, 0.0);
         assert!(o.contains(&Order::RotVel(-60)), "{o:?}");

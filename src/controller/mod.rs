@@ -42,7 +42,7 @@ pub mod trace;
 use serde::Serialize;
 
 pub use behaviours::Behaviour;
-pub use commands::{Commands, Defaults, Order};
+pub use commands::{Defaults, Order, OrderTranslator};
 pub use desired::{Channel, ChannelKind, Desired};
 pub use perception::{Perception, Scripted};
 pub use presets::{Params, ParamsError, Preset};
@@ -63,7 +63,7 @@ struct Entry {
 pub struct Controller {
     entries: Vec<Entry>,
     priorities: Vec<i32>,
-    commands: Commands,
+    commands: OrderTranslator,
     memory: memory::EchoMemory,
     safety: safety::Safety,
 }
@@ -142,7 +142,7 @@ impl Controller {
         Self {
             entries: Vec::new(),
             priorities: Vec::new(),
-            commands: Commands::new(defaults),
+            commands: OrderTranslator::new(defaults),
             memory: memory::EchoMemory::new(memory::MemoryParams::default()),
             safety: safety::Safety::new(safety::SafetyParams {
                 enabled: false,
@@ -176,7 +176,7 @@ impl Controller {
 
     /// The robot's limits when the controller starts, for channels that are not set.
     pub fn set_defaults(&mut self, defaults: Defaults) {
-        self.commands = Commands::new(defaults);
+        self.commands = OrderTranslator::new(defaults);
     }
 
     /// Forget what was sent (after a reconnect): the next cycle sends everything.
