@@ -11,6 +11,7 @@
 //! physics step at a time), [`server`] (sockets, pseudo-terminals and the clock).
 
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 #![warn(unreachable_pub)]
 #![cfg_attr(
     not(test),

@@ -42,10 +42,12 @@ impl Beam {
         }
     }
 
+    /// Half the opening angle, radians, in `[0, pi]`.
     pub fn half_width(&self) -> f64 {
         self.half_width
     }
 
+    /// Radius of the sector, mm; non-negative, may be infinite.
     pub fn max_range(&self) -> f64 {
         self.max_range
     }

@@ -46,15 +46,20 @@ pub enum MapFormat {
 /// One `LINES` entry: a wall segment, millimetres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MapLine {
+    /// First endpoint (`x1 y1`), mm, map frame.
     pub a: Point2<f64>,
+    /// Second endpoint (`x2 y2`), mm, map frame.
     pub b: Point2<f64>,
 }
 
 /// Georeference of map (0,0): `OriginLatLongAlt: lat lon alt` (WGS84 degrees, metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LatLongAlt {
+    /// Latitude, degrees north.
     pub lat_deg: f64,
+    /// Longitude, degrees east.
     pub lon_deg: f64,
+    /// Altitude, metres.
     pub alt_m: f64,
 }
 
@@ -63,7 +68,9 @@ pub struct LatLongAlt {
 pub struct Cairn {
     /// `RobotHome`, `Dock`, `Goal`, `ForbiddenLine`, or a custom type from `MapInfo`.
     pub kind: String,
+    /// Position, mm, map frame.
     pub x_mm: f64,
+    /// Position, mm, map frame.
     pub y_mm: f64,
     /// Counter-clockwise degrees, as written in the file.
     pub theta_deg: f64,
@@ -90,28 +97,40 @@ impl Cairn {
 /// A `Keyword: value` line kept verbatim (keyword without its colon, value trimmed).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MetaEntry {
+    /// The keyword as written, without the trailing colon (e.g. `MapInfo`).
     pub keyword: String,
+    /// Everything after the colon, trimmed, quotes and all.
     pub value: String,
 }
 
 /// The `<name>_LINES` and `<name>_DATA` sections of one extra sensor source in an Ex map.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SourceSection {
+    /// The source prefix, e.g. `Sonar` for `Sonar_LINES` / `Sonar_DATA`.
     pub name: String,
+    /// `<name>_LINES` entries, mm.
     pub lines: Vec<MapLine>,
+    /// `<name>_DATA` points, mm.
     pub points: Vec<Point2<f64>>,
 }
 
 /// A parsed ARIA map file. Units: millimetres, x right, y up, angles as documented per field.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MapFile {
+    /// The intro line: plain `2D-Map` or an extended `2D-Map-Ex*`.
     pub format: MapFormat,
     /// `Resolution:` in mm; `Some(0.0)` is common in hand-drawn maps.
     pub resolution_mm: Option<f64>,
+    /// `OriginLatLongAlt:`, if the map is georeferenced.
     pub origin: Option<LatLongAlt>,
+    /// The `LINES` section: wall segments, the obstacles the simulator collides with and senses.
     pub lines: Vec<MapLine>,
+    /// The `DATA` section: scanned points, mm; obstacles too (the world draws each as a square of
+    /// side `Resolution`).
     pub points: Vec<Point2<f64>>,
+    /// `Cairn:` lines (home, docks, goals, forbidden lines, ...), in file order.
     pub cairns: Vec<Cairn>,
+    /// Extra sensor sources of an `2D-Map-Ex*` map, in file order; not obstacles.
     pub sources: Vec<SourceSection>,
     /// Keyword lines not interpreted above, in file order.
     pub extra: Vec<MetaEntry>,
@@ -120,49 +139,110 @@ pub struct MapFile {
 /// Why a map file could not be read. Every parse variant carries the 1-based line number.
 #[derive(Debug, Error)]
 pub enum MapError {
+    /// The file could not be opened or read.
     #[error("cannot read map file {path}: {source}")]
     Io {
+        /// The file asked for.
         path: PathBuf,
+        /// What the OS said.
         #[source]
         source: std::io::Error,
     },
+    /// Line 1 is neither `2D-Map` nor `2D-Map-Ex<suffix>`.
     #[error("line 1: not an ARIA map: expected `2D-Map` or `2D-Map-Ex...`, found {found:?}")]
-    BadIntro { found: String },
+    BadIntro {
+        /// The start of what line 1 holds (a short excerpt, not the whole line).
+        found: String,
+    },
+    /// A `LINES` or `DATA` entry without exactly 4 or 2 values.
     #[error("line {line}: a {section} entry needs {expected} numbers, found {found} values")]
     WrongTokenCount {
+        /// 1-based line number.
         line: usize,
+        /// The section the entry is in, e.g. `LINES`, `DATA`, `Sonar_LINES`.
         section: String,
+        /// Numbers an entry of that section has: 4 for lines, 2 for points.
         expected: usize,
+        /// Whitespace-separated values on the line.
         found: usize,
     },
+    /// A value that does not parse as a finite `f64` (NaN and infinities are rejected).
     #[error("line {line}: {token:?} is not a finite number")]
-    NotANumber { line: usize, token: String },
-    #[error("line {line}: bad Cairn: {reason}")]
-    BadCairn { line: usize, reason: String },
-    #[error("line {line}: bad {keyword}: {reason}")]
-    BadKeyword {
+    NotANumber {
+        /// 1-based line number.
         line: usize,
-        keyword: String,
+        /// The offending token (its start, if long).
+        token: String,
+    },
+    /// A `Cairn:` line with too few fields or a bad number or quoting.
+    #[error("line {line}: bad Cairn: {reason}")]
+    BadCairn {
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong with it.
         reason: String,
     },
+    /// A keyword this parser interprets or checks (`Resolution`, `OriginLatLongAlt`, `MinPos`,
+    /// `NumPoints`, ...) whose value is malformed.
+    #[error("line {line}: bad {keyword}: {reason}")]
+    BadKeyword {
+        /// 1-based line number.
+        line: usize,
+        /// The keyword, without its colon.
+        keyword: String,
+        /// What is wrong with the value.
+        reason: String,
+    },
+    /// Text that is neither blank, a keyword line nor a section header, before any section.
     #[error("line {line}: unexpected text before the first LINES/DATA section: {text:?}")]
-    UnexpectedLine { line: usize, text: String },
+    UnexpectedLine {
+        /// 1-based line number.
+        line: usize,
+        /// The offending text.
+        text: String,
+    },
+    /// The file is over the size limit ([`MAX_MAP_BYTES`]); nothing was parsed.
     #[error("{path} is larger than {limit} bytes, the largest map p3d loads")]
-    TooLarge { path: PathBuf, limit: u64 },
+    TooLarge {
+        /// The file asked for.
+        path: PathBuf,
+        /// The limit, bytes.
+        limit: u64,
+    },
+    /// The file is not valid UTF-8.
     #[error("{path} is not a text file (not UTF-8)")]
-    NotText { path: PathBuf },
+    NotText {
+        /// The file asked for.
+        path: PathBuf,
+    },
+    /// The text has too many lines ([`MAX_MAP_LINES`](crate::limits::MAX_MAP_LINES)); counted
+    /// before parsing.
     #[error("the map has more than {limit} lines, the most p3d loads")]
-    TooManyLines { limit: usize },
+    TooManyLines {
+        /// The limit, text lines.
+        limit: usize,
+    },
+    /// A coordinate beyond ±[`MAX_WORLD_COORD_MM`](crate::limits::MAX_WORLD_COORD_MM).
     #[error(
         "line {line}: coordinate {value} mm is beyond ±{limit} mm, the largest world p3d handles"
     )]
-    OutOfRange { line: usize, value: f64, limit: f64 },
+    OutOfRange {
+        /// 1-based line number.
+        line: usize,
+        /// The coordinate, mm.
+        value: f64,
+        /// The limit, mm.
+        limit: f64,
+    },
     /// A generated world's name (`random:SEED`) whose seed is not a `u64`.
     #[error(
         "a generated world is random:SEED with SEED a whole number from 0 to {}, not random:{seed}",
         u64::MAX
     )]
-    BadSeed { seed: String },
+    BadSeed {
+        /// The text after `random:`.
+        seed: String,
+    },
 }
 
 impl MapError {

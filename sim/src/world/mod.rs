@@ -41,26 +41,34 @@ pub const DEFAULT_POINT_SIZE_MM: f64 = 20.0;
 /// the grid, so treating their edges as mirrors would invent reflections: [`Surface::Rough`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Surface {
+    /// A flat, hard surface that reflects specularly (`LINES` walls).
     Smooth,
+    /// A surface that scatters (the squares around `DATA` points).
     Rough,
 }
 
 /// One obstacle edge, mm in map coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {
+    /// First endpoint, mm.
     pub a: Point2<f64>,
+    /// Second endpoint, mm.
     pub b: Point2<f64>,
+    /// How the edge reflects sonar, from the map section it came from.
     pub surface: Surface,
 }
 
 /// Axis-aligned bounding box, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {
+    /// Lower-left corner (smallest x and y), mm.
     pub min: Point2<f64>,
+    /// Upper-right corner (largest x and y), mm.
     pub max: Point2<f64>,
 }
 
 impl Aabb {
+    /// Whether `p` lies inside or on the edge of the box.
     pub fn contains(&self, p: Point2<f64>) -> bool {
         (self.min.x..=self.max.x).contains(&p.x) && (self.min.y..=self.max.y).contains(&p.y)
     }
@@ -71,6 +79,7 @@ impl Aabb {
 pub struct RayHit {
     /// From the ray origin, mm.
     pub distance: f64,
+    /// Where the ray meets the surface, mm, map frame.
     pub point: Point2<f64>,
     /// Index into [`World::segments`].
     pub segment_index: usize,
@@ -83,6 +92,7 @@ pub struct RayHit {
 pub struct ConeHit {
     /// From the apex, mm.
     pub distance: f64,
+    /// The nearest surface point inside the sector, mm, map frame.
     pub point: Point2<f64>,
     /// Index into [`World::segments`].
     pub segment_index: usize,
@@ -101,6 +111,7 @@ pub struct Contact {
     /// touches). For bumpers, take `point` into the robot frame with
     /// `pose.inverse_transform_point(&contact.point)`.
     pub entry: Point2<f64>,
+    /// Other end of the overlapping part, mm, map frame (see `entry`).
     pub exit: Point2<f64>,
     /// Midpoint of `entry`..`exit`.
     pub point: Point2<f64>,
@@ -236,6 +247,8 @@ impl World {
             || ((point - s.b).norm() <= JOINT_MM && ends[1])
     }
 
+    /// All obstacle edges, indexed by the `segment_index` of hits and contacts (from a map file:
+    /// its `LINES`, then the squares around its `DATA` points).
     pub fn segments(&self) -> &[Segment] {
         &self.segments
     }

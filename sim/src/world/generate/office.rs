@@ -27,9 +27,11 @@ pub enum IslandKind {
 /// A free-standing obstacle of an office world, in map coordinates (mm).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Island {
+    /// Thin wall, block or pillar.
     pub kind: IslandKind,
     /// Narrowest extent (the thickness of a thin wall), mm.
     pub width_mm: f64,
+    /// Centre of its footprint, mm, map frame (after the building is turned).
     pub centre: Point2<f64>,
 }
 
@@ -49,11 +51,15 @@ pub struct OfficeSummary {
     /// The building's outline before it was turned, mm (its bounding box in the map is larger
     /// when the world is turned).
     pub width_mm: f64,
+    /// The building's other side before it was turned, mm.
     pub depth_mm: f64,
     /// Rooms, corridors not counted.
     pub rooms: usize,
+    /// Width of each corridor, mm.
     pub corridor_widths_mm: Vec<f64>,
+    /// Every doorway, in map coordinates.
     pub doorways: Vec<Doorway>,
+    /// The free-standing obstacles.
     pub islands: Vec<Island>,
     /// Boxes, trapezoids and wedges standing against walls.
     pub wall_blocks: usize,
