@@ -5,6 +5,7 @@
 //! behaviour controller, mapping, and the command line.
 
 #![deny(unsafe_code)]
+#![warn(missing_docs)]
 #![warn(unreachable_pub)]
 
 pub mod cli;

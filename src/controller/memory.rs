@@ -156,6 +156,7 @@ pub struct EchoMemory {
 }
 
 impl EchoMemory {
+    /// An empty memory.
     pub fn new(params: MemoryParams) -> Self {
         Self {
             params,

@@ -103,6 +103,7 @@ pub struct Safety {
 }
 
 impl Safety {
+    /// Not blocked, no escape in progress.
     pub fn new(p: SafetyParams) -> Self {
         Self {
             p,

@@ -57,6 +57,7 @@ pub enum PoseSource {
 /// The multipath test; see the module doc.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ContradictionConfig {
+    /// Test on (the default); never applied to the thesis method or HIMM.
     pub enabled: bool,
     /// A cell with occupancy above this is certain; `None`: 0.9, or 0.99 for
     /// Dempster-Shafer, whose pignistic occupancy passes 0.9 after a single strong echo.
@@ -167,30 +168,42 @@ impl Default for MapBuildConfig {
 /// Why a finished build gives no usable map.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MapBuildError {
+    /// No SIP was fed: nothing to map.
     #[error("the stream holds no SIPs (no robot data to map)")]
     NoSips,
+    /// `--pose true`, but no SIMSTAT packet was seen (a real robot, or recorded without
+    /// `--true-pose`).
     #[error(
         "--pose true needs the simulator's SIMSTAT packets, and the stream has none \
          (record with `p3d connect --true-pose`, or map with --pose odometry)"
     )]
     NoTruePose,
+    /// The method needs a sonar the stream lacks (the thesis method: 7 and 8).
     #[error(
         "the {method} method needs sonar {sonar}, which this robot {why}; use another method \
          (log-odds, bayes, dempster-shafer or himm)"
     )]
     MissingSonar {
+        /// The method that needs it.
         method: Method,
+        /// The sonar number.
         sonar: u8,
+        /// Completes "which this robot ...": does not have, or never reported.
         why: &'static str,
     },
+    /// No reading marked any cell; the counts are [`BuildStats`]'s, to say why.
     #[error(
         "no sonar reading marked the map ({readings} readings, {no_echo} without echo, \
          {artefacts} artefacts, {contradicted} multipath): nothing to write"
     )]
     EmptyMap {
+        /// Sonar readings integrated.
         readings: u64,
+        /// Readings without an echo (maximum range).
         no_echo: u64,
+        /// Readings dropped as fixed-range artefacts.
         artefacts: u64,
+        /// Echoes dropped as multipath.
         contradicted: u64,
     },
 }

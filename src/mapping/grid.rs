@@ -23,8 +23,9 @@ use serde::Serialize;
 /// log2 of the tile width and height in cells.
 const SHIFT_X: u32 = 6;
 const SHIFT_Y: u32 = 4;
-/// Tile width and height in cells.
+/// Tile width in cells (64).
 pub const TILE_WIDTH: i32 = 1 << SHIFT_X;
+/// Tile height in cells (16).
 pub const TILE_HEIGHT: i32 = 1 << SHIFT_Y;
 const MASK_X: i32 = TILE_WIDTH - 1;
 const MASK_Y: i32 = TILE_HEIGHT - 1;
@@ -37,11 +38,14 @@ pub const MAX_CELL_INDEX: i32 = 1 << 30;
 /// Integer cell coordinates; `x` grows with world x, `y` with world y.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 pub struct CellIndex {
+    /// Column, growing with world x.
     pub x: i32,
+    /// Row, growing with world y.
     pub y: i32,
 }
 
 impl CellIndex {
+    /// The cell at column `x`, row `y`.
     pub const fn new(x: i32, y: i32) -> Self {
         Self { x, y }
     }
@@ -50,7 +54,9 @@ impl CellIndex {
 /// An inclusive rectangle of cells.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct CellRect {
+    /// Lower-left cell (smallest x and y), inside the rectangle.
     pub min: CellIndex,
+    /// Upper-right cell (largest x and y), inside the rectangle.
     pub max: CellIndex,
 }
 
@@ -60,14 +66,17 @@ impl CellRect {
         Self { min: c, max: c }
     }
 
+    /// Columns, `max.x - min.x + 1`.
     pub fn width(&self) -> u64 {
         (i64::from(self.max.x) - i64::from(self.min.x) + 1) as u64
     }
 
+    /// Rows, `max.y - min.y + 1`.
     pub fn height(&self) -> u64 {
         (i64::from(self.max.y) - i64::from(self.min.y) + 1) as u64
     }
 
+    /// Whether `c` is inside (edges included).
     pub fn contains(&self, c: CellIndex) -> bool {
         (self.min.x..=self.max.x).contains(&c.x) && (self.min.y..=self.max.y).contains(&c.y)
     }
@@ -100,8 +109,10 @@ impl CellRect {
 /// Why a [`GridGeometry`] could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GeometryError {
+    /// The cell size given, mm: zero, negative, NaN or infinite.
     #[error("grid resolution must be a positive finite number of millimetres, got {0}")]
     InvalidResolution(f64),
+    /// The origin given (x, y mm), with a NaN or infinite coordinate.
     #[error("grid origin must be finite, got ({0}, {1})")]
     InvalidOrigin(f64, f64),
 }
@@ -126,6 +137,8 @@ impl Default for GridGeometry {
 }
 
 impl GridGeometry {
+    /// Cells of `resolution_mm` (positive, finite) with the lower-left corner of cell (0, 0) at
+    /// world point `origin` (mm, finite).
     pub fn new(resolution_mm: f64, origin: Point2<f64>) -> Result<Self, GeometryError> {
         if !(resolution_mm.is_finite() && resolution_mm > 0.0) {
             return Err(GeometryError::InvalidResolution(resolution_mm));
@@ -145,6 +158,7 @@ impl GridGeometry {
         Self::new(resolution_mm, Point2::origin())
     }
 
+    /// Cell side, mm.
     pub fn resolution_mm(&self) -> f64 {
         self.resolution_mm
     }
@@ -294,6 +308,7 @@ impl<C: Copy + PartialEq> OccupancyGrid<C> {
         }
     }
 
+    /// Cell size and origin.
     pub fn geometry(&self) -> &GridGeometry {
         &self.geometry
     }

@@ -28,47 +28,94 @@ pub const MAX_IMAGE_PIXELS: u64 = 1 << 28;
 /// Everything that can go wrong reading or writing map files.
 #[derive(Debug, thiserror::Error)]
 pub enum MapIoError {
+    /// A file (YAML or the image it names) could not be read, or was over the size limit.
     #[error("cannot read {path}: {source}")]
     Read {
+        /// The file.
         path: PathBuf,
+        /// What the OS (or the size check) said.
         source: std::io::Error,
     },
+    /// A file or its folder could not be written.
     #[error("cannot write {path}: {source}")]
     Write {
+        /// The file or folder.
         path: PathBuf,
+        /// What the OS said.
         source: std::io::Error,
     },
+    /// A map_server YAML line that is not `key: value`.
     #[error("{path}: line {line}: {message}")]
     Yaml {
+        /// The YAML file.
         path: PathBuf,
+        /// 1-based line number.
         line: usize,
+        /// What is wrong with the line.
         message: String,
     },
+    /// A map_server YAML without one of the keys every map needs.
     #[error("{path}: missing required key `{key}`")]
-    MissingKey { path: PathBuf, key: &'static str },
+    MissingKey {
+        /// The YAML file.
+        path: PathBuf,
+        /// The missing key, e.g. `negate`.
+        key: &'static str,
+    },
+    /// A key whose value does not parse (not a finite number, unknown `mode`, ...).
     #[error("{path}: `{key}` has an invalid value {value:?}")]
     InvalidValue {
+        /// The YAML file.
         path: PathBuf,
+        /// The key (`resolution/origin` when the two together make no grid).
         key: &'static str,
+        /// The value as written (or the reason, for `resolution/origin`).
         value: String,
     },
+    /// Not a ROS map YAML at all: none of its keys is one map_server knows.
     #[error("{path} is not a ROS map YAML file (no `image:`, `resolution:`, `origin:` … keys)")]
-    NotYaml { path: PathBuf },
+    NotYaml {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A number outside what p3d accepts (`resolution` 1 mm to 10 m, `origin` within the
+    /// largest world).
     #[error("{path}: `{key}` is {value}, outside {range}")]
     OutOfRange {
+        /// The YAML file.
         path: PathBuf,
+        /// The key.
         key: &'static str,
+        /// The value as written.
         value: String,
+        /// The accepted range, in words with units.
         range: String,
     },
+    /// The image is not an 8-bit PGM (P2 or P5) this reader can use.
     #[error("{path}: not a usable PGM image: {message}")]
-    Pgm { path: PathBuf, message: String },
+    Pgm {
+        /// The image file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The PNG encoder failed; its message.
     #[error("PNG encoding failed: {0}")]
     Png(String),
+    /// The image would exceed [`MAX_IMAGE_SIDE`] or [`MAX_IMAGE_PIXELS`].
     #[error("a {width} x {height} image is too large (limits: {MAX_IMAGE_SIDE} per side, {MAX_IMAGE_PIXELS} pixels)")]
-    ImageTooLarge { width: u64, height: u64 },
+    ImageTooLarge {
+        /// Pixels (cells) across.
+        width: u64,
+        /// Pixels (cells) down.
+        height: u64,
+    },
+    /// The target path has no file name (or, for ROS maps, no stem for the PGM's name).
     #[error("{path}: file name has no usable stem to name the image after")]
-    BadFileName { path: PathBuf },
+    BadFileName {
+        /// The path given.
+        path: PathBuf,
+    },
 }
 
 /// Write `bytes` to `path` atomically (see [`crate::fsutil::write_atomic`]).

@@ -30,6 +30,7 @@ pub type Wall = (Point2<f64>, Point2<f64>);
 /// Scoring parameters; see the module doc.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ScoreConfig {
+    /// What makes a cell occupied or free (ROS's 0.65 / 0.196 by default).
     pub thresholds: Thresholds,
     /// Added to one cell size to make the match tolerance (50 mm).
     pub tolerance_extra_mm: f64,
@@ -37,6 +38,8 @@ pub struct ScoreConfig {
     pub sample_step_mm: f64,
     /// How far from the trajectory a wall counts as within reach (3000 mm).
     pub reach_mm: f64,
+    /// Whether a wall sample counts as within reach only if no other wall hides it from the
+    /// trajectory point (on by default).
     pub line_of_sight: bool,
     /// Trajectory points closer than this to the previous kept one are skipped (100 mm); a
     /// speed-up that changes reachability by at most this much.
@@ -59,16 +62,27 @@ impl Default for ScoreConfig {
 /// The result of [`score_map`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct MapScore {
+    /// `occupied_near_wall / occupied_cells`, 0..=1 (0 if no cell is occupied).
     pub precision: f64,
+    /// `covered_wall_mm / reachable_wall_mm`, 0..=1 (0 if no wall is within reach).
     pub recall: f64,
+    /// `free_on_wall / free_cells`, 0..=1 (0 if no cell is free); lower is better.
     pub free_space_error: f64,
+    /// Cells classified occupied.
     pub occupied_cells: u64,
+    /// Occupied cells whose centre lies within `tolerance_mm` of a wall.
     pub occupied_near_wall: u64,
+    /// Cells classified free.
     pub free_cells: u64,
+    /// Free cells whose centre lies within one cell size of a wall.
     pub free_on_wall: u64,
+    /// Total length of the ground-truth walls, mm.
     pub wall_length_mm: f64,
+    /// Length of wall within reach of the trajectory, mm.
     pub reachable_wall_mm: f64,
+    /// Length of reachable wall with an occupied cell within `tolerance_mm`, mm.
     pub covered_wall_mm: f64,
+    /// The match tolerance used: one cell + `tolerance_extra_mm`, mm.
     pub tolerance_mm: f64,
 }
 

@@ -38,6 +38,7 @@ pub enum SonarModelKind {
 }
 
 impl SonarModelKind {
+    /// `beam` or `ray`, as the CLI and reports spell it.
     pub fn name(self) -> &'static str {
         match self {
             Self::Beam => "beam",
@@ -164,7 +165,10 @@ pub enum NoEcho {
     /// Leave the map alone.
     Ignore,
     /// Mark the cone as free (region II) up to `range_mm` from the transducer.
-    FreeUpTo { range_mm: f64 },
+    FreeUpTo {
+        /// Distance from the transducer, mm.
+        range_mm: f64,
+    },
 }
 
 /// How [`MurphyModel`] splits the beam into regions.
@@ -172,7 +176,10 @@ pub enum NoEcho {
 pub enum Regions {
     /// Region I = cells with |d - r| <= `half_thickness_mm`; region II = closer; region III =
     /// farther.
-    Band { half_thickness_mm: f64 },
+    Band {
+        /// Half the thickness of region I, mm, around the measured range.
+        half_thickness_mm: f64,
+    },
     /// The thesis implementation (section 4.8.1 and appendix 1 `ActionDraw`): "0-200 mm region
     /// II, 200-1500 mm region I, 1500-5000 mm region III". Its code applies these bounds to the
     /// *reading*, not to cells: it only uses ranges with 200 < s < 1500 (as obstacle readings),
@@ -182,8 +189,11 @@ pub enum Regions {
     /// every other reading, no-echo ones included, updates nothing. (The thesis program never
     /// wrote free space at all; region II is the model of its chapter 3.)
     ThesisFixed {
+        /// Shortest reading used, exclusive, mm (the thesis's 200).
         region2_end_mm: f64,
+        /// Longest reading used, exclusive, mm (the thesis's 1500).
         region1_end_mm: f64,
+        /// Half the thickness of region I around the reading, mm.
         half_thickness_mm: f64,
     },
 }
@@ -224,7 +234,9 @@ pub struct MurphyModel {
     /// Scales region-I probabilities so one reading never claims certainty (0.98; the thesis
     /// code itself used 1.0).
     pub max_occupied: f64,
+    /// How the beam is split into regions I, II and III.
     pub regions: Regions,
+    /// What a reading without an echo does to the map.
     pub no_echo: NoEcho,
 }
 

@@ -75,6 +75,7 @@ pub struct ThesisConfig {
     pub accept_above: f64,
     /// Both readings must satisfy `gate_min_mm < s < gate_max_mm` (region I: 200..1500).
     pub gate_min_mm: f64,
+    /// Upper bound of the gate, mm (see `gate_min_mm`).
     pub gate_max_mm: f64,
     /// Intent of `(r7 = s7)`: how far the computed sonar-to-point distance may be from the
     /// reading.
@@ -85,9 +86,11 @@ pub struct ThesisConfig {
     /// Thesis table 3.1 offsets of sonars 7 and 8: 115 mm fore/aft of the centre, 130 mm to
     /// the right.
     pub sonar_along_mm: f64,
+    /// Lateral offset of both sonars from the centre, mm, to the right (see `sonar_along_mm`).
     pub sonar_across_mm: f64,
     /// Indices of the front-right (7) and rear-right (8) sonars in a [`SonarScan`].
     pub sonar_front: usize,
+    /// Index of the rear-right sonar (8); see `sonar_front`.
     pub sonar_rear: usize,
 }
 
@@ -128,7 +131,9 @@ pub struct ThesisFrame {
     pub robot_pose: Isometry2<f64>,
     /// Calibrated compass heading in degrees; `None` for the program's "unstable sector" (-1).
     pub compass_deg: Option<f64>,
+    /// Range read by the front-right sonar (7), mm.
     pub s7_mm: f64,
+    /// Range read by the rear-right sonar (8), mm.
     pub s8_mm: f64,
     /// `currentReadingPolar(i, i + 1)` for i = -105..-76 (index i + 105): the nearest point's
     /// distance from the robot centre, `None` if the bin is empty.
@@ -185,15 +190,21 @@ pub struct ThesisLogLine {
     /// Robot position rotated by its heading: x' = x cos th - y sin th, y' = x sin th + y cos th
     /// (what the program logged; its MATLAB script undid it).
     pub x_rot_mm: f64,
+    /// y' of the rotated robot position, mm (see `x_rot_mm`).
     pub y_rot_mm: f64,
+    /// Robot heading, degrees, world frame.
     pub th_deg: f64,
     /// Calibrated compass, -1 when invalid (the program's marker).
     pub compass_deg: f64,
+    /// Sonar 7 reading, mm.
     pub s7_mm: f64,
+    /// Sonar 8 reading, mm.
     pub s8_mm: f64,
     /// a7 (s7 nearer or equal) or a8 (s8 nearer), degrees.
     pub a_deg: f64,
+    /// Robot position, mm, world frame (not the point's: the program logged the robot).
     pub x_mm: f64,
+    /// Robot position, mm, world frame.
     pub y_mm: f64,
 }
 
@@ -286,6 +297,7 @@ pub struct ThesisUpdater {
 }
 
 impl ThesisUpdater {
+    /// An empty map (no cell marked) and an empty log.
     pub fn new(geometry: GridGeometry, config: ThesisConfig) -> Self {
         Self {
             grid: OccupancyGrid::new(geometry, 0.0),
@@ -300,6 +312,7 @@ impl ThesisUpdater {
         &self.grid
     }
 
+    /// The configuration, as given.
     pub fn config(&self) -> &ThesisConfig {
         &self.config
     }

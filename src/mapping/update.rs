@@ -55,8 +55,11 @@ impl FreeGuard {
 /// A cell after thresholding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 pub enum CellState {
+    /// Occupancy below [`Thresholds::free_below`].
     Free,
+    /// Occupancy above [`Thresholds::occupied_above`].
     Occupied,
+    /// In between, or never observed.
     Unknown,
 }
 
@@ -92,6 +95,7 @@ impl Thresholds {
 
 /// The read side of a map.
 pub trait OccupancyMap {
+    /// Cell size and origin: how cells map to world millimetres.
     fn geometry(&self) -> GridGeometry;
 
     /// Probability in [0, 1] that `cell` is occupied, or `None` if nothing is known about it.
@@ -103,6 +107,7 @@ pub trait OccupancyMap {
     /// Every known cell with its occupancy, in a deterministic order.
     fn known_occupancy(&self) -> Box<dyn Iterator<Item = (CellIndex, f32)> + '_>;
 
+    /// The state of `cell` under `thresholds` (unknown if nothing is known about it).
     fn classify(&self, cell: CellIndex, thresholds: &Thresholds) -> CellState {
         thresholds.classify(self.occupancy(cell))
     }
@@ -131,7 +136,9 @@ impl UpdateStats {
 /// One reading of a sweep, with the index of the sonar that took it (0..16 on a P3-DX).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScanReading {
+    /// Sonar number, 0..16 on a P3-DX (0-7 front ring, 8-15 rear).
     pub sonar: usize,
+    /// The reading placed in the world.
     pub obs: SonarObservation,
 }
 
@@ -142,21 +149,25 @@ pub struct SonarScan<'a> {
     pub robot_pose: Isometry2<f64>,
     /// Calibrated compass heading in degrees, if valid (only the thesis log uses it).
     pub compass_deg: Option<f64>,
+    /// The sonar readings of this cycle, any order.
     pub readings: &'a [ScanReading],
 }
 
 /// A mapping method.
 pub trait MapUpdater: OccupancyMap {
+    /// Which method this is.
     fn method(&self) -> Method;
 
     /// Fold one sweep into the map.
     fn integrate_scan(&mut self, scan: &SonarScan<'_>);
 
+    /// Readings integrated and ignored so far.
     fn stats(&self) -> UpdateStats;
 }
 
 /// A method that folds each reading in independently of the others.
 pub trait BeamUpdater: MapUpdater {
+    /// Fold one reading into the map; readings that say nothing only count as ignored.
     fn integrate(&mut self, obs: &SonarObservation);
 }
 
@@ -164,14 +175,20 @@ pub trait BeamUpdater: MapUpdater {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
+    /// Recursive Bayes update (thesis eq. 3.13) with the thesis's sonar model.
     Bayes,
+    /// Dempster-Shafer evidence grid (thesis 3.2.2).
     DempsterShafer,
+    /// Histogramic in-motion mapping (Borenstein & Koren; thesis 3.2.3).
     Himm,
+    /// Log-odds grid with Thrun's inverse sensor model.
     LogOdds,
+    /// The thesis program's own two-sonar fusion (thesis 4.8).
     Thesis,
 }
 
 impl Method {
+    /// Every method, in CLI-name order.
     pub const ALL: [Method; 5] = [
         Method::Bayes,
         Method::DempsterShafer,
@@ -180,6 +197,7 @@ impl Method {
         Method::Thesis,
     ];
 
+    /// The CLI name (`bayes`, `dempster-shafer`, `himm`, `log-odds`, `thesis`).
     pub fn name(self) -> &'static str {
         match self {
             Method::Bayes => "bayes",
@@ -220,9 +238,13 @@ impl FromStr for Method {
 /// The configuration of every beam method, for [`new_updater_with`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct UpdaterConfigs {
+    /// For [`Method::LogOdds`].
     pub log_odds: LogOddsConfig,
+    /// For [`Method::Bayes`].
     pub bayes: BayesConfig,
+    /// For [`Method::DempsterShafer`].
     pub dempster_shafer: DempsterShaferConfig,
+    /// For [`Method::Himm`].
     pub himm: HimmConfig,
 }
 

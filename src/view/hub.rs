@@ -32,15 +32,38 @@ const CONTROL_QUEUE: usize = 32;
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Control {
     /// Translational (mm/s) and rotational (deg/s) velocity.
-    Drive { robot: u32, vel: f64, rot: f64 },
+    Drive {
+        /// Robot id.
+        robot: u32,
+        /// Translational velocity, mm/s, positive forwards.
+        vel: f64,
+        /// Rotational velocity, deg/s, positive counter-clockwise.
+        rot: f64,
+    },
     /// Stop the wheels.
-    Stop { robot: u32 },
+    Stop {
+        /// Robot id.
+        robot: u32,
+    },
     /// Motors on or off.
-    Motors { robot: u32, on: bool },
+    Motors {
+        /// Robot id.
+        robot: u32,
+        /// `true` enables the motors.
+        on: bool,
+    },
     /// Wall following on or off.
-    WallFollow { robot: u32, on: bool },
+    WallFollow {
+        /// Robot id.
+        robot: u32,
+        /// `true` starts wall following.
+        on: bool,
+    },
     /// `p3d view`: show the session as it was at `t` seconds.
-    Seek { t: f64 },
+    Seek {
+        /// Seconds on the recording's clock.
+        t: f64,
+    },
 }
 
 impl Control {
@@ -88,19 +111,24 @@ pub struct RobotView {
     /// Ground truth (simulators), in the scene's frame.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub true_pose: Option<[f64; 3]>,
-    /// mm/s, deg/s.
+    /// Translational velocity, mm/s.
     pub vel: f64,
+    /// Rotational velocity, deg/s.
     pub rot_vel: f64,
     /// Volts.
     pub battery_v: f64,
+    /// Motors enabled.
     pub motors: bool,
+    /// Either wheel stalled.
     pub stall: bool,
     /// Front and rear bumper bits.
     pub bumpers: [u8; 2],
-    /// SIPs per second and bad checksums so far.
+    /// SIPs received per second.
     pub sip_rate_hz: f64,
+    /// Packets with a bad checksum so far.
     pub bad_checksums: u64,
-    /// Body outline (robot frame, mm).
+    /// Body outline (robot frame, mm): length ahead of the centre, length behind it, half
+    /// width.
     pub body: [f64; 3],
     /// Sonar beams: transducer pose in the scene's frame, range, age, echo.
     pub sonar: Vec<BeamView>,
@@ -114,9 +142,11 @@ pub struct RobotView {
 /// One sonar beam.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct BeamView {
+    /// Sonar number (0-15).
     pub n: u8,
     /// Transducer position, scene frame, mm.
     pub x: f64,
+    /// Transducer position, scene frame, mm (see `x`).
     pub y: f64,
     /// Axis heading, degrees.
     pub th: f64,

@@ -42,7 +42,9 @@ pub enum ViewError {
     /// The port is taken or not allowed.
     #[error("cannot listen on {addr} for the live view: {source}")]
     Bind {
+        /// The address asked for.
         addr: SocketAddr,
+        /// What the OS said.
         source: std::io::Error,
     },
     /// No randomness for the control token.
@@ -53,9 +55,13 @@ pub enum ViewError {
 /// A bound view: the hub, the control receiver, the listener and the URL to open.
 #[derive(Debug)]
 pub struct Bound {
+    /// Where producers publish scenes, states and the map.
     pub hub: Arc<ViewHub>,
+    /// What viewers ask of the robot, for its owner to carry out.
     pub controls: tokio::sync::mpsc::Receiver<Control>,
+    /// The bound socket, for the server to accept on.
     pub listener: tokio::net::TcpListener,
+    /// The page to open, with the control token if one is set.
     pub url: String,
 }
 

@@ -156,6 +156,7 @@ pub struct Follow {
 }
 
 impl Follow {
+    /// Not following anything yet.
     pub fn new(p: FollowParams) -> Self {
         Self {
             p,

@@ -44,6 +44,7 @@ pub struct WallEstimate {
     pub yaw_deg: f64,
     /// The two echoes the line goes through, global mm.
     pub front: (f64, f64),
+    /// The rear echo (see `front`), global mm.
     pub rear: (f64, f64),
 }
 

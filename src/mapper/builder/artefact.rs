@@ -32,10 +32,15 @@ use serde::Serialize;
 pub struct ArtefactConfig {
     /// Detection on.
     pub enabled: bool,
+    /// Readings of one value before it can be an artefact (12).
     pub min_count: u32,
+    /// Distinct robot positions it must be read at (4).
     pub min_places: usize,
+    /// Distance between those positions, at least, mm (500).
     pub place_spacing_mm: f64,
+    /// How many times as often as its most frequent neighbour value it must occur (3).
     pub min_ratio: f64,
+    /// Neighbour values considered: within this many raw units either side (5).
     pub neighbourhood: u16,
 }
 

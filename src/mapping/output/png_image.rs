@@ -26,11 +26,13 @@ const BAR_TICK_PX: i64 = 6;
 /// How to draw the picture.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PngOptions {
+    /// Occupancy probabilities that make a cell free, occupied or unknown.
     pub thresholds: Thresholds,
     /// Each cell becomes a square of this many pixels (1..=16).
     pub pixels_per_cell: u32,
     /// Unknown border around the known cells and the trajectory, cells.
     pub margin_cells: i32,
+    /// Colour of the trajectory line, RGB.
     pub trajectory_rgb: [u8; 3],
     /// Length of the scale bar. The image is widened if needed so that the bar always has
     /// exactly this length (there is no text in the picture to say otherwise).

@@ -39,8 +39,11 @@ pub(super) const PGM_UNKNOWN: u8 = 205;
 /// How map_server turns pixels into occupancy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum RosMapMode {
+    /// Each pixel is occupied, free or unknown by the two thresholds (what p3d writes).
     Trinary,
+    /// Between the thresholds, occupancy is scaled from the pixel rather than unknown.
     Scale,
+    /// The pixel value is the occupancy value itself, unconverted.
     Raw,
 }
 
@@ -63,9 +66,14 @@ pub struct RosMapYaml {
     pub resolution_m: f64,
     /// World pose of the lower-left pixel: x, y (m), yaw (rad; ignored, as by most of ROS).
     pub origin: [f64; 3],
+    /// Whether white means occupied (`negate: 1`, p = value / 255) instead of black; p3d writes
+    /// `false`.
     pub negate: bool,
+    /// Occupancy probability (0..1) above which a pixel is occupied; p3d writes ROS's 0.65.
     pub occupied_thresh: f64,
+    /// Occupancy probability (0..1) below which a pixel is free; p3d writes ROS's 0.196.
     pub free_thresh: f64,
+    /// How map_server interprets the pixels; trinary if the file has no `mode`.
     pub mode: RosMapMode,
 }
 
@@ -259,7 +267,9 @@ pub fn encode_pgm<M: OccupancyMap + ?Sized>(
 /// Paths of a written map.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RosMapFiles {
+    /// The YAML description, as asked for.
     pub yaml: PathBuf,
+    /// The image beside it: the YAML path with extension `.pgm`.
     pub pgm: PathBuf,
 }
 
@@ -304,8 +314,11 @@ pub fn write_ros_map<M: OccupancyMap + ?Sized>(
 /// A map read back from PGM + YAML.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RosMap {
+    /// The YAML description.
     pub yaml: RosMapYaml,
+    /// Image width, pixels (one grid cell each).
     pub width: usize,
+    /// Image height, pixels.
     pub height: usize,
     /// Pixel values scaled to 0..=255, row 0 = top.
     pub pixels: Vec<u8>,

@@ -21,6 +21,7 @@ pub struct BayesConfig {
     /// that plain Bayes cells reaching 0 or 1 can never change again; clamping keeps every cell
     /// revisable (a cell at 0.98 needs a few contrary readings, not infinitely many).
     pub min_probability: f32,
+    /// Upper clamp of cell probabilities (see `min_probability`).
     pub max_probability: f32,
     /// Murphy's region-I P(occupied) falls below 0.5 far out and at the beam edge, and region
     /// II's P(empty) likewise, so taken literally a long reading votes "empty" at its own echo
@@ -105,6 +106,9 @@ pub(super) fn bayes_update(p: f32, s: f32) -> f32 {
 }
 
 impl BayesUpdater {
+    /// An empty grid (every cell 0.5). The ray model's half-width is widened to at least half a
+    /// cell, and the probability clamp is kept strictly inside (0, 1) so the update never
+    /// divides by zero.
     pub fn new(geometry: GridGeometry, config: BayesConfig) -> Self {
         let mut config = config;
         config.ray_model.ray_half_width_mm = config
@@ -123,10 +127,12 @@ impl BayesUpdater {
         }
     }
 
+    /// The grid of occupancy probabilities.
     pub fn grid(&self) -> &OccupancyGrid<f32> {
         &self.grid
     }
 
+    /// The configuration in use, as adjusted by [`BayesUpdater::new`].
     pub fn config(&self) -> &BayesConfig {
         &self.config
     }

@@ -18,7 +18,9 @@ use crate::mapping::sensor_model::{MurphyModel, SonarModelKind, SonarObservation
 /// Belief masses of one cell; m(unknown) = 1 - occupied - empty.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Masses {
+    /// m({occupied}), 0..=1.
     pub occupied: f32,
+    /// m({empty}), 0..=1.
     pub empty: f32,
 }
 
@@ -42,10 +44,12 @@ impl Masses {
         empty: 0.0,
     };
 
+    /// Masses as given (not checked; the two should sum to at most 1).
     pub fn new(occupied: f32, empty: f32) -> Self {
         Self { occupied, empty }
     }
 
+    /// m({occupied, empty}): the mass committed to neither.
     pub fn unknown(&self) -> f32 {
         1.0 - self.occupied - self.empty
     }
@@ -184,6 +188,8 @@ pub struct DempsterShaferUpdater {
 }
 
 impl DempsterShaferUpdater {
+    /// An empty grid (every cell all unknown). The ray model's half-width is widened to at least
+    /// half a cell.
     pub fn new(geometry: GridGeometry, config: DempsterShaferConfig) -> Self {
         let mut config = config;
         config.ray_model.ray_half_width_mm = config
@@ -197,10 +203,12 @@ impl DempsterShaferUpdater {
         }
     }
 
+    /// The grid of belief masses.
     pub fn grid(&self) -> &OccupancyGrid<Masses> {
         &self.grid
     }
 
+    /// The configuration in use, as adjusted by [`DempsterShaferUpdater::new`].
     pub fn config(&self) -> &DempsterShaferConfig {
         &self.config
     }

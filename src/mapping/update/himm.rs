@@ -56,6 +56,8 @@ pub struct HimmUpdater {
 }
 
 impl HimmUpdater {
+    /// An empty grid (every cell `HIMM_UNKNOWN`, 255); `max_value` is clamped to 1..=254 so
+    /// no certainty value can equal that sentinel.
     pub fn new(geometry: GridGeometry, config: HimmConfig) -> Self {
         // The sentinel must stay out of the value range.
         let config = HimmConfig {
@@ -69,10 +71,12 @@ impl HimmUpdater {
         }
     }
 
+    /// The grid of certainty values (0..=`max_value`, or 255 if never touched).
     pub fn grid(&self) -> &OccupancyGrid<u8> {
         &self.grid
     }
 
+    /// The configuration in use, with `max_value` as clamped by [`HimmUpdater::new`].
     pub fn config(&self) -> &HimmConfig {
         &self.config
     }

@@ -57,6 +57,8 @@ pub struct LogOddsUpdater {
 }
 
 impl LogOddsUpdater {
+    /// An empty grid (every cell at the prior `model.l0`). The ray model's half-width is widened
+    /// to at least half a cell and its obstacle thickness to at least 1.5 cells.
     pub fn new(geometry: GridGeometry, config: LogOddsConfig) -> Self {
         let mut config = config;
         config.ray_model.ray_half_width_mm = config
@@ -79,6 +81,7 @@ impl LogOddsUpdater {
         &self.grid
     }
 
+    /// The configuration in use, as adjusted by [`LogOddsUpdater::new`].
     pub fn config(&self) -> &LogOddsConfig {
         &self.config
     }
