@@ -162,7 +162,7 @@ pub enum Commands {
     /// Decode a recorded session (JSON-lines capture or raw .bin) and summarise it, or
     /// verify the client against it (--verify).
     Replay(replay::ReplayArgs),
-    /// Connect to a robot (serial port path or TCP host[:port]) and show its state.
+    /// Connect to a robot (a serial port path, or a TCP host with an optional :port) and show its state.
     Connect(connect::ConnectArgs),
     /// Drive a robot with the arrow keys.
     Teleop(teleop::TeleopArgs),

@@ -2,7 +2,7 @@
 //! the link, for every consumer.
 //!
 //! The connection task ([`super::connection`]) decodes each chunk it reads once (in the
-//! [`super::Session`]) and publishes through its [`Publisher`]:
+//! [`super::Session`]) and publishes through its `Publisher`:
 //!
 //! * the bytes, both ways, to the [`Recorder`] (the one consumer that needs them raw: a
 //!   byte-exact capture), which writes them from a thread of its own;

@@ -27,7 +27,7 @@ use std::collections::HashMap;
 
 use serde::Serialize;
 
-/// Parameters of [`ArtefactDetector`]; see the module doc.
+/// Parameters of `ArtefactDetector`; see the module doc.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ArtefactConfig {
     /// Detection on.
