@@ -1,6 +1,9 @@
 //! The simulation core: the world, every robot, every client's session, and the clock.
 //! Sans-IO: bytes in, bytes out, one fixed physics step at a time; [`crate::server`] owns
 //! sockets, pseudo-terminals and timers around it.
+//!
+//! Why one file: the core owns all robots and clients and runs one physics step over them; what
+//! it does per client is in [`crate::session`] and per robot in [`crate::robot`].
 
 use std::sync::Arc;
 

@@ -4,6 +4,10 @@
 //! The robot knows nothing about sockets or sessions; [`crate::session`] drives it. Every
 //! random draw comes from the robot's own seeded generator, so a run is reproducible from
 //! `--seed`.
+//!
+//! Why one file: one robot's step (drive, collisions, sensors, watchdog) reads and writes one
+//! `Robot`; the sensor models are in their own modules ([`crate::sonar`], [`crate::laser`],
+//! [`crate::compass`]).
 
 use arrayvec::ArrayVec;
 use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};

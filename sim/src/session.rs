@@ -13,6 +13,9 @@
 //! Both stop the robot when no packet arrives for the watchdog time (2 s, CONFIG's WATCHDOG)
 //! and let it accelerate back to the commanded speeds when packets return, as ARCOS does
 //! (MobileSim only logs a warning).
+//!
+//! Why one file: MobileSim's session rules for one client (handshake, OPEN/CLOSE, SIM_*
+//! commands, SIP timing) are one sans-IO machine over one struct.
 
 use bytes::BytesMut;
 use nalgebra::{Isometry2, Vector2};

@@ -30,6 +30,10 @@
 //! A robot that answers ARIA's CLOSE sweep at another rate is followed there at once (a
 //! robot in its SYNC state takes that CLOSE, command 2, for SYNC2 and identifies itself, so
 //! the client goes on with OPEN).
+//!
+//! Why one file: one state machine for ARIA's whole connect sequence (SYNC0-2, the serial baud switch, OPEN,
+//! CONFIG, the first SIPs); its steps share one struct and read as one sequence, so it stays in
+//! one file. Its tests are in `handshake_tests.rs`.
 
 use std::collections::VecDeque;
 use std::fmt;

@@ -9,6 +9,10 @@
 //!
 //! The async [`super::connection`] task owns the transport and drives this; replay
 //! verification drives it from a capture with the recorded timestamps.
+//!
+//! Why one file: the session is one sans-IO machine whose phases (handshake, running, over)
+//! hand the same queues to each other; splitting the phases would put one transition table in
+//! several files. Tests are in `session_tests.rs`.
 
 use std::collections::VecDeque;
 use std::sync::Arc;

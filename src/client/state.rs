@@ -5,6 +5,10 @@
 //! geometry (§5.2) and feed the current and cumulative buffers (§6.1); bump rings count
 //! when the parameter file enables them **or** CONFIG reports segments (FRONTBUMPS /
 //! REARBUMPS), because ARIA's `p3dx.p` disables both rings and would ignore real hits.
+//!
+//! Why one file: the tracker turns every packet type into the one `RobotState` it owns, and its
+//! sections (odometry, sonar, bumpers and stall, battery, accessories) all write that state.
+//! Tests are in `state_tests.rs`.
 
 use std::collections::VecDeque;
 use std::sync::Arc;

@@ -17,6 +17,10 @@
 //! * everything after the handshake: 110 ms, one SIP period plus jitter. ARIA's 500 ms
 //!   refresh test runs once per SIP, so whether a PULSE or refresh goes out on the fifth or
 //!   the sixth SIP after the last one is decided by sub-millisecond jitter.
+//!
+//! Why one file: the replay of a capture through the client's state machines and the diff of
+//! what was sent share the replayed session's state and its report types; the file is mostly
+//! the report and the diff rules. Tests are at the end.
 
 use std::collections::VecDeque;
 use std::fmt;
@@ -235,16 +239,16 @@ fn c2s_frames(cap: &Capture, conn: u32) -> Vec<(f64, f64, Command)> {
     out
 }
 
+/// A command as the report shows it: its protocol name and its argument, if any, as JSON
+/// (the command's serde form, `{"cmd": ..., "arg": ...}`).
 fn text(c: &Command) -> String {
-    let s = format!("{c:?}");
-    format!(
-        "{} {}",
-        c.name(),
-        s.split_once('(')
-            .map_or("", |(_, r)| r.trim_end_matches(')'))
-    )
-    .trim()
-    .to_string()
+    match serde_json::to_value(c)
+        .ok()
+        .and_then(|v| v.get("arg").cloned())
+    {
+        Some(arg) => format!("{} {arg}", c.name()),
+        None => c.name().to_string(),
+    }
 }
 
 /// Verifies every connection of a capture.
@@ -755,6 +759,20 @@ fn replay(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn commands_are_shown_by_name_and_argument() {
+        assert_eq!(text(&Command::Vel(-200)), "VEL -200");
+        assert_eq!(text(&Command::Pulse), "PULSE");
+        assert_eq!(text(&Command::Enable(true)), "ENABLE true");
+        // Struct arguments are shown whole (the Debug-based text dropped them).
+        let t = text(&Command::SetOTo {
+            x: 1,
+            y: -2,
+            th: 90,
+        });
+        assert!(t.starts_with("SETO {") && t.contains("\"th\":90"), "{t}");
+    }
 
     fn check(name: &str, text: &str) -> VerifyReport {
         let r = verify(&Capture::parse_jsonl(text), VerifyOptions::default());

@@ -20,6 +20,10 @@
 //!
 //! The map is in the frame of the first pose used: the robot's pose at the first SIP is
 //! (0, 0, 0), whether poses come from odometry or (`--pose true`) from a simulator's SIMSTAT.
+//!
+//! Why one file: the pipeline's steps (pose per reading, firing-order timing, sensor model
+//! choice, the multipath test) all read and write the builder's state; the self-contained parts
+//! are split off ([`artefact`], [`source`]) and the tests are in `builder/tests.rs`.
 
 pub mod artefact;
 pub mod source;

@@ -13,6 +13,9 @@
 //! A cell is *known* when its value differs from the grid's `unknown` value (the prior); an
 //! update that lands exactly back on the prior therefore reads as "no information", which is
 //! what it means.
+//!
+//! Why one file: the tiled grid, its geometry and its rectangle/index types are one data
+//! structure used together; its tests are at the end.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};

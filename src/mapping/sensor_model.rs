@@ -20,6 +20,9 @@
 //! acoustic axis. Following Murphy, the `(R - r)/R` term uses the *cell's* distance (the thesis
 //! text calls `r` "the range the sonar read"; the two agree in region I, and the cell distance
 //! is what makes region II more certain close to the transducer).
+//!
+//! Why one file: the beam and ray inverse sensor models share `SonarObservation` and its sector
+//! geometry; each model is a few functions, and the tests are at the end.
 
 use nalgebra::{Isometry2, Point2, Vector2};
 use serde::Serialize;

@@ -12,6 +12,9 @@
 //! * [`Command::parse_lenient`] reads arguments the way MobileSim does (wrong type bytes are
 //!   positive, missing bytes are zero, arguments on argument-less commands are ignored). The
 //!   simulator uses it, so it accepts what real clients send.
+//!
+//! Why one file: the command table (a macro over every command of protocol.md §6 with its id,
+//! name and argument type) is one list by design, so a command is added in one place.
 
 pub mod arg;
 mod names;
