@@ -245,12 +245,12 @@ fn builder_cpu(c: &mut Criterion<ThreadCpuTime>) {
             p3d::mapping::Method::DempsterShafer,
             p3d::mapping::Method::Himm,
         ] {
-            let cfg = p3d::mapper::MapBuildConfig {
+            let cfg = p3d::map_pipeline::MapBuildConfig {
                 method,
-                ..p3d::mapper::MapBuildConfig::default()
+                ..p3d::map_pipeline::MapBuildConfig::default()
             };
             let run = || {
-                let mut b = p3d::mapper::MapBuilder::new(cfg.clone()).expect("builder");
+                let mut b = p3d::map_pipeline::MapBuilder::new(cfg.clone()).expect("builder");
                 for r in recs.iter() {
                     b.on_record(r);
                 }

@@ -1,5 +1,5 @@
 //! Maps recorded sessions with chosen mapper parameters and scores them against their worlds:
-//! the tool behind the defaults in `src/mapping` and `src/mapper/builder.rs`.
+//! the tool behind the defaults in `src/mapping` and `src/map_pipeline/builder.rs`.
 //!
 //! ```text
 //! cargo run --release --example map_tuning -- [--pose true] [--method M]... \
@@ -17,9 +17,9 @@
 use std::process::ExitCode;
 
 use nalgebra::Point2;
-use p3d::mapper::builder::PoseSource;
-use p3d::mapper::scoring::{pose_deg, score_against_world};
-use p3d::mapper::{MapBuildConfig, MapBuilder};
+use p3d::map_pipeline::builder::PoseSource;
+use p3d::map_pipeline::scoring::{pose_deg, score_against_world};
+use p3d::map_pipeline::{MapBuildConfig, MapBuilder};
 use p3d::mapping::sensor_model::log_odds;
 use p3d::mapping::Method;
 use p3d_protocol::capture::{Capture, Record};

@@ -20,10 +20,10 @@ use crate::client::stream::SUBSCRIPTION_QUEUE;
 use crate::client::{subscription, Recorder, Taps};
 use crate::controller::Params;
 use crate::fsutil::StagingDir;
-use crate::mapper::builder::{PoseSource, SonarModelChoice};
-use crate::mapper::output::{write_outputs, OutputFiles};
-use crate::mapper::scoring::{pose_deg, score_against_world};
-use crate::mapper::{BuildStats, HeadingSource, MapBuildConfig, MapBuilder};
+use crate::map_pipeline::builder::{PoseSource, SonarModelChoice};
+use crate::map_pipeline::output::{write_outputs, OutputFiles};
+use crate::map_pipeline::scoring::{pose_deg, score_against_world};
+use crate::map_pipeline::{BuildStats, HeadingSource, MapBuildConfig, MapBuilder};
 use crate::mapping::{MapScore, Method};
 use crate::scenario::{run_scenario_recorded, ScenarioConfig, ScenarioError, SonarChoice};
 

@@ -13,7 +13,7 @@ pub mod client;
 pub mod controller;
 pub mod demo;
 pub mod fsutil;
-pub mod mapper;
+pub mod map_pipeline;
 pub mod mapping;
 pub mod replay;
 pub mod scenario;

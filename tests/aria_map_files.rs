@@ -14,7 +14,7 @@
 //! `LineMinPos`, `LineMaxPos`, `LinesAreSorted`) without lines (AriaCoda's `triangle.map`).
 //! Keywords are matched without regard to case, as ARIA's file parser does.
 
-use p3d::mapper::{MapBuildConfig, MapBuilder};
+use p3d::map_pipeline::{MapBuildConfig, MapBuilder};
 use p3d::mapping::{output::encode_aria_map, Thresholds};
 use p3d_protocol::capture::{Capture, Record};
 use p3d_sim::world::{bundled, bundled_names, generate, MapFile};

@@ -5,8 +5,8 @@
 use std::time::Duration;
 
 use p3d::client::{ClientConfig, Robot};
-use p3d::mapper::calibrate::{calibrate, CalibrateOptions};
-use p3d::mapper::CompassCalibration;
+use p3d::map_pipeline::calibrate::{calibrate, CalibrateOptions};
+use p3d::map_pipeline::CompassCalibration;
 use p3d::transport::FnConnector;
 use p3d_protocol::units::fix_angle_deg;
 use p3d_sim::compass::{Compass, CompassModel};

@@ -4,8 +4,8 @@
 use std::time::Duration;
 
 use p3d::client::{subscription, ClientConfig, Recorder, Robot, Taps};
-use p3d::mapper::feed::feed_until_closed;
-use p3d::mapper::{MapBuildConfig, MapBuilder};
+use p3d::map_pipeline::feed::feed_until_closed;
+use p3d::map_pipeline::{MapBuildConfig, MapBuilder};
 use p3d::mapping::{Method, OccupancyMap};
 use p3d::transport::FnConnector;
 use p3d_protocol::capture::{Capture, Record};

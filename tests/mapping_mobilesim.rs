@@ -9,9 +9,9 @@
 //! draw a map. `cargo test --test mapping_mobilesim -- --nocapture` prints the table.
 
 use nalgebra::Point2;
-use p3d::mapper::builder::PoseSource;
-use p3d::mapper::scoring::score_against_world;
-use p3d::mapper::{MapBuildConfig, MapBuilder};
+use p3d::map_pipeline::builder::PoseSource;
+use p3d::map_pipeline::scoring::score_against_world;
+use p3d::map_pipeline::{MapBuildConfig, MapBuilder};
 use p3d::mapping::{Method, SonarModelKind};
 use p3d_protocol::capture::{Capture, Record};
 use p3d_sim::world::{MapFile, World};

@@ -8,7 +8,7 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use futures_util::SinkExt;
-use p3d::mapper::{MapBuildConfig, MapBuilder};
+use p3d::map_pipeline::{MapBuildConfig, MapBuilder};
 use p3d::view::{server, sim_feed, Control, ViewHub};
 use p3d_protocol::capture::{Capture, Record};
 use p3d_sim::session::SessionKind;

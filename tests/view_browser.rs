@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use p3d::mapper::MapBuildConfig;
+use p3d::map_pipeline::MapBuildConfig;
 use p3d::view::feed::{walls, Frame};
 use p3d::view::recording::Timeline;
 use p3d::view::{server, sim_feed, ViewHub};

@@ -6,7 +6,7 @@ use clap::Args;
 
 use super::connect::{runtime, stage, LinkArgs, Staged};
 use super::CliError;
-use crate::mapper::calibrate::{calibrate, CalibrateOptions};
+use crate::map_pipeline::calibrate::{calibrate, CalibrateOptions};
 
 /// Arguments of `p3d calibrate-compass`.
 #[derive(Debug, Args)]

@@ -285,7 +285,7 @@ pub(super) fn run(a: ConnectArgs) -> Result<(), CliError> {
     cfg.laser = a.laser;
     // Mapping from the true pose needs the simulator's SIMSTAT.
     cfg.true_pose = a.true_pose
-        || (a.map_out.is_some() && a.map.pose == crate::mapper::builder::PoseSource::True);
+        || (a.map_out.is_some() && a.map.pose == crate::map_pipeline::builder::PoseSource::True);
     cfg.encoders = a.encoders;
     if let Some(d) = a.duration {
         Bound::positive("--duration", MAX_SECONDS, " s").check(d)?;
@@ -303,7 +303,7 @@ pub(super) fn run(a: ConnectArgs) -> Result<(), CliError> {
                     // The robot's parameters as the handshake takes them (`--params`).
                     let mut bc = a.map.build_config(m)?;
                     bc.params = cfg.handshake.params.clone();
-                    crate::mapper::MapBuilder::new(bc).map_err(CliError::from)
+                    crate::map_pipeline::MapBuilder::new(bc).map_err(CliError::from)
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             if let Some(dir) = dir {
@@ -351,7 +351,7 @@ pub(super) fn run(a: ConnectArgs) -> Result<(), CliError> {
 struct Outputs {
     trace: Option<TraceWriter>,
     record: Option<std::fs::File>,
-    builders: Option<Vec<crate::mapper::MapBuilder>>,
+    builders: Option<Vec<crate::map_pipeline::MapBuilder>>,
 }
 
 async fn session(

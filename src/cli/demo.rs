@@ -9,8 +9,8 @@ use super::validate::Bound;
 use super::CliError;
 use crate::controller::{Params, Preset};
 use crate::demo::{run_demo, DemoOptions};
-use crate::mapper::builder::{PoseSource, SonarModelChoice};
-use crate::mapper::HeadingSource;
+use crate::map_pipeline::builder::{PoseSource, SonarModelChoice};
+use crate::map_pipeline::HeadingSource;
 use crate::mapping::Method;
 use crate::scenario::SonarChoice;
 

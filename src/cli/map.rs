@@ -9,10 +9,10 @@ use p3d_protocol::capture::Record;
 
 use super::replay::{load_capture, RawDir};
 use super::CliError;
-use crate::mapper::builder::{PoseSource, SonarModelChoice};
-use crate::mapper::output::write_outputs;
-use crate::mapper::scoring::{pose_deg, score_against_world};
-use crate::mapper::{CompassCalibration, HeadingSource, MapBuildConfig, MapBuilder};
+use crate::map_pipeline::builder::{PoseSource, SonarModelChoice};
+use crate::map_pipeline::output::write_outputs;
+use crate::map_pipeline::scoring::{pose_deg, score_against_world};
+use crate::map_pipeline::{CompassCalibration, HeadingSource, MapBuildConfig, MapBuilder};
 use crate::mapping::Method;
 
 /// A method name, or `all`.

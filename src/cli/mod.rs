@@ -100,7 +100,7 @@ pub enum CliError {
     MapIo(#[from] crate::mapping::output::MapIoError),
     /// A compass calibration that cannot be loaded or saved.
     #[error(transparent)]
-    Calibration(#[from] crate::mapper::CalibrationError),
+    Calibration(#[from] crate::map_pipeline::CalibrationError),
     /// The browser view could not start.
     #[error(transparent)]
     View(#[from] crate::view::ViewError),
@@ -124,7 +124,7 @@ pub enum CliError {
         /// The method.
         method: crate::mapping::Method,
         /// Why.
-        source: crate::mapper::builder::MapBuildError,
+        source: crate::map_pipeline::builder::MapBuildError,
     },
     /// A task of the command's failed (it panicked).
     #[error("{what} failed: {source}")]

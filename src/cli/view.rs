@@ -63,7 +63,7 @@ pub(super) fn run(a: ViewArgs) -> Result<(), CliError> {
         None => None,
     };
     let frame = match (&world, a.start) {
-        (_, Some((x, y, th))) => Frame::at(crate::mapper::scoring::pose_deg(x, y, th)),
+        (_, Some((x, y, th))) => Frame::at(crate::map_pipeline::scoring::pose_deg(x, y, th)),
         (Some(w), None) => Frame::at(w.start_pose()),
         (None, None) => Frame::identity(),
     };

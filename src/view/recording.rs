@@ -17,7 +17,7 @@ use super::hub::{RobotView, ViewHub};
 use crate::client::config::SonarConfig;
 use crate::client::state::Tracker;
 use crate::client::RobotState;
-use crate::mapper::{MapBuildConfig, MapBuilder};
+use crate::map_pipeline::{MapBuildConfig, MapBuilder};
 
 /// The decoded session.
 #[derive(Debug)]

@@ -14,41 +14,42 @@ use super::super::CliError;
 /// one when the session ends (the stream ends with the connection).
 pub(super) async fn live_map(
     mut rx: crate::client::Subscription,
-    mut builders: Vec<crate::mapper::MapBuilder>,
+    mut builders: Vec<crate::map_pipeline::MapBuilder>,
     dir: Option<PathBuf>,
     every: Duration,
     view: Option<(Arc<crate::view::ViewHub>, Arc<Notes>)>,
 ) -> Result<(), CliError> {
     // A snapshot skips a map with nothing in it yet; the last write says why a map could
     // not be made at all.
-    let write = |builders: &mut [crate::mapper::MapBuilder], last: bool| -> Result<(), CliError> {
-        // Without --map-out the map is only shown.
-        let Some(dir) = &dir else {
-            return Ok(());
-        };
-        let several = builders.len() > 1;
-        let mut problems = Vec::new();
-        for b in builders.iter_mut() {
-            let usable = if last { b.finish() } else { b.check() };
-            if let Err(e) = usable {
-                if last {
-                    problems.push(format!("{}: no map written: {e}", b.method()));
-                }
-                continue;
-            }
-            let d = if several {
-                dir.join(b.method().to_string())
-            } else {
-                dir.clone()
+    let write =
+        |builders: &mut [crate::map_pipeline::MapBuilder], last: bool| -> Result<(), CliError> {
+            // Without --map-out the map is only shown.
+            let Some(dir) = &dir else {
+                return Ok(());
             };
-            crate::mapper::output::write_outputs(&d, b).map_err(CliError::from)?;
-        }
-        if problems.is_empty() {
-            Ok(())
-        } else {
-            Err(CliError::Other(problems.join("; ")))
-        }
-    };
+            let several = builders.len() > 1;
+            let mut problems = Vec::new();
+            for b in builders.iter_mut() {
+                let usable = if last { b.finish() } else { b.check() };
+                if let Err(e) = usable {
+                    if last {
+                        problems.push(format!("{}: no map written: {e}", b.method()));
+                    }
+                    continue;
+                }
+                let d = if several {
+                    dir.join(b.method().to_string())
+                } else {
+                    dir.clone()
+                };
+                crate::map_pipeline::output::write_outputs(&d, b).map_err(CliError::from)?;
+            }
+            if problems.is_empty() {
+                Ok(())
+            } else {
+                Err(CliError::Other(problems.join("; ")))
+            }
+        };
     let mut tick = tokio::time::interval(every);
     tick.tick().await;
     let mut shown = tokio::time::interval(VIEW_MAP_EVERY);
@@ -84,7 +85,7 @@ const VIEW_MAP_EVERY: Duration = Duration::from_secs(1);
 /// Sends the first method's map to the view (its changed cells only), and tells the view
 /// how the mapper reads the sonar.
 fn show_map(
-    builders: &[crate::mapper::MapBuilder],
+    builders: &[crate::map_pipeline::MapBuilder],
     view: Option<&(Arc<crate::view::ViewHub>, Arc<Notes>)>,
 ) {
     let (Some((hub, notes)), Some(b)) = (view, builders.first()) else {

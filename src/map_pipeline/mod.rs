@@ -1,4 +1,6 @@
-//! The mapping pipeline: from a robot's byte stream (live or recorded) to map files.
+//! The mapping pipeline: from a robot's stream (live or recorded) to map files. The
+//! algorithms it drives (grids, sensor models, update rules, scoring, file formats) are in
+//! [`crate::mapping`], which knows nothing of robots.
 //!
 //! [`builder::MapBuilder`] turns SIPs into sonar observations and feeds an update rule of
 //! [`crate::mapping`]; [`compass`] calibrates the compass and picks the heading source;
