@@ -12,6 +12,7 @@ pub mod fsutil;
 pub mod mapper;
 pub mod mapping;
 pub mod replay;
+pub mod ros2;
 pub mod scenario;
 pub mod transport;
 pub mod view;

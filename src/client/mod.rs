@@ -35,6 +35,7 @@
 pub mod config;
 pub mod connection;
 pub mod error;
+pub mod handle;
 pub mod handshake;
 pub mod laser;
 pub mod record;
@@ -47,6 +48,7 @@ pub mod verify;
 
 pub use config::ClientConfig;
 pub use error::{ClientError, ConnectError};
+pub use handle::RobotHandle;
 pub use handshake::{Connected, HandshakeError};
 pub use record::Recorder;
 pub use robot::Robot;

@@ -89,6 +89,11 @@ impl Robot {
         self.state.clone()
     }
 
+    /// A cloneable side handle (state and requests) for a task beside this one.
+    pub fn handle(&self) -> super::handle::RobotHandle {
+        super::handle::RobotHandle::new(self.cmd.clone(), self.state.clone())
+    }
+
     /// A copy of the latest state.
     pub fn snapshot(&self) -> RobotState {
         self.state.borrow().clone()
