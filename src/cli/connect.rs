@@ -80,6 +80,8 @@ pub struct ConnectArgs {
     /// the controls need the token printed in the URL).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "", value_parser = crate::view::parse_arg)]
     pub view: Option<std::net::SocketAddr>,
+    #[command(flatten)]
+    pub ros2: super::ros2::Ros2Args,
 }
 
 /// What to run on the robot.
@@ -436,6 +438,7 @@ async fn session(
         }
         None => None,
     };
+    let ros2 = super::ros2::for_robot(&a.ros2, &robot).await?;
     let mut monitor = Monitor::new(a.json);
     if a.json {
         // The identification and CONFIG once; then one state object per SIP.
@@ -475,6 +478,10 @@ async fn session(
         }
     };
     drop(page);
+    if let Some((bridges, _map)) = ros2 {
+        // Its errors are noted by stop(); the robot is closed below either way.
+        let _ = bridges.stop().await;
+    }
     monitor.finish();
     let ended = finish_map(ended, &mut robot, mapper, a.map_out.is_some()).await;
     match ended {

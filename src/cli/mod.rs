@@ -31,6 +31,7 @@ mod connect;
 mod demo;
 mod map;
 mod replay;
+pub mod ros2;
 mod signals;
 mod sim;
 mod status;

@@ -98,6 +98,8 @@ pub struct SimArgs {
     /// Write each robot's true trajectory (JSON lines) here at exit.
     #[arg(long)]
     pub trajectory: Option<PathBuf>,
+    #[command(flatten)]
+    pub ros2: super::ros2::Ros2Args,
     /// A folder clients may load maps from with SIM_CTRL (repeatable). Default: the folder
     /// of the --map file; none for a bundled world. Any TCP client can send SIM_CTRL.
     #[arg(long, value_name = "DIR")]
@@ -340,10 +342,18 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
     if let Some(addr) = a.view {
         start_view(&sim, addr, format!("p3d sim: {}", a.map)).await?;
     }
+    let ros2 = match a.ros2.ros2 {
+        true => Some(super::ros2::SimBridges::start(&a.ros2, &sim).await?),
+        false => None,
+    };
     let cancel = sim.cancelled();
     tokio::select! {
         _ = stop => {}
         _ = cancel.cancelled() => {}
+    }
+    if let Some(r) = ros2 {
+        // Its errors are noted by stop().
+        let _ = r.stop().await;
     }
     let code = sim.exit_requested();
     report_exit(&sim);
