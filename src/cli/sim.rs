@@ -271,7 +271,15 @@ pub(crate) fn load_world(spec: &str) -> Result<World, CliError> {
 pub fn run(a: SimArgs) -> Result<(), CliError> {
     let cfg = a.config()?;
     let world = load_world(&a.map)?;
-    let rt = tokio::runtime::Builder::new_current_thread()
+    // Zenoh (--ros2) refuses tokio's current-thread scheduler; one worker is the same cost.
+    let mut builder = if a.ros2.ros2 {
+        let mut b = tokio::runtime::Builder::new_multi_thread();
+        b.worker_threads(1);
+        b
+    } else {
+        tokio::runtime::Builder::new_current_thread()
+    };
+    let rt = builder
         .enable_all()
         .build()
         .map_err(|e| CliError::Other(format!("cannot start the runtime: {e}")))?;

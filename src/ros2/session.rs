@@ -23,6 +23,9 @@ pub struct ZenohOptions {
     pub listen: Vec<String>,
     /// Gossip scouting (on in rmw_zenoh; tests turn it off).
     pub gossip: bool,
+    /// With no endpoints given, connect and listen as rmw_zenoh does (off in tests: they
+    /// name every endpoint).
+    pub rmw_endpoints: bool,
 }
 
 impl Default for ZenohOptions {
@@ -32,6 +35,7 @@ impl Default for ZenohOptions {
             connect: Vec::new(),
             listen: Vec::new(),
             gossip: true,
+            rmw_endpoints: true,
         }
     }
 }
@@ -45,6 +49,7 @@ impl ZenohOptions {
             connect: connect.iter().map(|s| s.to_string()).collect(),
             listen: listen.iter().map(|s| s.to_string()).collect(),
             gossip: false,
+            rmw_endpoints: false,
         }
     }
 
@@ -67,11 +72,13 @@ impl ZenohOptions {
                     "scouting/gossip/enabled",
                     if self.gossip { "true" } else { "false" },
                 )?;
-                if self.connect.is_empty() {
+                if self.connect.is_empty() && self.rmw_endpoints {
                     set(&mut c, "connect/endpoints", "[\"tcp/localhost:7447\"]")?;
                 }
                 if self.listen.is_empty() {
-                    set(&mut c, "listen/endpoints", "[\"tcp/localhost:0\"]")?;
+                    // Never Zenoh's default (every interface) unless asked for.
+                    let l = if self.rmw_endpoints { "[\"tcp/localhost:0\"]" } else { "[]" };
+                    set(&mut c, "listen/endpoints", l)?;
                 }
                 c
             }
