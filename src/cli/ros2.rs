@@ -160,7 +160,8 @@ pub async fn for_robot(
 }
 
 /// `p3d sim --ros2`: an in-process p3d client on every simulated robot, each bridged under
-/// its own namespace. (`map` stays empty: the simulator runs no mapper.)
+/// its own namespace. Each robot's `map` is the world itself (walls at 5 cm, in the robot's
+/// odometry frame): the simulator runs no mapper.
 pub struct SimBridges {
     bridges: Bridges,
     robots: Vec<Robot>,
@@ -191,8 +192,14 @@ impl SimBridges {
                 Robot::connect_with(connector, crate::client::ClientConfig::default(), None)
                     .await
                     .map_err(|e| CliError::Other(format!("robot {}: {e}", k + 1)))?;
-            let (tx, rx) = watch::channel(None);
-            bridges.start(&robot, &args.namespace(k, n), args.ros_domain, rx);
+            let ns = args.namespace(k, n);
+            let (world, home) = sim.with_core(|c| (c.world(), c.robot(idx).map(|r| r.home)));
+            let frame = crate::ros2::convert::Frames::for_namespace(&ns).odom;
+            let grid = home
+                .and_then(|h| crate::ros2::world_map::world_grid(&world, &h, 0.05, &frame))
+                .map(Arc::new);
+            let (tx, rx) = watch::channel(grid);
+            bridges.start(&robot, &ns, args.ros_domain, rx);
             robots.push(robot);
             maps.push(tx);
         }

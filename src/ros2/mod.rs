@@ -17,6 +17,7 @@ pub mod names;
 pub mod session;
 pub mod type_hash;
 pub mod watchdog;
+pub mod world_map;
 
 pub use bridge::{run, BridgeConfig, BridgeStats};
 pub use session::{Ros2Session, ZenohOptions};

@@ -388,6 +388,22 @@ mod tests {
     }
 
     #[test]
+    fn other_types_match_rosbags_jazzy_typestore() {
+        // Computed by the pure-Python `rosbags` (0.11, Stores.ROS2_JAZZY), an implementation
+        // independent of rosidl's and of this one.
+        for (name, want) in [
+            ("sensor_msgs/msg/PointCloud", "RIHS01_614593df71d3c2b9bd4604a71b750fd218f0d65c045ea988b713719455a65b3b"),
+            ("nav_msgs/msg/OccupancyGrid", "RIHS01_8d348150c12913a31ee0ec170fbf25089e4745d17035792a1ba94d6f0bc0cfc7"),
+            ("std_msgs/msg/Float64", "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"),
+            ("std_msgs/msg/Bool", "RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9"),
+            ("std_msgs/msg/Header", "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01"),
+            ("service_msgs/msg/ServiceEventInfo", "RIHS01_83f8498869e3b1fd8c8f70f3c5180a6846a370449e4a2767fd2c7294677d7262"),
+        ] {
+            assert_eq!(type_hash(name).unwrap(), want, "{name}");
+        }
+    }
+
+    #[test]
     fn every_type_resolves_and_references_are_sorted_once() {
         for t in TYPES {
             assert!(type_hash(t.type_name).is_ok(), "{}", t.type_name);
