@@ -377,6 +377,7 @@ async fn session(
         None => None,
     };
     let notes = Arc::new(Notes::default());
+    let (ros_map, ros_map_rx) = super::ros2::map_channel(&a.ros2);
     let (tap, mapper) = match builders {
         Some(builders) => {
             let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
@@ -390,6 +391,7 @@ async fn session(
                     a.map_out.clone(),
                     every,
                     shown,
+                    ros_map,
                 ))),
             )
         }
@@ -438,7 +440,7 @@ async fn session(
         }
         None => None,
     };
-    let ros2 = super::ros2::for_robot(&a.ros2, &robot).await?;
+    let ros2 = super::ros2::for_robot(&a.ros2, &robot, ros_map_rx).await?;
     let mut monitor = Monitor::new(a.json);
     if a.json {
         // The identification and CONFIG once; then one state object per SIP.
@@ -478,7 +480,7 @@ async fn session(
         }
     };
     drop(page);
-    if let Some((bridges, _map)) = ros2 {
+    if let Some(bridges) = ros2 {
         // Its errors are noted by stop(); the robot is closed below either way.
         let _ = bridges.stop().await;
     }
@@ -758,6 +760,7 @@ async fn live_map(
     dir: Option<PathBuf>,
     every: Duration,
     view: Option<(Arc<crate::view::ViewHub>, Arc<Notes>)>,
+    ros_map: Option<super::ros2::MapFeed>,
 ) -> Result<(), CliError> {
     // A snapshot skips a map with nothing in it yet; the last write says why a map could
     // not be made at all.
@@ -794,6 +797,7 @@ async fn live_map(
     tick.tick().await;
     let mut shown = tokio::time::interval(VIEW_MAP_EVERY);
     shown.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut ros_tick = tokio::time::interval(every);
     loop {
         tokio::select! {
             r = rx.recv() => match r {
@@ -807,9 +811,11 @@ async fn live_map(
             },
             _ = tick.tick(), if dir.is_some() => write(&mut builders, false)?,
             _ = shown.tick(), if view.is_some() => show_map(&builders, view.as_ref()),
+            _ = ros_tick.tick(), if ros_map.is_some() => super::ros2::feed_map(&builders, ros_map.as_ref()),
         }
     }
     show_map(&builders, view.as_ref());
+    super::ros2::feed_map(&builders, ros_map.as_ref());
     write(&mut builders, true)
 }
 

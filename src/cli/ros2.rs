@@ -10,8 +10,7 @@ use tokio::task::JoinHandle;
 
 use super::CliError;
 use crate::client::Robot;
-use crate::ros2::msgs::OccupancyGrid;
-use crate::ros2::{BridgeConfig, BridgeStats, Ros2Error, Ros2Session, ZenohOptions};
+use crate::ros2::{BridgeConfig, BridgeStats, MapRx, MapTx, Ros2Error, Ros2Session, ZenohOptions};
 
 /// ROS 2 options.
 #[derive(Debug, Args, Clone, Default)]
@@ -70,8 +69,11 @@ fn cli(e: Ros2Error) -> CliError {
 /// Bridges running on one session; [`Bridges::stop`] ends them.
 pub struct Bridges {
     session: Ros2Session,
-    running: Vec<(String, oneshot::Sender<()>, JoinHandle<Result<BridgeStats, Ros2Error>>)>,
+    running: Vec<Running>,
 }
+
+/// One bridge: its namespace, its stop signal, its task.
+type Running = (String, oneshot::Sender<()>, JoinHandle<Result<BridgeStats, Ros2Error>>);
 
 impl Bridges {
     /// Opens the Zenoh session.
@@ -89,7 +91,7 @@ impl Bridges {
         robot: &Robot,
         namespace: &str,
         domain: u32,
-        map: watch::Receiver<Option<Arc<OccupancyGrid>>>,
+        map: MapRx,
     ) {
         let cfg = BridgeConfig::new(namespace, domain, robot.info().params.sonar.clone());
         let (tx, rx) = oneshot::channel();
@@ -138,16 +140,46 @@ impl Bridges {
     }
 }
 
-/// `p3d connect --ros2`: one bridge for the connected robot. The sender feeds `map`.
+/// Where the live mapper hands its map to the bridge: the grid's frame and the channel.
+pub struct MapFeed {
+    frame: String,
+    tx: MapTx,
+}
+
+/// With `--ros2`, the live mapper's side of `map` (and the bridge's side to pass to
+/// [`for_robot`]).
+pub fn map_channel(
+    args: &Ros2Args,
+) -> (Option<MapFeed>, MapRx) {
+    let (tx, rx) = watch::channel(None);
+    let feed = args.ros2.then(|| MapFeed {
+        frame: crate::ros2::convert::Frames::for_namespace(&args.namespace(0, 1)).odom,
+        tx,
+    });
+    (feed, rx)
+}
+
+/// Publishes the first method's map (the one the view shows) on the bridge's `map`.
+pub fn feed_map(builders: &[crate::mapper::MapBuilder], feed: Option<&MapFeed>) {
+    let (Some(feed), Some(b)) = (feed, builders.first()) else {
+        return;
+    };
+    if let Some(g) = crate::ros2::grid::occupancy_grid(b.map(), &feed.frame) {
+        feed.tx.send_replace(Some(Arc::new(g)));
+    }
+}
+
+/// `p3d connect --ros2`: one bridge for the connected robot; `map` carries the live
+/// mapper's grids (see [`map_channel`]).
 pub async fn for_robot(
     args: &Ros2Args,
     robot: &Robot,
-) -> Result<Option<(Bridges, watch::Sender<Option<Arc<OccupancyGrid>>>)>, CliError> {
+    rx: MapRx,
+) -> Result<Option<Bridges>, CliError> {
     if !args.ros2 {
         return Ok(None);
     }
     let mut b = Bridges::open(args).await?;
-    let (tx, rx) = watch::channel(None);
     let ns = args.namespace(0, 1);
     b.start(robot, &ns, args.ros_domain, rx);
     note!(
@@ -156,7 +188,7 @@ pub async fn for_robot(
         b.zid(),
         args.ros_domain
     );
-    Ok(Some((b, tx)))
+    Ok(Some(b))
 }
 
 /// `p3d sim --ros2`: an in-process p3d client on every simulated robot, each bridged under
@@ -165,7 +197,7 @@ pub async fn for_robot(
 pub struct SimBridges {
     bridges: Bridges,
     robots: Vec<Robot>,
-    _maps: Vec<watch::Sender<Option<Arc<OccupancyGrid>>>>,
+    _maps: Vec<MapTx>,
 }
 
 impl SimBridges {
@@ -179,19 +211,32 @@ impl SimBridges {
                 "--ros2 bridges the robots of --robots N (not a --factory)".into(),
             ));
         }
-        let mut robots = Vec::with_capacity(n);
-        let mut maps = Vec::with_capacity(n);
+        // Connect every robot at once (each handshake waits on simulated time).
+        let mut joins = tokio::task::JoinSet::new();
         for (k, idx) in indices.into_iter().enumerate() {
             let s = sim.clone();
-            let connector =
-                crate::transport::FnConnector::new("in-process simulator", None, move || {
-                    let link = s.connect_in_process(Some(idx));
-                    async move { Ok(link) }
-                });
-            let robot =
-                Robot::connect_with(connector, crate::client::ClientConfig::default(), None)
-                    .await
-                    .map_err(|e| CliError::Other(format!("robot {}: {e}", k + 1)))?;
+            joins.spawn(async move {
+                let link_sim = s.clone();
+                let connector =
+                    crate::transport::FnConnector::new("in-process simulator", None, move || {
+                        let link = link_sim.connect_in_process(Some(idx));
+                        async move { Ok(link) }
+                    });
+                let r = Robot::connect_with(connector, crate::client::ClientConfig::default(), None)
+                    .await;
+                (k, idx, r)
+            });
+        }
+        let mut connected = Vec::with_capacity(n);
+        while let Some(j) = joins.join_next().await {
+            let (k, idx, r) = j.map_err(|e| CliError::Other(format!("connecting: {e}")))?;
+            let robot = r.map_err(|e| CliError::Other(format!("robot {}: {e}", k + 1)))?;
+            connected.push((k, idx, robot));
+        }
+        connected.sort_by_key(|(k, ..)| *k);
+        let mut robots = Vec::with_capacity(n);
+        let mut maps = Vec::with_capacity(n);
+        for (k, idx, robot) in connected {
             let ns = args.namespace(k, n);
             let (world, home) = sim.with_core(|c| (c.world(), c.robot(idx).map(|r| r.home)));
             let frame = crate::ros2::convert::Frames::for_namespace(&ns).odom;

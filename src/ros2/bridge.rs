@@ -28,6 +28,11 @@ use super::watchdog::{CmdVelWatchdog, CMD_VEL_TIMEOUT};
 use super::Ros2Error;
 use crate::client::{Request, RobotHandle, RobotState};
 
+/// The grids a bridge publishes on `map` (`None` until there is one).
+pub type MapRx = watch::Receiver<Option<Arc<OccupancyGrid>>>;
+/// The caller's side of [`MapRx`].
+pub type MapTx = watch::Sender<Option<Arc<OccupancyGrid>>>;
+
 /// What a bridge is for.
 #[derive(Debug, Clone)]
 pub struct BridgeConfig {
@@ -232,7 +237,7 @@ pub async fn run(
     session: &Ros2Session,
     robot: RobotHandle,
     cfg: BridgeConfig,
-    mut map: watch::Receiver<Option<Arc<OccupancyGrid>>>,
+    mut map: MapRx,
     shutdown: impl Future<Output = ()>,
 ) -> Result<BridgeStats, Ros2Error> {
     let node = Node::declare(session, &cfg.namespace, cfg.domain).await?;

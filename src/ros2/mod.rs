@@ -12,6 +12,7 @@ pub mod attachment;
 pub mod bridge;
 pub mod cdr;
 pub mod convert;
+pub mod grid;
 pub mod msgs;
 pub mod names;
 pub mod session;
@@ -19,7 +20,7 @@ pub mod type_hash;
 pub mod watchdog;
 pub mod world_map;
 
-pub use bridge::{run, BridgeConfig, BridgeStats};
+pub use bridge::{run, BridgeConfig, BridgeStats, MapRx, MapTx};
 pub use session::{Ros2Session, ZenohOptions};
 
 use thiserror::Error;

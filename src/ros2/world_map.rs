@@ -21,7 +21,7 @@ pub fn world_grid(
     frame: &str,
 ) -> Option<OccupancyGrid> {
     let segs = world.segments();
-    if segs.is_empty() || !(resolution_m > 0.0) {
+    if segs.is_empty() || resolution_m.is_nan() || resolution_m <= 0.0 {
         return None;
     }
     let b = world.bounds();
