@@ -41,12 +41,12 @@ time.sleep($S + 3); print('subscriber got', n[0], 'samples')
   t0=$(date +%s.%N); c0=$(ticks $pid)
   sleep "$S"
   t1=$(date +%s.%N); c1=$(ticks $pid)
-  kill -INT $pid; wait $pid 2>/dev/null || true
-  [ -n "$sub" ] && wait "$sub"
-  rm -f "$cfg"
   awk -v c0="$c0" -v c1="$c1" -v t0="$t0" -v t1="$t1" -v hz="$HZ" -v n="$N" -v l="$label" \
-    'BEGIN { p = 100 * (c1 - c0) / hz / (t1 - t0); printf "%-32s %6.2f%% of a core (%5.3f%% per robot)\n", l, p, p / n }'
+    'BEGIN { p = 100 * (c1 - c0) / hz / (t1 - t0); printf "%-36s %6.2f%% of a core (%5.3f%% per robot)\n", l, p, p / n }'
+  kill -INT $pid; wait $pid 2>/dev/null || true
+  if [ -n "$sub" ]; then wait "$sub" || true; fi
+  rm -f "$cfg"
 }
-measure "sim --robots $N" --no-odometry-error
-measure "sim --robots $N --ros2" --no-odometry-error --ros2
+[ "${ONLY_SUBSCRIBED:-0}" = 1 ] || measure "sim --robots $N" --no-odometry-error
+[ "${ONLY_SUBSCRIBED:-0}" = 1 ] || measure "sim --robots $N --ros2" --no-odometry-error --ros2
 SUBSCRIBE=1 measure "sim --robots $N --ros2, subscribed" --no-odometry-error --ros2
