@@ -459,7 +459,9 @@ mod tests {
     #[test]
     fn other_types_match_rosbags_jazzy_typestore() {
         // Computed by the pure-Python `rosbags` (0.11, Stores.ROS2_JAZZY), an implementation
-        // independent of rosidl's and of this one.
+        // independent of rosidl's and of this one. (Not ServiceEventInfo: rosbags hashes its
+        // `char[16] client_gid` as a char array, where rosidl_adapter turns .msg `char` into
+        // uint8 first; p3d follows rosidl.)
         for (name, want) in [
             (
                 "sensor_msgs/msg/PointCloud",
@@ -480,10 +482,6 @@ mod tests {
             (
                 "std_msgs/msg/Header",
                 "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01",
-            ),
-            (
-                "service_msgs/msg/ServiceEventInfo",
-                "RIHS01_83f8498869e3b1fd8c8f70f3c5180a6846a370449e4a2767fd2c7294677d7262",
             ),
         ] {
             assert_eq!(type_hash(name).unwrap(), want, "{name}");
