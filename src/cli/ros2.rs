@@ -277,3 +277,19 @@ impl SimBridges {
         r
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn namespaces_of_one_and_of_many_robots() {
+        let mut a = Ros2Args::default();
+        assert_eq!(a.namespace(0, 1), "RosAria");
+        assert_eq!(a.namespace(0, 3), "robot1");
+        assert_eq!(a.namespace(2, 3), "robot3");
+        a.ros_namespace = Some("fleet/p3dx".into());
+        assert_eq!(a.namespace(0, 1), "fleet/p3dx");
+        assert_eq!(a.namespace(1, 2), "fleet/p3dx2");
+    }
+}
