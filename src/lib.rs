@@ -16,6 +16,7 @@ pub mod fsutil;
 pub mod map_pipeline;
 pub mod mapping;
 pub mod replay;
+pub mod ros2;
 pub mod scenario;
 pub mod transport;
 pub mod view;

@@ -83,6 +83,8 @@ pub struct ConnectArgs {
     /// the controls need the token printed in the URL).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "", value_parser = crate::view::parse_arg)]
     pub view: Option<std::net::SocketAddr>,
+    #[command(flatten)]
+    pub ros2: super::ros2::Ros2Args,
 }
 
 /// What to run on the robot.
@@ -374,6 +376,7 @@ async fn session(
         None => None,
     };
     let notes = Arc::new(Notes::default());
+    let (ros_map, ros_map_rx) = super::ros2::map_channel(&a.ros2);
     let (tap, mapper) = match builders {
         Some(builders) => {
             let (tx, rx) = crate::client::subscription(crate::client::stream::SUBSCRIPTION_QUEUE);
@@ -387,6 +390,7 @@ async fn session(
                     a.map_out.clone(),
                     every,
                     shown,
+                    ros_map,
                 ))),
             )
         }
@@ -435,6 +439,7 @@ async fn session(
         }
         None => None,
     };
+    let ros2 = super::ros2::for_robot(&a.ros2, &robot, ros_map_rx).await?;
     let mut monitor = Monitor::new(a.json);
     if a.json {
         // The identification and CONFIG once; then one state object per SIP.
@@ -474,6 +479,10 @@ async fn session(
         }
     };
     drop(page);
+    if let Some(bridges) = ros2 {
+        // Its errors are noted by stop(); the robot is closed below either way.
+        let _ = bridges.stop().await;
+    }
     monitor.finish();
     let ended = finish_map(ended, &mut robot, mapper, a.map_out.is_some()).await;
     match ended {

@@ -98,6 +98,8 @@ pub struct SimArgs {
     /// Write each robot's true trajectory (JSON lines) here at exit.
     #[arg(long)]
     pub trajectory: Option<PathBuf>,
+    #[command(flatten)]
+    pub ros2: super::ros2::Ros2Args,
     /// A folder clients may load maps from with SIM_CTRL (repeatable). Default: the folder
     /// of the --map file; none for a bundled world. Any TCP client can send SIM_CTRL.
     #[arg(long, value_name = "DIR")]
@@ -267,13 +269,18 @@ pub(crate) fn load_world(spec: &str) -> Result<World, CliError> {
 pub(super) fn run(a: SimArgs) -> Result<(), CliError> {
     let cfg = a.config()?;
     let world = load_world(&a.map)?;
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(|e| CliError::Setup {
-            what: "the runtime",
-            source: e,
-        })?;
+    // Zenoh (--ros2) refuses tokio's current-thread scheduler; one worker is the same cost.
+    let mut builder = if a.ros2.ros2 {
+        let mut b = tokio::runtime::Builder::new_multi_thread();
+        b.worker_threads(1);
+        b
+    } else {
+        tokio::runtime::Builder::new_current_thread()
+    };
+    let rt = builder.enable_all().build().map_err(|e| CliError::Setup {
+        what: "the runtime",
+        source: e,
+    })?;
     let code = rt.block_on(serve(a, cfg, world))?;
     match code {
         Some(c) if c != 0 => std::process::exit(c),
@@ -341,10 +348,18 @@ async fn serve(a: SimArgs, cfg: SimConfig, world: World) -> Result<Option<i32>, 
     if let Some(addr) = a.view {
         start_view(&sim, addr, format!("p3d sim: {}", a.map)).await?;
     }
+    let ros2 = match a.ros2.ros2 {
+        true => Some(super::ros2::SimBridges::start(&a.ros2, &sim).await?),
+        false => None,
+    };
     let cancel = sim.cancelled();
     tokio::select! {
         _ = stop => {}
         _ = cancel.cancelled() => {}
+    }
+    if let Some(r) = ros2 {
+        // Its errors are noted by stop().
+        let _ = r.stop().await;
     }
     let code = sim.exit_requested();
     report_exit(&sim);

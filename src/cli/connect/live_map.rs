@@ -18,6 +18,7 @@ pub(super) async fn live_map(
     dir: Option<PathBuf>,
     every: Duration,
     view: Option<(Arc<crate::view::ViewHub>, Arc<Notes>)>,
+    ros_map: Option<super::super::ros2::MapFeed>,
 ) -> Result<(), CliError> {
     // A snapshot skips a map with nothing in it yet; the last write says why a map could
     // not be made at all.
@@ -54,6 +55,7 @@ pub(super) async fn live_map(
     tick.tick().await;
     let mut shown = tokio::time::interval(VIEW_MAP_EVERY);
     shown.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut ros_tick = tokio::time::interval(every);
     loop {
         tokio::select! {
             r = rx.recv() => match r {
@@ -66,9 +68,11 @@ pub(super) async fn live_map(
             },
             _ = tick.tick(), if dir.is_some() => write(&mut builders, false)?,
             _ = shown.tick(), if view.is_some() => show_map(&builders, view.as_ref()),
+            _ = ros_tick.tick(), if ros_map.is_some() => super::super::ros2::feed_map(&builders, ros_map.as_ref()),
         }
     }
     show_map(&builders, view.as_ref());
+    super::super::ros2::feed_map(&builders, ros_map.as_ref());
     if rx.dropped() > 0 {
         note!(
             "p3d: the live map missed {} of the robot's packets (the mapper fell behind); \
