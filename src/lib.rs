@@ -4,6 +4,7 @@
 //! what runs on the robot's computer: replay of recorded sessions, the robot client, the
 //! behaviour controller, mapping, and the command line.
 
+pub mod bags;
 pub mod cli;
 pub mod client;
 pub mod controller;

@@ -118,12 +118,21 @@ pub struct MapArgs {
     /// world's RobotHome.
     #[arg(long, value_parser = super::sim::parse_pose, allow_hyphen_values = true)]
     pub start: Option<(f64, f64, f64)>,
+    /// How to read RECORDING when it is a RosAria bag (see `p3d import`).
+    #[command(flatten)]
+    pub bag: super::bags::BagOptions,
 }
 
 /// Runs `p3d map`. Everything is checked before anything is written, and the maps replace
 /// the previous run's in `--out` as a whole (see [`crate::fsutil::StagingDir`]).
 pub fn run(a: MapArgs) -> Result<(), CliError> {
-    let cap = load_capture(&a.recording, RawDir::S2c)?;
+    let cap = if super::bags::is_bag(&a.recording)? {
+        let (cap, summary) = super::bags::import(&a.recording, &a.bag)?;
+        note!("{summary}");
+        cap
+    } else {
+        load_capture(&a.recording, RawDir::S2c)?
+    };
     let methods = a.map.methods();
     let world = match &a.world {
         Some(w) => Some(super::sim::load_world(w)?),

@@ -26,6 +26,7 @@ macro_rules! note_inline {
     }};
 }
 
+mod bags;
 mod calibrate;
 mod connect;
 mod demo;
@@ -109,6 +110,8 @@ pub enum Commands {
     CalibrateCompass(calibrate::CalibrateArgs),
     /// Show a recorded session in the browser, with a time slider.
     View(view::ViewArgs),
+    /// A RosAria bag (ROS 1 .bag or ROS 2 .mcap) as a p3d capture.
+    Import(bags::ImportArgs),
 }
 
 impl Cli {
@@ -124,6 +127,7 @@ impl Cli {
             Commands::MapScore(a) => map::run_score(a),
             Commands::CalibrateCompass(a) => calibrate::run(a),
             Commands::View(a) => view::run(a),
+            Commands::Import(a) => bags::run_import(a),
         }
     }
 }
