@@ -13,6 +13,7 @@
 //! Header stamps are ignored: RosAria stamps with the robot's clock, which is not always
 //! the recorder's, and the log time is what orders a bag.
 
+pub mod export;
 mod mcap_in;
 mod ros1;
 mod ros1_msgs;
@@ -352,3 +353,6 @@ impl<'a> Collector<'a> {
         Ok((self.msgs, self.stats))
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -141,7 +141,7 @@ pub fn synthesise(
             Payload::Pose { x_m, y_m, yaw } => {
                 if let Some((t, raw)) = pending.take() {
                     let sip = sip_of(raw, &mut sonar, bumpers);
-                    push(t, ServerPacket::Sip(Box::new(sip)), &mut records);
+                    push(t, ServerPacket::Sip(sip), &mut records);
                     stats.sips += 1;
                 }
                 let raw = pose_enc.encode(x_m * 1000.0, y_m * 1000.0, yaw.to_degrees());
@@ -159,7 +159,7 @@ pub fn synthesise(
     }
     if let Some((t, raw)) = pending.take() {
         let sip = sip_of(raw, &mut sonar, bumpers);
-        push(t, ServerPacket::Sip(Box::new(sip)), &mut records);
+        push(t, ServerPacket::Sip(sip), &mut records);
         stats.sips += 1;
     }
     stats.pose_jumps = pose_enc.jumps;

@@ -127,3 +127,51 @@ pub fn run_import(a: ImportArgs) -> Result<(), CliError> {
     say!("wrote {}", a.out.display());
     Ok(())
 }
+
+/// Arguments of `p3d export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// A recording (`p3d connect --record`, `p3d demo`'s session.jsonl, `p3d import`'s output).
+    pub recording: PathBuf,
+    /// The ROS 2 bag to write (MCAP; opens in Foxglove, plays with `ros2 bag play`).
+    #[arg(long, value_name = "OUT.mcap")]
+    pub mcap: PathBuf,
+    /// The namespace of the topics (RosAria's node name).
+    #[arg(long, default_value = "RosAria")]
+    pub ros_namespace: String,
+}
+
+/// Runs `p3d export`.
+pub fn run_export(a: ExportArgs) -> Result<(), CliError> {
+    let cap = super::replay::load_capture(&a.recording, super::replay::RawDir::S2c)?;
+    let records: Vec<_> = cap
+        .records
+        .into_iter()
+        .filter_map(|r| match r {
+            Record::Data(d) => Some(d),
+            Record::Event(_) => None,
+        })
+        .collect();
+    let werr = |source| CliError::Write {
+        what: a.mcap.display().to_string(),
+        source,
+    };
+    let tmp = a.mcap.with_extension("mcap.part");
+    let file = std::fs::File::create(&tmp).map_err(werr)?;
+    let stats = match bags::export::export(&records, &a.ros_namespace, file) {
+        Ok(s) => s,
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(CliError::Other(format!("{}: {e}", a.recording.display())));
+        }
+    };
+    std::fs::rename(&tmp, &a.mcap).map_err(werr)?;
+    say!(
+        "{}: {} SIPs -> {} messages in {}",
+        a.recording.display(),
+        stats.sips,
+        stats.messages,
+        a.mcap.display()
+    );
+    Ok(())
+}

@@ -112,6 +112,8 @@ pub enum Commands {
     View(view::ViewArgs),
     /// A RosAria bag (ROS 1 .bag or ROS 2 .mcap) as a p3d capture.
     Import(bags::ImportArgs),
+    /// A recording as a ROS 2 bag (MCAP) with the ROS 2 bridge's topics.
+    Export(bags::ExportArgs),
 }
 
 impl Cli {
@@ -128,6 +130,7 @@ impl Cli {
             Commands::CalibrateCompass(a) => calibrate::run(a),
             Commands::View(a) => view::run(a),
             Commands::Import(a) => bags::run_import(a),
+            Commands::Export(a) => bags::run_export(a),
         }
     }
 }
