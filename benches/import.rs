@@ -36,10 +36,16 @@ fn make_bag(path: &Path) {
         .create(file)
         .unwrap();
     let s_pose = w.add_schema(msgs::Odometry::TYPE, "ros2msg", b"").unwrap();
-    let s_sonar = w.add_schema(msgs::PointCloud::TYPE, "ros2msg", b"").unwrap();
+    let s_sonar = w
+        .add_schema(msgs::PointCloud::TYPE, "ros2msg", b"")
+        .unwrap();
     let meta = Default::default();
-    let c_pose = w.add_channel(s_pose, "/RosAria/pose", "cdr", &meta).unwrap();
-    let c_sonar = w.add_channel(s_sonar, "/RosAria/sonar", "cdr", &meta).unwrap();
+    let c_pose = w
+        .add_channel(s_pose, "/RosAria/pose", "cdr", &meta)
+        .unwrap();
+    let c_sonar = w
+        .add_channel(s_sonar, "/RosAria/sonar", "cdr", &meta)
+        .unwrap();
     let mut latest = [0.0f64; 16];
     let mut next = [0usize, 8];
     let mut fire_clock = 0.0;
@@ -47,21 +53,35 @@ fn make_bag(path: &Path) {
         let t = k as f64 * 0.1;
         // Loops of 3 m radius around the room's centre, 0.3 m/s.
         let a = t * 0.1;
-        let (x, y, th) = (3000.0 * a.cos() - 3000.0, 3000.0 * a.sin(), a + std::f64::consts::FRAC_PI_2);
+        let (x, y, th) = (
+            3000.0 * a.cos() - 3000.0,
+            3000.0 * a.sin(),
+            a + std::f64::consts::FRAC_PI_2,
+        );
         while fire_clock <= t {
             for b in &mut next {
                 let u = params.sonar[*b];
                 let (s, c) = th.sin_cos();
                 let (ux, uy) = (x + u.x_mm * c - u.y_mm * s, y + u.x_mm * s + u.y_mm * c);
                 latest[*b] = to_wall(ux, uy, th + u.heading_deg.to_radians()).round();
-                *b = if *b < 8 { (*b + 1) % 8 } else { 8 + (*b - 7) % 8 };
+                *b = if *b < 8 {
+                    (*b + 1) % 8
+                } else {
+                    8 + (*b - 7) % 8
+                };
             }
             fire_clock += 0.04;
         }
         let ns = 1_700_000_000_000_000_000 + k * 100_000_000;
-        let stamp = Time { sec: (ns / 1_000_000_000) as i32, nanosec: (ns % 1_000_000_000) as u32 };
+        let stamp = Time {
+            sec: (ns / 1_000_000_000) as i32,
+            nanosec: (ns % 1_000_000_000) as u32,
+        };
         let odom = msgs::Odometry {
-            header: Header { stamp, frame_id: "odom".into() },
+            header: Header {
+                stamp,
+                frame_id: "odom".into(),
+            },
             child_frame_id: "base_link".into(),
             pose: msgs::Pose::planar(x / 1000.0, y / 1000.0, th),
             ..Default::default()
@@ -72,15 +92,27 @@ fn make_bag(path: &Path) {
             .zip(latest)
             .map(|(u, r)| {
                 let (s, c) = u.heading_deg.to_radians().sin_cos();
-                [((u.x_mm + r * c) / 1000.0) as f32, ((u.y_mm + r * s) / 1000.0) as f32, 0.0]
+                [
+                    ((u.x_mm + r * c) / 1000.0) as f32,
+                    ((u.y_mm + r * s) / 1000.0) as f32,
+                    0.0,
+                ]
             })
             .collect();
         let cloud = msgs::PointCloud {
-            header: Header { stamp, frame_id: "sonar_frame".into() },
+            header: Header {
+                stamp,
+                frame_id: "sonar_frame".into(),
+            },
             points,
         };
         for (ch, data) in [(c_pose, odom.encode()), (c_sonar, cloud.encode())] {
-            let h = mcap::records::MessageHeader { channel_id: ch, sequence: k as u32, log_time: ns, publish_time: ns };
+            let h = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: k as u32,
+                log_time: ns,
+                publish_time: ns,
+            };
             w.write_to_known_channel(&h, &data).unwrap();
         }
     }
@@ -114,7 +146,9 @@ fn bench(c: &mut Criterion) {
     let path = bag_path();
     let mut g = c.benchmark_group("import");
     g.sample_size(10);
-    g.bench_function("one_hour_mcap_import_and_map", |b| b.iter(|| import_and_map(&path)));
+    g.bench_function("one_hour_mcap_import_and_map", |b| {
+        b.iter(|| import_and_map(&path))
+    });
     g.finish();
 }
 

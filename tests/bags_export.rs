@@ -11,7 +11,12 @@ fn export_then_import_gives_the_same_maps() {
     let dir = temp_dir("export");
     let session = demo_session(&dir);
     let mcap = dir.join("session.mcap");
-    let o = p3d(&["export", s(&dir.join("demo/session.jsonl")), "--mcap", s(&mcap)]);
+    let o = p3d(&[
+        "export",
+        s(&dir.join("demo/session.jsonl")),
+        "--mcap",
+        s(&mcap),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let back = dir.join("back.jsonl");
     let o = p3d(&["import", s(&mcap), "--out", s(&back)]);
@@ -19,19 +24,43 @@ fn export_then_import_gives_the_same_maps() {
     let records = load(&back);
     let imported = sips_of(&records);
     assert_eq!(imported.len(), session.sips.len());
+    if std::env::var("P3D_DEBUG").is_ok() {
+        let mut odo = p3d_protocol::odometry::Odometry::new(session.params.conversions());
+        for (k, ((_, got), want)) in imported.iter().zip(&session.sips).enumerate() {
+            odo.on_sip(got.x_raw, got.y_raw, got.th_raw);
+            if (730..745).contains(&k) {
+                eprintln!(
+                    "{k}: orig th_raw {} th {:.6} | got th_raw {} th {:.6}",
+                    want.sip.th_raw,
+                    want.pose.th_deg,
+                    got.th_raw,
+                    odo.pose().th_deg
+                );
+            }
+        }
+    }
     for (k, ((_, got), want)) in imported.iter().zip(&session.sips).enumerate() {
         assert_eq!(
             (got.x_raw & 0x7FFF, got.y_raw & 0x7FFF, got.th_raw),
-            (want.sip.x_raw & 0x7FFF, want.sip.y_raw & 0x7FFF, want.sip.th_raw),
+            (
+                want.sip.x_raw & 0x7FFF,
+                want.sip.y_raw & 0x7FFF,
+                want.sip.th_raw
+            ),
             "SIP {k}"
         );
         let got: Vec<(u8, u16)> = got.sonar.iter().map(|r| (r.number, r.range_raw)).collect();
         assert_eq!(got, want.new, "SIP {k}");
     }
-    assert_same_maps(&session.reference_records(&header_of(&records)), &records, "export");
+    assert_same_maps(
+        &session.reference_records(&header_of(&records)),
+        &records,
+        "export",
+    );
 
     if let Some(py) = rosbags_python() {
-        let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bags/rosaria_bag.py");
+        let script =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bags/rosaria_bag.py");
         let o = std::process::Command::new(py)
             .arg(script)
             .args(["read", s(&mcap)])

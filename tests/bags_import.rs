@@ -53,7 +53,11 @@ fn ros1_bags_of_every_compression_and_mcap_import_exactly() {
         for (k, ((_, got), want)) in imported.iter().zip(&session.sips).enumerate() {
             assert_eq!(
                 (got.x_raw & 0x7FFF, got.y_raw & 0x7FFF, got.th_raw),
-                (want.sip.x_raw & 0x7FFF, want.sip.y_raw & 0x7FFF, want.sip.th_raw),
+                (
+                    want.sip.x_raw & 0x7FFF,
+                    want.sip.y_raw & 0x7FFF,
+                    want.sip.th_raw
+                ),
                 "SIP {k} of {}",
                 bag.display()
             );
@@ -98,6 +102,8 @@ fn a_robot_without_rear_sonar_is_recognised() {
     let config = configs_of(&load(&out));
     assert_eq!(config.iter().map(|c| c.rear_sonar).collect::<Vec<_>>(), [0]);
     let imported = sips_of(&load(&out));
-    assert!(imported.iter().all(|(_, s)| s.sonar.iter().all(|r| r.number < 8)));
+    assert!(imported
+        .iter()
+        .all(|(_, s)| s.sonar.iter().all(|r| r.number < 8)));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -10,13 +10,13 @@ use std::time::Duration;
 use p3d::client::{ClientConfig, Robot};
 use p3d::ros2::attachment::{Attachment, ATTACHMENT_LEN};
 use p3d::ros2::msgs::{
-    self, BumperState, OccupancyGrid, Odometry, PointCloud, PointCloud2Xyz, Pose, TfMessage,
-    Time, Twist, Vector3,
+    self, BumperState, OccupancyGrid, Odometry, PointCloud, PointCloud2Xyz, Pose, TfMessage, Time,
+    Twist, Vector3,
 };
 use p3d::ros2::{BridgeConfig, Ros2Session, ZenohOptions};
+use p3d_sim::odometry_error::OdometryErrorMode;
 use p3d_sim::session::SessionKind;
 use p3d_sim::world::{bundled, MapFile, World};
-use p3d_sim::odometry_error::OdometryErrorMode;
 use p3d_sim::{SimConfig, Simulator};
 use tokio::sync::watch;
 use zenoh::bytes::ZBytes;
@@ -152,7 +152,16 @@ async fn the_bridge_speaks_rmw_zenoh() {
     assert!(parts[4].parse::<usize>().unwrap() > 0);
     assert_eq!(
         &parts[5..],
-        ["MP", "%", "%", "RosAria", "%RosAria%pose", "nav_msgs::msg::dds_::Odometry_", ODOM_HASH, "::,1000:,:,:,,"]
+        [
+            "MP",
+            "%",
+            "%",
+            "RosAria",
+            "%RosAria%pose",
+            "nav_msgs::msg::dds_::Odometry_",
+            ODOM_HASH,
+            "::,1000:,:,:,,"
+        ]
     );
     let expect = [
         format!("MP/%/%/RosAria/%tf/tf2_msgs::msg::dds_::TFMessage_/"),
@@ -163,10 +172,17 @@ async fn the_bridge_speaks_rmw_zenoh() {
         format!("SS/%/%/RosAria/%RosAria%disable_motors/std_srvs::srv::dds_::Empty_/"),
     ];
     for e in &expect {
-        assert!(keys.iter().any(|k| k.contains(e.as_str())), "{e} not in {keys:#?}");
+        assert!(
+            keys.iter().any(|k| k.contains(e.as_str())),
+            "{e} not in {keys:#?}"
+        );
     }
-    assert!(keys.iter().any(|k| k.contains("%motors_state/") && k.ends_with("/:1:,5:,:,:,,")));
-    assert!(keys.iter().any(|k| k.contains("%map/") && k.ends_with("/:1:,1:,:,:,,")));
+    assert!(keys
+        .iter()
+        .any(|k| k.contains("%motors_state/") && k.ends_with("/:1:,5:,:,:,,")));
+    assert!(keys
+        .iter()
+        .any(|k| k.contains("%map/") && k.ends_with("/:1:,1:,:,:,,")));
 
     // Every topic, decoded, against the simulator.
     let topics = [
@@ -195,7 +211,10 @@ async fn the_bridge_speaks_rmw_zenoh() {
             rig.peer
                 .declare_subscriber(k.clone())
                 .callback(move |s| {
-                    let att = s.attachment().map(|a| a.to_bytes().to_vec()).unwrap_or_default();
+                    let att = s
+                        .attachment()
+                        .map(|a| a.to_bytes().to_vec())
+                        .unwrap_or_default();
                     let _ = tx.send((name.clone(), s.payload().to_bytes().to_vec(), att));
                 })
                 .await
@@ -241,7 +260,10 @@ async fn the_bridge_speaks_rmw_zenoh() {
         for (_, att) in samples {
             assert_eq!(att.len(), ATTACHMENT_LEN, "{name}");
             let a = Attachment::decode(att).unwrap();
-            assert!(a.sequence_number > last, "{name}: sequence numbers increase");
+            assert!(
+                a.sequence_number > last,
+                "{name}: sequence numbers increase"
+            );
             last = a.sequence_number;
             assert!(a.source_timestamp > 1_600_000_000_000_000_000);
         }
@@ -251,7 +273,10 @@ async fn the_bridge_speaks_rmw_zenoh() {
     assert_eq!(o.header.frame_id, "odom");
     assert_eq!(o.child_frame_id, "base_link");
     // The robot stands still: the simulator's odometry is the published pose.
-    assert!((o.pose.position.x - x / 1000.0).abs() < 0.002, "{o:?} vs {x}");
+    assert!(
+        (o.pose.position.x - x / 1000.0).abs() < 0.002,
+        "{o:?} vs {x}"
+    );
     assert!((o.pose.position.y - y / 1000.0).abs() < 0.002);
     assert!((o.pose.orientation.yaw() - th).abs() < 0.01);
     let tf = TfMessage::decode(newest("/tf")).unwrap();
@@ -272,10 +297,15 @@ async fn the_bridge_speaks_rmw_zenoh() {
     }
     let b = BumperState::decode(newest("bumper_state")).unwrap();
     assert_eq!(b.header.frame_id, "bumpers_frame");
-    assert_eq!(b.front_bumpers.len(), usize::from(state.bumpers.front_segments));
+    assert_eq!(
+        b.front_bumpers.len(),
+        usize::from(state.bumpers.front_segments)
+    );
     assert!(b.front_bumpers.iter().chain(&b.rear_bumpers).all(|p| !p));
     let v = msgs::decode_float64(newest("battery_voltage")).unwrap();
-    let sim_v = rig.sim.with_core(|c| f64::from(c.robot(rig.idx).unwrap().battery_dv) / 10.0);
+    let sim_v = rig
+        .sim
+        .with_core(|c| f64::from(c.robot(rig.idx).unwrap().battery_dv) / 10.0);
     assert!((v - sim_v).abs() < 0.11, "{v} vs {sim_v}");
     let m: Vec<bool> = got["motors_state"]
         .iter()
@@ -286,10 +316,18 @@ async fn the_bridge_speaks_rmw_zenoh() {
     assert!(motors);
 
     // A Twist drives the robot; when the commands stop, the watchdog stops it.
-    let cmd = rig.peer.declare_publisher(key("cmd_vel", Twist::TYPE)).await.unwrap();
+    let cmd = rig
+        .peer
+        .declare_publisher(key("cmd_vel", Twist::TYPE))
+        .await
+        .unwrap();
     let (x0, ..) = rig.sim_pose_vel();
     let twist = Twist {
-        linear: Vector3 { x: 0.3, y: 0.0, z: 0.0 },
+        linear: Vector3 {
+            x: 0.3,
+            y: 0.0,
+            z: 0.0,
+        },
         angular: Vector3::default(),
     };
     for seq in 1..=12 {
@@ -314,10 +352,16 @@ async fn the_bridge_speaks_rmw_zenoh() {
         if v.abs() < 1.0 {
             break;
         }
-        assert!(stopped.elapsed() < Duration::from_secs(3), "still at {v} mm/s");
+        assert!(
+            stopped.elapsed() < Duration::from_secs(3),
+            "still at {v} mm/s"
+        );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    assert!(stopped.elapsed() >= Duration::from_millis(400), "stopped before the timeout");
+    assert!(
+        stopped.elapsed() >= Duration::from_millis(400),
+        "stopped before the timeout"
+    );
 
     // disable_motors as a ROS 2 client calls it: a query with rmw_zenoh's attachment.
     let srv = key("disable_motors", "std_srvs/srv/Empty");
@@ -338,7 +382,10 @@ async fn the_bridge_speaks_rmw_zenoh() {
         .unwrap()
         .unwrap();
     let sample = reply.result().unwrap();
-    assert_eq!(sample.payload().to_bytes().as_ref(), &msgs::encode_empty()[..]);
+    assert_eq!(
+        sample.payload().to_bytes().as_ref(),
+        &msgs::encode_empty()[..]
+    );
     let a = Attachment::decode(&sample.attachment().unwrap().to_bytes()).unwrap();
     assert_eq!((a.sequence_number, a.gid), (42, [9; 16]));
     let deadline = tokio::time::Instant::now() + Duration::from_secs(3);
@@ -374,7 +421,10 @@ async fn the_bridge_speaks_rmw_zenoh() {
         .await
         .expect("the cached map")
         .unwrap();
-    assert_eq!(OccupancyGrid::decode(&s.payload().to_bytes()).unwrap(), grid);
+    assert_eq!(
+        OccupancyGrid::decode(&s.payload().to_bytes()).unwrap(),
+        grid
+    );
     drop(late);
     drop(subs);
 

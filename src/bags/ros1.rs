@@ -12,7 +12,8 @@ use super::{ros1_msgs, BagError, Collector, TopicKind, ROS1_MAGIC};
 /// Reads every message of the bag into `c`.
 pub(super) fn read(path: &Path, c: &mut Collector<'_>) -> Result<(), BagError> {
     check_header(path, c)?;
-    let bag = RosBag::new(path).map_err(|e| c.malformed(format!("not a readable ROS 1 bag: {e}")))?;
+    let bag =
+        RosBag::new(path).map_err(|e| c.malformed(format!("not a readable ROS 1 bag: {e}")))?;
     // `rosbag` indexes its map with offsets from the file; the checks above keep them in
     // bounds, and this keeps any case they miss an error instead of a crash.
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read_bag(&bag, c)));
@@ -53,10 +54,12 @@ fn read_bag(bag: &RosBag, c: &mut Collector<'_>) -> Result<(), BagError> {
                         c.on_message(msg.time, payload);
                     }
                     Some(None) => c.other(),
-                    None => return Err(c.malformed(format!(
-                        "a message of connection {} comes before that connection is described",
-                        msg.conn_id
-                    ))),
+                    None => {
+                        return Err(c.malformed(format!(
+                            "a message of connection {} comes before that connection is described",
+                            msg.conn_id
+                        )))
+                    }
                 },
                 Err(e) => return Err(c.malformed(format!("bad record in a chunk: {e}"))),
             }

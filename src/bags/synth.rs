@@ -9,7 +9,7 @@
 //!   `p3d map`'s odometry ([`Odometry`]) integrates back. The encoder runs that same
 //!   odometry and, of the raw values within one unit of the exact inverse, sends the one
 //!   whose integrated pose is nearest the bag's (and, for the heading, the wrap to ±2048
-//!   units that does so), so the map's poses are the bag's within half a raw unit
+//!   units that does so: 4096 units are not quite a turn), so the map's poses are the bag's within half a raw unit
 //!   (0.24 mm, 0.044° on a p3dx) and are the original's exactly when the bag came from a
 //!   p3d session that started at raw (0, 0, 0).
 //! * only the sonar readings that are new since the previous SIP: RosAria republishes
@@ -78,29 +78,15 @@ pub fn synthesise(
     let t0 = msgs.first().map_or(0, |m| m.log_time_ns);
     let secs = |ns: u64| ns.saturating_sub(t0) as f64 * 1e-9;
     let mut records = Vec::with_capacity(msgs.len() / 2 + 2);
-    let mut push = |t: f64, p: ServerPacket, records: &mut Vec<DataRecord>| {
-        let mut b = BytesMut::new();
-        // Our packets are in range by construction; one that were not is left out.
-        if p.encode(&mut b).is_ok() {
-            records.push(DataRecord {
-                t,
-                dir: Direction::S2c,
-                conn: 1,
-                bytes: b.to_vec(),
-                line: 0,
-            });
-        }
-    };
-    push(
+    records.extend(packet_record(
         0.0,
         ServerPacket::RobotId(RobotId {
             name: IMPORT_NAME.into(),
             class: "Pioneer".into(),
             subclass: subclass.into(),
         }),
-        &mut records,
-    );
-    push(
+    ));
+    records.extend(packet_record(
         0.0,
         ServerPacket::Config(ConfigPacket {
             robot_type: "Pioneer".into(),
@@ -111,37 +97,17 @@ pub fn synthesise(
             rear_sonar: u8::from(stats.rear_array),
             ..ConfigPacket::default()
         }),
-        &mut records,
-    );
+    ));
     let mut pose_enc = PoseEncoder::new(params.conversions());
     let mut sonar = SonarTracker::new(params);
     let mut bumpers = 0u16;
     // The pose waiting for the sonar of its cycle.
     let mut pending: Option<(f64, (u16, u16, i16))> = None;
-    let mut sip_of = |raw: (u16, u16, i16), sonar: &mut SonarTracker, bumpers: u16| {
-        let readings = sonar.take_new();
-        Sip {
-            moving: false,
-            x_raw: raw.0,
-            y_raw: raw.1,
-            th_raw: raw.2,
-            left_vel_raw: 0,
-            right_vel_raw: 0,
-            battery_dv: 0,
-            stall_bumpers: bumpers,
-            control_raw: 0,
-            flags: flag_bits::MOTORS | flag_bits::SONAR_ALL,
-            compass_raw: 0,
-            sonar: readings,
-            tail: SipTail::default(),
-        }
-    };
     for m in msgs {
         match &m.payload {
             Payload::Pose { x_m, y_m, yaw } => {
                 if let Some((t, raw)) = pending.take() {
-                    let sip = sip_of(raw, &mut sonar, bumpers);
-                    push(t, ServerPacket::Sip(sip), &mut records);
+                    records.extend(packet_record(t, sip_of(raw, &mut sonar, bumpers)));
                     stats.sips += 1;
                 }
                 let raw = pose_enc.encode(x_m * 1000.0, y_m * 1000.0, yaw.to_degrees());
@@ -158,12 +124,43 @@ pub fn synthesise(
         }
     }
     if let Some((t, raw)) = pending.take() {
-        let sip = sip_of(raw, &mut sonar, bumpers);
-        push(t, ServerPacket::Sip(sip), &mut records);
+        records.extend(packet_record(t, sip_of(raw, &mut sonar, bumpers)));
         stats.sips += 1;
     }
     stats.pose_jumps = pose_enc.jumps;
     (records, stats)
+}
+
+/// One packet as a capture record; `None` for one the encoder refuses (ours are in range
+/// by construction).
+fn packet_record(t: f64, p: ServerPacket) -> Option<DataRecord> {
+    let mut b = BytesMut::new();
+    p.encode(&mut b).ok()?;
+    Some(DataRecord {
+        t,
+        dir: Direction::S2c,
+        conn: 1,
+        bytes: b.to_vec(),
+        line: 0,
+    })
+}
+
+fn sip_of(raw: (u16, u16, i16), sonar: &mut SonarTracker<'_>, bumpers: u16) -> ServerPacket {
+    ServerPacket::Sip(Sip {
+        moving: false,
+        x_raw: raw.0,
+        y_raw: raw.1,
+        th_raw: raw.2,
+        left_vel_raw: 0,
+        right_vel_raw: 0,
+        battery_dv: 0,
+        stall_bumpers: bumpers,
+        control_raw: 0,
+        flags: flag_bits::MOTORS | flag_bits::SONAR_ALL,
+        compass_raw: 0,
+        sonar: sonar.take_new(),
+        tail: SipTail::default(),
+    })
 }
 
 fn bumper_bits(front: &[bool], rear: &[bool]) -> u16 {
@@ -256,7 +253,9 @@ impl<'a> SonarTracker<'a> {
                 stats.unmatched_points += 1;
                 continue;
             };
-            let raw = (range_mm / self.range_conv).round().clamp(0.0, f64::from(u16::MAX)) as u16;
+            let raw = (range_mm / self.range_conv)
+                .round()
+                .clamp(0.0, f64::from(u16::MAX)) as u16;
             let Some(prev) = self.previous.get_mut(usize::from(u.number)) else {
                 stats.unmatched_points += 1;
                 continue;
@@ -279,14 +278,19 @@ impl<'a> SonarTracker<'a> {
     }
 
     /// The new readings in firing order, and forgets them.
-    fn take_new(&mut self) -> arrayvec::ArrayVec<SonarReading, { p3d_protocol::packet::sip::MAX_SONAR_PER_SIP }> {
+    fn take_new(
+        &mut self,
+    ) -> arrayvec::ArrayVec<SonarReading, { p3d_protocol::packet::sip::MAX_SONAR_PER_SIP }> {
         let start = self.next_slot;
         let key = |r: &SonarReading| ((r.number % 8 + 8 - start) % 8, r.number);
         self.fresh.sort_by_key(key);
         if let Some(last) = self.fresh.last() {
             self.next_slot = (last.number % 8 + 1) % 8;
         }
-        self.fresh.drain(..).take(p3d_protocol::packet::sip::MAX_SONAR_PER_SIP).collect()
+        self.fresh
+            .drain(..)
+            .take(p3d_protocol::packet::sip::MAX_SONAR_PER_SIP)
+            .collect()
     }
 }
 
@@ -329,8 +333,8 @@ impl PoseEncoder {
         let e = self.odo.encoder_pose();
         let mut jumped = false;
         let mut axis = |last: i64, at: f64, want: f64| -> i64 {
-            let r = ((want / self.conv.dist_conv).round() as i64)
-                .clamp(last - 0x1000, last + 0x1000);
+            let r =
+                ((want / self.conv.dist_conv).round() as i64).clamp(last - 0x1000, last + 0x1000);
             if (r - last).abs() == 0x1000 {
                 jumped = true;
             }
@@ -347,19 +351,23 @@ impl PoseEncoder {
         if jumped {
             self.jumps += 1;
         }
+        // 4096 units are not exactly a turn (AngleConvFactor 0.00153 rad: 359.07 deg), so
+        // the raw value across the ±2048 wrap is not the one next to it: try the step with
+        // and without a turn either way, and keep the one the odometry lands nearest.
         let unit_deg = self.conv.angle_deg(1.0);
-        let q0 = (fix_angle_deg(gth - e.th_deg) / unit_deg).round() as i64;
+        let want = fix_angle_deg(gth - e.th_deg);
         let mut best: Option<(f64, i16)> = None;
-        for q in q0 - 1..=q0 + 1 {
-            let v = i64::from(lth) + q;
-            // The value itself wrapped into ±2048 as a robot sends it, then the others.
-            let wrapped = (v + 2048).rem_euclid(4096) - 2048;
-            for cand in [wrapped, wrapped + 4096, wrapped - 4096, v] {
-                let Ok(cand) = i16::try_from(cand) else {
+        for turns in [0.0, -360.0, 360.0] {
+            let q0 = ((want + turns) / unit_deg).round() as i64;
+            for q in q0 - 1..=q0 + 1 {
+                let Ok(cand) = i16::try_from(i64::from(lth) + q) else {
                     continue;
                 };
                 let th = fix_angle_deg(
-                    e.th_deg + self.conv.angle_deg(f64::from(i32::from(cand) - i32::from(lth))),
+                    e.th_deg
+                        + self
+                            .conv
+                            .angle_deg(f64::from(i32::from(cand) - i32::from(lth))),
                 );
                 let err = fix_angle_deg(th - gth).abs();
                 if best.is_none_or(|(b, _)| err < b) {

@@ -113,7 +113,9 @@ fn truncated_ros1_bags_are_errors_at_every_length() {
     for n in (0..bag.len()).step_by(7) {
         let p = temp("trunc.bag", &bag[..n]);
         match read(&p, &Topics::default()) {
-            Err(BagError::Malformed { .. } | BagError::NotABag { .. } | BagError::NoPose { .. }) => {}
+            Err(
+                BagError::Malformed { .. } | BagError::NotABag { .. } | BagError::NoPose { .. },
+            ) => {}
             other => panic!("cut at {n}: {other:?}"),
         }
     }
@@ -122,29 +124,46 @@ fn truncated_ros1_bags_are_errors_at_every_length() {
 #[test]
 fn wrong_magic_sqlite_and_old_bags_say_what_they_are() {
     let p = temp("x.bag", b"hello, world, this is not a bag");
-    assert!(matches!(read(&p, &Topics::default()), Err(BagError::NotABag { .. })));
+    assert!(matches!(
+        read(&p, &Topics::default()),
+        Err(BagError::NotABag { .. })
+    ));
     let p = temp("x.db3", b"SQLite format 3\0rest");
     let e = read(&p, &Topics::default()).unwrap_err();
     assert!(e.to_string().contains("ros2 bag convert"), "{e}");
     let p = temp("old.bag", b"#ROSBAG V1.2\nxxxx");
-    assert!(matches!(read(&p, &Topics::default()), Err(BagError::OldRos1 { .. })));
+    assert!(matches!(
+        read(&p, &Topics::default()),
+        Err(BagError::OldRos1 { .. })
+    ));
 }
 
 #[test]
 fn a_rosaria_topic_of_another_type_is_an_error_and_other_topics_are_counted() {
     let bag = ros1_bag(
-        &[("/RosAria/pose", "geometry_msgs/PoseStamped"), ("/chatter", "std_msgs/String")],
+        &[
+            ("/RosAria/pose", "geometry_msgs/PoseStamped"),
+            ("/chatter", "std_msgs/String"),
+        ],
         &[(1, 5, vec![0; 8])],
     );
     let e = read(&temp("type.bag", &bag), &Topics::default()).unwrap_err();
     assert!(
-        e.to_string()
-            .contains("/RosAria/pose has type geometry_msgs/PoseStamped, expected nav_msgs/Odometry"),
+        e.to_string().contains(
+            "/RosAria/pose has type geometry_msgs/PoseStamped, expected nav_msgs/Odometry"
+        ),
         "{e}"
     );
     let bag = ros1_bag(
-        &[("/RosAria/pose", "nav_msgs/Odometry"), ("/chatter", "std_msgs/String")],
-        &[(1, 5, vec![0; 8]), (0, 6, encode::odometry(0.0, 0.0, 0.0)), (0, 7, vec![1, 2])],
+        &[
+            ("/RosAria/pose", "nav_msgs/Odometry"),
+            ("/chatter", "std_msgs/String"),
+        ],
+        &[
+            (1, 5, vec![0; 8]),
+            (0, 6, encode::odometry(0.0, 0.0, 0.0)),
+            (0, 7, vec![1, 2]),
+        ],
     );
     let (msgs, stats) = read(&temp("other.bag", &bag), &Topics::default()).unwrap();
     assert_eq!(msgs.len(), 1);
@@ -159,7 +178,11 @@ fn missing_pose_is_an_error_naming_the_topics_there() {
     );
     let p = temp("nopose.bag", &bag);
     let e = read(&p, &Topics::default()).unwrap_err();
-    assert!(e.to_string().contains("no /RosAria/pose messages (topics in the bag: /robot/pose)"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("no /RosAria/pose messages (topics in the bag: /robot/pose)"),
+        "{e}"
+    );
     // With the right prefix it reads.
     assert!(read(&p, &Topics::with_prefix("robot")).is_ok());
 }
@@ -208,15 +231,22 @@ fn mcap_reads_and_truncated_mcap_is_an_error_at_every_length() {
     let bag = mcap_bag("nav_msgs/msg/Odometry", 20);
     let (msgs, _) = read(&temp("ok.mcap", &bag), &Topics::default()).unwrap();
     assert_eq!(msgs.len(), 20);
-    assert!(matches!(msgs[3].payload, Payload::Pose { x_m, yaw, .. } if x_m == 3.0 && (yaw - 0.5).abs() < 1e-12));
+    assert!(
+        matches!(msgs[3].payload, Payload::Pose { x_m, yaw, .. } if x_m == 3.0 && (yaw - 0.5).abs() < 1e-12)
+    );
     for n in (0..bag.len()).step_by(5) {
         let p = temp("trunc.mcap", &bag[..n]);
         match read(&p, &Topics::default()) {
-            Err(BagError::Malformed { .. } | BagError::NotABag { .. } | BagError::NoPose { .. }) => {}
+            Err(
+                BagError::Malformed { .. } | BagError::NotABag { .. } | BagError::NoPose { .. },
+            ) => {}
             other => panic!("cut at {n}: {other:?}"),
         }
     }
-    let e = read(&temp("type.mcap", &mcap_bag("std_msgs/msg/String", 1)), &Topics::default())
-        .unwrap_err();
+    let e = read(
+        &temp("type.mcap", &mcap_bag("std_msgs/msg/String", 1)),
+        &Topics::default(),
+    )
+    .unwrap_err();
     assert!(matches!(e, BagError::WrongType { .. }), "{e}");
 }

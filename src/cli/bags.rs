@@ -39,12 +39,11 @@ impl BagOptions {
         match &self.params {
             None => Ok(base),
             Some(p) => {
-                let text = crate::fsutil::read_text_io(p, 1 << 20).map_err(|source| {
-                    CliError::Read {
+                let text =
+                    crate::fsutil::read_text_io(p, 1 << 20).map_err(|source| CliError::Read {
                         path: p.clone(),
                         source,
-                    }
-                })?;
+                    })?;
                 base.overlay(&text).map_err(|e| CliError::BadFile {
                     path: p.clone(),
                     reason: e.to_string(),

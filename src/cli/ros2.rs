@@ -73,7 +73,11 @@ pub struct Bridges {
 }
 
 /// One bridge: its namespace, its stop signal, its task.
-type Running = (String, oneshot::Sender<()>, JoinHandle<Result<BridgeStats, Ros2Error>>);
+type Running = (
+    String,
+    oneshot::Sender<()>,
+    JoinHandle<Result<BridgeStats, Ros2Error>>,
+);
 
 impl Bridges {
     /// Opens the Zenoh session.
@@ -86,13 +90,7 @@ impl Bridges {
     }
 
     /// Starts a bridge for `robot` under `namespace`.
-    pub fn start(
-        &mut self,
-        robot: &Robot,
-        namespace: &str,
-        domain: u32,
-        map: MapRx,
-    ) {
+    pub fn start(&mut self, robot: &Robot, namespace: &str, domain: u32, map: MapRx) {
         let cfg = BridgeConfig::new(namespace, domain, robot.info().params.sonar.clone());
         let (tx, rx) = oneshot::channel();
         let session = self.session.clone();
@@ -148,9 +146,7 @@ pub struct MapFeed {
 
 /// With `--ros2`, the live mapper's side of `map` (and the bridge's side to pass to
 /// [`for_robot`]).
-pub fn map_channel(
-    args: &Ros2Args,
-) -> (Option<MapFeed>, MapRx) {
+pub fn map_channel(args: &Ros2Args) -> (Option<MapFeed>, MapRx) {
     let (tx, rx) = watch::channel(None);
     let feed = args.ros2.then(|| MapFeed {
         frame: crate::ros2::convert::Frames::for_namespace(&args.namespace(0, 1)).odom,
@@ -222,8 +218,9 @@ impl SimBridges {
                         let link = link_sim.connect_in_process(Some(idx));
                         async move { Ok(link) }
                     });
-                let r = Robot::connect_with(connector, crate::client::ClientConfig::default(), None)
-                    .await;
+                let r =
+                    Robot::connect_with(connector, crate::client::ClientConfig::default(), None)
+                        .await;
                 (k, idx, r)
             });
         }

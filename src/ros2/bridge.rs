@@ -21,7 +21,7 @@ use zenoh_ext::{AdvancedPublisher, AdvancedPublisherBuilderExt, CacheConfig, Mis
 use super::attachment::{gid_for, now_ns, Attachment};
 use super::convert::{self, Frames};
 use super::msgs::{self, OccupancyGrid, PointCloud2Xyz, Time, Twist};
-use super::names::{dds_type_name, EntityKind, Endpoint, NodeName, Qos};
+use super::names::{dds_type_name, Endpoint, EntityKind, NodeName, Qos};
 use super::session::Ros2Session;
 use super::type_hash::type_hash;
 use super::watchdog::{CmdVelWatchdog, CMD_VEL_TIMEOUT};
@@ -122,7 +122,11 @@ struct Node {
 }
 
 impl Node {
-    async fn declare(session: &Ros2Session, namespace: &str, domain: u32) -> Result<Self, Ros2Error> {
+    async fn declare(
+        session: &Ros2Session,
+        namespace: &str,
+        domain: u32,
+    ) -> Result<Self, Ros2Error> {
         let name = NodeName::for_namespace(domain, session.zid(), session.next_id(), namespace);
         let token = session
             .zenoh()
@@ -142,13 +146,18 @@ impl Node {
         Ok(Endpoint {
             domain: self.domain,
             fq_name: self.name.resolve(topic),
-            dds_type: dds_type_name(ros_type).ok_or_else(|| Ros2Error::Config(format!("bad type name {ros_type}")))?,
+            dds_type: dds_type_name(ros_type)
+                .ok_or_else(|| Ros2Error::Config(format!("bad type name {ros_type}")))?,
             type_hash: type_hash(ros_type).map_err(|e| Ros2Error::Config(e.to_string()))?,
             qos,
         })
     }
 
-    async fn token(&self, kind: EntityKind, ep: &Endpoint) -> Result<(String, zenoh::liveliness::LivelinessToken), Ros2Error> {
+    async fn token(
+        &self,
+        kind: EntityKind,
+        ep: &Endpoint,
+    ) -> Result<(String, zenoh::liveliness::LivelinessToken), Ros2Error> {
         let key = self.name.endpoint_token(self.session.next_id(), kind, ep);
         let token = self
             .session
@@ -173,10 +182,14 @@ impl Node {
                 .publisher_detection();
             if qos.reliable {
                 b = b.sample_miss_detection(
-                    MissDetectionConfig::default().sporadic_heartbeat(std::time::Duration::from_millis(500)),
+                    MissDetectionConfig::default()
+                        .sporadic_heartbeat(std::time::Duration::from_millis(500)),
                 );
             }
-            Pub::Latched(b.await.map_err(|e| zenoh_err("declare a latched publisher", e))?)
+            Pub::Latched(
+                b.await
+                    .map_err(|e| zenoh_err("declare a latched publisher", e))?,
+            )
         } else {
             Pub::Plain(
                 z.declare_publisher(ep.keyexpr())
@@ -242,16 +255,44 @@ pub async fn run(
 ) -> Result<BridgeStats, Ros2Error> {
     let node = Node::declare(session, &cfg.namespace, cfg.domain).await?;
     // Depths are RosAria's queue sizes; motors_state is latched in RosAria.
-    let mut pose = node.publisher("pose", msgs::Odometry::TYPE, Qos::keep_last(1000)).await?;
-    let mut sonar = node.publisher("sonar", msgs::PointCloud::TYPE, Qos::keep_last(50)).await?;
-    let mut sonar2 = node.publisher("sonar_pointcloud2", PointCloud2Xyz::TYPE, Qos::keep_last(50)).await?;
-    let mut bumpers = node.publisher("bumper_state", msgs::BumperState::TYPE, Qos::keep_last(1000)).await?;
-    let mut battery = node.publisher("battery_voltage", "std_msgs/msg/Float64", Qos::keep_last(1000)).await?;
-    let mut motors = node.publisher("motors_state", "std_msgs/msg/Bool", Qos::latched(5)).await?;
+    let mut pose = node
+        .publisher("pose", msgs::Odometry::TYPE, Qos::keep_last(1000))
+        .await?;
+    let mut sonar = node
+        .publisher("sonar", msgs::PointCloud::TYPE, Qos::keep_last(50))
+        .await?;
+    let mut sonar2 = node
+        .publisher(
+            "sonar_pointcloud2",
+            PointCloud2Xyz::TYPE,
+            Qos::keep_last(50),
+        )
+        .await?;
+    let mut bumpers = node
+        .publisher(
+            "bumper_state",
+            msgs::BumperState::TYPE,
+            Qos::keep_last(1000),
+        )
+        .await?;
+    let mut battery = node
+        .publisher(
+            "battery_voltage",
+            "std_msgs/msg/Float64",
+            Qos::keep_last(1000),
+        )
+        .await?;
+    let mut motors = node
+        .publisher("motors_state", "std_msgs/msg/Bool", Qos::latched(5))
+        .await?;
     // tf2's TransformBroadcaster: /tf, depth 100.
-    let mut tf = node.publisher("/tf", msgs::TfMessage::TYPE, Qos::keep_last(100)).await?;
+    let mut tf = node
+        .publisher("/tf", msgs::TfMessage::TYPE, Qos::keep_last(100))
+        .await?;
     // nav2's map_server: transient local, depth 1.
-    let mut map_topic = node.publisher("map", OccupancyGrid::TYPE, Qos::latched(1)).await?;
+    let mut map_topic = node
+        .publisher("map", OccupancyGrid::TYPE, Qos::latched(1))
+        .await?;
 
     // cmd_vel: RosAria subscribes with a queue of 1.
     let cmd_ep = node.endpoint("cmd_vel", Twist::TYPE, Qos::keep_last(1))?;

@@ -139,14 +139,14 @@ pub struct CdrReader<'a> {
 impl<'a> CdrReader<'a> {
     /// Checks the encapsulation header and starts after it.
     pub fn new(buf: &'a [u8]) -> Result<Self, CdrError> {
-        let head: [u8; 4] = buf
-            .get(..4)
-            .and_then(|h| h.try_into().ok())
-            .ok_or(CdrError::Truncated {
-                field: "encapsulation",
-                len: buf.len(),
-                need: 4usize.saturating_sub(buf.len()),
-            })?;
+        let head: [u8; 4] =
+            buf.get(..4)
+                .and_then(|h| h.try_into().ok())
+                .ok_or(CdrError::Truncated {
+                    field: "encapsulation",
+                    len: buf.len(),
+                    need: 4usize.saturating_sub(buf.len()),
+                })?;
         if head != CDR_LE_HEADER {
             return Err(CdrError::Encapsulation(head));
         }
@@ -268,12 +268,18 @@ mod tests {
         assert_eq!(r.string("c").unwrap(), "ab");
         assert_eq!(r.u8("d").unwrap(), 1);
         assert_eq!(r.u32("e").unwrap(), 5);
-        assert!(matches!(r.u8("f"), Err(CdrError::Truncated { field: "f", .. })));
+        assert!(matches!(
+            r.u8("f"),
+            Err(CdrError::Truncated { field: "f", .. })
+        ));
     }
 
     #[test]
     fn bad_payloads_are_errors() {
-        assert!(matches!(CdrReader::new(&[0, 1]), Err(CdrError::Truncated { .. })));
+        assert!(matches!(
+            CdrReader::new(&[0, 1]),
+            Err(CdrError::Truncated { .. })
+        ));
         assert_eq!(
             CdrReader::new(&[0, 0, 0, 0]).unwrap_err(),
             CdrError::Encapsulation([0, 0, 0, 0])

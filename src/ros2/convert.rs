@@ -4,8 +4,8 @@
 use p3d_protocol::params::SonarUnit;
 
 use super::msgs::{
-    BumperState, Header, Odometry, PointCloud, Pose, Quaternion, TfMessage, Time,
-    TransformStamped, Twist, Vector3,
+    BumperState, Header, Odometry, PointCloud, Pose, Quaternion, TfMessage, Time, TransformStamped,
+    Twist, Vector3,
 };
 use crate::client::RobotState;
 
@@ -180,7 +180,10 @@ mod tests {
         let f = Frames::for_namespace("RosAria");
         let t = Time { sec: 1, nanosec: 2 };
         let o = odometry(&s, &f, t);
-        assert_eq!((o.header.frame_id.as_str(), o.child_frame_id.as_str()), ("odom", "base_link"));
+        assert_eq!(
+            (o.header.frame_id.as_str(), o.child_frame_id.as_str()),
+            ("odom", "base_link")
+        );
         assert_eq!(o.pose.position.x, 1.5);
         assert_eq!(o.pose.position.y, -0.25);
         assert!((o.pose.orientation.yaw() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
@@ -196,7 +199,10 @@ mod tests {
         }];
         let p = sonar_points(&s, &units);
         assert_eq!(p.len(), 1);
-        assert!((p[0][0] - 0.069).abs() < 1e-6 && (p[0][1] - 1.136).abs() < 1e-6, "{p:?}");
+        assert!(
+            (p[0][0] - 0.069).abs() < 1e-6 && (p[0][1] - 1.136).abs() < 1e-6,
+            "{p:?}"
+        );
         let b = bumpers(&s, &f, t);
         assert_eq!(b.front_bumpers, [true, false, true, false, false]);
         assert_eq!(b.rear_bumpers, [false; 5]);

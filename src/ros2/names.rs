@@ -230,7 +230,8 @@ mod tests {
     #[test]
     fn the_design_documents_examples() {
         // rmw_zenoh docs/design.md: talker's publisher on chatter, domain 2, depth 7.
-        let talker = NodeName::for_namespace(2, "8b20917502ee955ac4476e0266340d5c".into(), 0, "talker");
+        let talker =
+            NodeName::for_namespace(2, "8b20917502ee955ac4476e0266340d5c".into(), 0, "talker");
         assert_eq!(talker.namespace, "/");
         assert_eq!(
             talker.node_token(),
@@ -277,10 +278,16 @@ mod tests {
         assert_eq!(n.resolve("pose"), "/RosAria/pose");
         assert_eq!(n.resolve("/tf"), "/tf");
         let n = NodeName::for_namespace(0, "z".into(), 3, "/fleet/robot7/");
-        assert_eq!((n.namespace.as_str(), n.name.as_str()), ("/fleet", "robot7"));
+        assert_eq!(
+            (n.namespace.as_str(), n.name.as_str()),
+            ("/fleet", "robot7")
+        );
         assert_eq!(n.resolve("cmd_vel"), "/fleet/robot7/cmd_vel");
         assert_eq!(n.node_token(), "@ros2_lv/0/z/3/3/NN/%/%fleet/robot7");
-        assert_eq!(dds_type_name("std_srvs/srv/Empty").unwrap(), "std_srvs::srv::dds_::Empty_");
+        assert_eq!(
+            dds_type_name("std_srvs/srv/Empty").unwrap(),
+            "std_srvs::srv::dds_::Empty_"
+        );
         assert_eq!(dds_type_name("bad"), None);
     }
 }

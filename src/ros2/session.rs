@@ -77,16 +77,23 @@ impl ZenohOptions {
                 }
                 if self.listen.is_empty() {
                     // Never Zenoh's default (every interface) unless asked for.
-                    let l = if self.rmw_endpoints { "[\"tcp/localhost:0\"]" } else { "[]" };
+                    let l = if self.rmw_endpoints {
+                        "[\"tcp/localhost:0\"]"
+                    } else {
+                        "[]"
+                    };
                     set(&mut c, "listen/endpoints", l)?;
                 }
                 c
             }
         };
-        for (key, list) in [("connect/endpoints", &self.connect), ("listen/endpoints", &self.listen)] {
+        for (key, list) in [
+            ("connect/endpoints", &self.connect),
+            ("listen/endpoints", &self.listen),
+        ] {
             if !list.is_empty() {
-                let json = serde_json::to_string(list)
-                    .map_err(|e| cfg_err(format!("{key}: {e}")))?;
+                let json =
+                    serde_json::to_string(list).map_err(|e| cfg_err(format!("{key}: {e}")))?;
                 c.insert_json5(key, &json)
                     .map_err(|e| cfg_err(format!("{key} = {json}: {e}")))?;
             }
@@ -157,7 +164,13 @@ mod tests {
             .config()
             .unwrap();
         assert_eq!(c.get_json("scouting/gossip/enabled").unwrap(), "false");
-        assert_eq!(c.get_json("listen/endpoints").unwrap(), "[\"tcp/127.0.0.1:0\"]");
-        assert_eq!(c.get_json("connect/endpoints").unwrap(), "[\"tcp/127.0.0.1:7000\"]");
+        assert_eq!(
+            c.get_json("listen/endpoints").unwrap(),
+            "[\"tcp/127.0.0.1:0\"]"
+        );
+        assert_eq!(
+            c.get_json("connect/endpoints").unwrap(),
+            "[\"tcp/127.0.0.1:7000\"]"
+        );
     }
 }

@@ -118,21 +118,47 @@ macro_rules! td {
 
 /// Every type p3d publishes, subscribes or serves, and all they reference.
 pub const TYPES: &[TypeDescription] = &[
-    td!("builtin_interfaces/msg/Time", [f("sec", ft::INT32), f("nanosec", ft::UINT32)]),
-    td!("std_msgs/msg/Header", [nested("stamp", "builtin_interfaces/msg/Time"), f("frame_id", ft::STRING)]),
+    td!(
+        "builtin_interfaces/msg/Time",
+        [f("sec", ft::INT32), f("nanosec", ft::UINT32)]
+    ),
+    td!(
+        "std_msgs/msg/Header",
+        [
+            nested("stamp", "builtin_interfaces/msg/Time"),
+            f("frame_id", ft::STRING)
+        ]
+    ),
     td!("std_msgs/msg/String", [f("data", ft::STRING)]),
     td!("std_msgs/msg/Float64", [f("data", ft::DOUBLE)]),
     td!("std_msgs/msg/Bool", [f("data", ft::BOOLEAN)]),
-    td!("geometry_msgs/msg/Point", [f("x", ft::DOUBLE), f("y", ft::DOUBLE), f("z", ft::DOUBLE)]),
-    td!("geometry_msgs/msg/Point32", [f("x", ft::FLOAT), f("y", ft::FLOAT), f("z", ft::FLOAT)]),
-    td!("geometry_msgs/msg/Vector3", [f("x", ft::DOUBLE), f("y", ft::DOUBLE), f("z", ft::DOUBLE)]),
+    td!(
+        "geometry_msgs/msg/Point",
+        [f("x", ft::DOUBLE), f("y", ft::DOUBLE), f("z", ft::DOUBLE)]
+    ),
+    td!(
+        "geometry_msgs/msg/Point32",
+        [f("x", ft::FLOAT), f("y", ft::FLOAT), f("z", ft::FLOAT)]
+    ),
+    td!(
+        "geometry_msgs/msg/Vector3",
+        [f("x", ft::DOUBLE), f("y", ft::DOUBLE), f("z", ft::DOUBLE)]
+    ),
     td!(
         "geometry_msgs/msg/Quaternion",
-        [f("x", ft::DOUBLE), f("y", ft::DOUBLE), f("z", ft::DOUBLE), f("w", ft::DOUBLE)]
+        [
+            f("x", ft::DOUBLE),
+            f("y", ft::DOUBLE),
+            f("z", ft::DOUBLE),
+            f("w", ft::DOUBLE)
+        ]
     ),
     td!(
         "geometry_msgs/msg/Pose",
-        [nested("position", "geometry_msgs/msg/Point"), nested("orientation", "geometry_msgs/msg/Quaternion")]
+        [
+            nested("position", "geometry_msgs/msg/Point"),
+            nested("orientation", "geometry_msgs/msg/Quaternion")
+        ]
     ),
     td!(
         "geometry_msgs/msg/PoseWithCovariance",
@@ -143,7 +169,10 @@ pub const TYPES: &[TypeDescription] = &[
     ),
     td!(
         "geometry_msgs/msg/Twist",
-        [nested("linear", "geometry_msgs/msg/Vector3"), nested("angular", "geometry_msgs/msg/Vector3")]
+        [
+            nested("linear", "geometry_msgs/msg/Vector3"),
+            nested("angular", "geometry_msgs/msg/Vector3")
+        ]
     ),
     td!(
         "geometry_msgs/msg/TwistWithCovariance",
@@ -154,7 +183,10 @@ pub const TYPES: &[TypeDescription] = &[
     ),
     td!(
         "geometry_msgs/msg/Transform",
-        [nested("translation", "geometry_msgs/msg/Vector3"), nested("rotation", "geometry_msgs/msg/Quaternion")]
+        [
+            nested("translation", "geometry_msgs/msg/Vector3"),
+            nested("rotation", "geometry_msgs/msg/Quaternion")
+        ]
     ),
     td!(
         "geometry_msgs/msg/TransformStamped",
@@ -164,7 +196,13 @@ pub const TYPES: &[TypeDescription] = &[
             nested("transform", "geometry_msgs/msg/Transform"),
         ]
     ),
-    td!("tf2_msgs/msg/TFMessage", [nested_seq("transforms", "geometry_msgs/msg/TransformStamped")]),
+    td!(
+        "tf2_msgs/msg/TFMessage",
+        [nested_seq(
+            "transforms",
+            "geometry_msgs/msg/TransformStamped"
+        )]
+    ),
     td!(
         "nav_msgs/msg/Odometry",
         [
@@ -206,7 +244,12 @@ pub const TYPES: &[TypeDescription] = &[
     ),
     td!(
         "sensor_msgs/msg/PointField",
-        [f("name", ft::STRING), f("offset", ft::UINT32), f("datatype", ft::UINT8), f("count", ft::UINT32)]
+        [
+            f("name", ft::STRING),
+            f("offset", ft::UINT32),
+            f("datatype", ft::UINT8),
+            f("count", ft::UINT32)
+        ]
     ),
     td!(
         "sensor_msgs/msg/PointCloud2",
@@ -250,14 +293,28 @@ pub const TYPES: &[TypeDescription] = &[
             nested("event_message", "std_srvs/srv/Empty_Event"),
         ]
     ),
-    td!("std_srvs/srv/Empty_Request", [f("structure_needs_at_least_one_member", ft::UINT8)]),
-    td!("std_srvs/srv/Empty_Response", [f("structure_needs_at_least_one_member", ft::UINT8)]),
+    td!(
+        "std_srvs/srv/Empty_Request",
+        [f("structure_needs_at_least_one_member", ft::UINT8)]
+    ),
+    td!(
+        "std_srvs/srv/Empty_Response",
+        [f("structure_needs_at_least_one_member", ft::UINT8)]
+    ),
     td!(
         "std_srvs/srv/Empty_Event",
         [
             nested("info", "service_msgs/msg/ServiceEventInfo"),
-            with_capacity(nested("request", "std_srvs/srv/Empty_Request"), ft::NESTED + ft::BOUNDED_SEQUENCE, 1),
-            with_capacity(nested("response", "std_srvs/srv/Empty_Response"), ft::NESTED + ft::BOUNDED_SEQUENCE, 1),
+            with_capacity(
+                nested("request", "std_srvs/srv/Empty_Request"),
+                ft::NESTED + ft::BOUNDED_SEQUENCE,
+                1
+            ),
+            with_capacity(
+                nested("response", "std_srvs/srv/Empty_Response"),
+                ft::NESTED + ft::BOUNDED_SEQUENCE,
+                1
+            ),
         ]
     ),
 ];
@@ -378,10 +435,22 @@ mod tests {
     #[test]
     fn nested_types_match_published_jazzy_hashes() {
         for (name, want) in [
-            ("geometry_msgs/msg/Twist", "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a"),
-            ("nav_msgs/msg/Odometry", "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0"),
-            ("tf2_msgs/msg/TFMessage", "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"),
-            ("sensor_msgs/msg/PointCloud2", "RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5"),
+            (
+                "geometry_msgs/msg/Twist",
+                "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a",
+            ),
+            (
+                "nav_msgs/msg/Odometry",
+                "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0",
+            ),
+            (
+                "tf2_msgs/msg/TFMessage",
+                "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+            ),
+            (
+                "sensor_msgs/msg/PointCloud2",
+                "RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5",
+            ),
         ] {
             assert_eq!(type_hash(name).unwrap(), want, "{name}");
         }
@@ -392,12 +461,30 @@ mod tests {
         // Computed by the pure-Python `rosbags` (0.11, Stores.ROS2_JAZZY), an implementation
         // independent of rosidl's and of this one.
         for (name, want) in [
-            ("sensor_msgs/msg/PointCloud", "RIHS01_614593df71d3c2b9bd4604a71b750fd218f0d65c045ea988b713719455a65b3b"),
-            ("nav_msgs/msg/OccupancyGrid", "RIHS01_8d348150c12913a31ee0ec170fbf25089e4745d17035792a1ba94d6f0bc0cfc7"),
-            ("std_msgs/msg/Float64", "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"),
-            ("std_msgs/msg/Bool", "RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9"),
-            ("std_msgs/msg/Header", "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01"),
-            ("service_msgs/msg/ServiceEventInfo", "RIHS01_83f8498869e3b1fd8c8f70f3c5180a6846a370449e4a2767fd2c7294677d7262"),
+            (
+                "sensor_msgs/msg/PointCloud",
+                "RIHS01_614593df71d3c2b9bd4604a71b750fd218f0d65c045ea988b713719455a65b3b",
+            ),
+            (
+                "nav_msgs/msg/OccupancyGrid",
+                "RIHS01_8d348150c12913a31ee0ec170fbf25089e4745d17035792a1ba94d6f0bc0cfc7",
+            ),
+            (
+                "std_msgs/msg/Float64",
+                "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a",
+            ),
+            (
+                "std_msgs/msg/Bool",
+                "RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9",
+            ),
+            (
+                "std_msgs/msg/Header",
+                "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01",
+            ),
+            (
+                "service_msgs/msg/ServiceEventInfo",
+                "RIHS01_83f8498869e3b1fd8c8f70f3c5180a6846a370449e4a2767fd2c7294677d7262",
+            ),
         ] {
             assert_eq!(type_hash(name).unwrap(), want, "{name}");
         }
@@ -420,7 +507,10 @@ mod tests {
             .map(|n| j.find(&format!("{{\"type_name\": {n}")).unwrap())
             .collect();
         assert!(at.windows(2).all(|w| w[0] < w[1]), "{j}");
-        assert_eq!(j.matches("{\"type_name\": \"std_msgs/msg/Header\"").count(), 1);
+        assert_eq!(
+            j.matches("{\"type_name\": \"std_msgs/msg/Header\"").count(),
+            1
+        );
         assert!(matches!(type_hash("nope/msg/X"), Err(UnknownType(_))));
     }
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use p3d::mapper::{MapBuildConfig, MapBuilder};
-use p3d::mapping::{Method, OccupancyMap as _};
+use p3d::mapping::Method;
 use p3d_protocol::capture::{Capture, DataRecord, Direction, Record};
 use p3d_protocol::odometry::{Odometry, PoseMm};
 use p3d_protocol::packet::{ConfigPacket, RobotId, Sip};
@@ -67,7 +67,15 @@ pub fn make_bag(py: &Path, data: &Path, out: &Path, format: &str, compression: &
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bags/rosaria_bag.py");
     let o = Command::new(py)
         .arg(script)
-        .args(["write", s(data), s(out), "--format", format, "--compression", compression])
+        .args([
+            "write",
+            s(data),
+            s(out),
+            "--format",
+            format,
+            "--compression",
+            compression,
+        ])
         .output()
         .expect("run python");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -252,7 +260,8 @@ impl Session {
         let mut out: Vec<DataRecord> = header.to_vec();
         for (k, o) in self.sips.iter().enumerate() {
             let mut sip = o.sip.clone();
-            sip.sonar.retain(|r| o.new.contains(&(r.number, r.range_raw)));
+            sip.sonar
+                .retain(|r| o.new.contains(&(r.number, r.range_raw)));
             let mut b = bytes::BytesMut::new();
             ServerPacket::Sip(sip).encode(&mut b).unwrap();
             out.push(DataRecord {
@@ -271,7 +280,12 @@ impl Session {
 pub fn header_of(records: &[DataRecord]) -> Vec<DataRecord> {
     records
         .iter()
-        .take_while(|r| !matches!(packets(std::slice::from_ref(r)).first(), Some((_, ServerPacket::Sip(_)))))
+        .take_while(|r| {
+            !matches!(
+                packets(std::slice::from_ref(r)).first(),
+                Some((_, ServerPacket::Sip(_)))
+            )
+        })
         .cloned()
         .collect()
 }
@@ -293,11 +307,23 @@ pub fn assert_same_maps(a: &[DataRecord], b: &[DataRecord], label: &str) {
             m
         };
         let (ma, mb) = (build(a), build(b));
-        let ca: Vec<_> = ma.map().known_occupancy().map(|(c, v)| (c, v.to_bits())).collect();
-        let cb: Vec<_> = mb.map().known_occupancy().map(|(c, v)| (c, v.to_bits())).collect();
+        let ca: Vec<_> = ma
+            .map()
+            .known_occupancy()
+            .map(|(c, v)| (c, v.to_bits()))
+            .collect();
+        let cb: Vec<_> = mb
+            .map()
+            .known_occupancy()
+            .map(|(c, v)| (c, v.to_bits()))
+            .collect();
         assert!(!ca.is_empty(), "{method}: empty map from the session");
         assert_eq!(ca.len(), cb.len(), "{method} on {label}: known cells");
         assert!(ca == cb, "{method} on {label}: cells differ");
-        assert_eq!(ma.stats().readings, mb.stats().readings, "{method} on {label}");
+        assert_eq!(
+            ma.stats().readings,
+            mb.stats().readings,
+            "{method} on {label}"
+        );
     }
 }
