@@ -26,9 +26,16 @@ pub(super) fn read(path: &Path, c: &mut Collector<'_>) -> Result<(), BagError> {
 fn read_bag(bag: &RosBag, c: &mut Collector<'_>) -> Result<(), BagError> {
     // conn id -> kind (None = a topic p3d does not read).
     let mut conns: HashMap<u32, Option<TopicKind>> = HashMap::new();
+    // The index repeats the chunks' connection records; a damaged index (a cut file) is
+    // not fatal since the chunks describe their connections too. `rosbag`'s iterator
+    // does not advance past a bad record, so stop at the first.
     for rec in bag.index_records() {
-        if let Ok(IndexRecord::Connection(conn)) = rec {
-            conns.insert(conn.id, c.on_topic(conn.topic, conn.tp)?);
+        match rec {
+            Ok(IndexRecord::Connection(conn)) => {
+                conns.insert(conn.id, c.on_topic(conn.topic, conn.tp)?);
+            }
+            Ok(_) => {}
+            Err(_) => break,
         }
     }
     for rec in bag.chunk_records() {

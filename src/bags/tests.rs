@@ -110,12 +110,17 @@ fn a_hand_made_ros1_bag_reads() {
 #[test]
 fn truncated_ros1_bags_are_errors_at_every_length() {
     let bag = rosaria_ros1(3);
+    // The index section (the connection records again) ends the file: a cut inside it
+    // leaves every message readable, and the connections are in the chunk too.
+    let index_len = connection(0, "/RosAria/pose", "nav_msgs/Odometry").len()
+        + connection(1, "/RosAria/sonar", "sensor_msgs/PointCloud").len();
     for n in (0..bag.len()).step_by(7) {
         let p = temp("trunc.bag", &bag[..n]);
         match read(&p, &Topics::default()) {
             Err(
                 BagError::Malformed { .. } | BagError::NotABag { .. } | BagError::NoPose { .. },
             ) => {}
+            Ok((msgs, _)) if n >= bag.len() - index_len => assert_eq!(msgs.len(), 6),
             other => panic!("cut at {n}: {other:?}"),
         }
     }
