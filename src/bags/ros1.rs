@@ -47,8 +47,8 @@ fn read_bag(bag: &RosBag, c: &mut Collector<'_>) -> Result<(), BagError> {
         for m in chunk.messages() {
             match m {
                 Ok(MessageRecord::Connection(conn)) => {
-                    if !conns.contains_key(&conn.id) {
-                        conns.insert(conn.id, c.on_topic(conn.topic, conn.tp)?);
+                    if let std::collections::hash_map::Entry::Vacant(e) = conns.entry(conn.id) {
+                        e.insert(c.on_topic(conn.topic, conn.tp)?);
                     }
                 }
                 Ok(MessageRecord::MessageData(msg)) => match conns.get(&msg.conn_id) {

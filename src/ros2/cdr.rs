@@ -156,7 +156,7 @@ impl<'a> CdrReader<'a> {
     fn take(&mut self, n: usize, align: usize, field: &'static str) -> Result<&'a [u8], CdrError> {
         let body = self.pos - 4;
         let start = self.pos + (align - body % align) % align;
-        let end = start.checked_add(n).unwrap_or(usize::MAX);
+        let end = start.saturating_add(n);
         match self.buf.get(start..end) {
             Some(s) => {
                 self.pos = end;
