@@ -56,8 +56,6 @@ pub struct SynthStats {
     pub empty_points: u64,
     /// Points that lie on no transducer's axis, or behind it.
     pub unmatched_points: u64,
-    /// Sonar messages with more readings than a SIP holds (the rest dropped).
-    pub clipped: u64,
     /// Pose steps too long for one SIP (over 0x1000 units), clamped.
     pub pose_jumps: u64,
     /// Whether the rear array was found (any rear point other than the origin).
