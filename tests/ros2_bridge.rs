@@ -24,6 +24,9 @@ use zenoh::bytes::ZBytes;
 const ODOM_HASH: &str = "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0";
 const TWIST_HASH: &str = "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a";
 
+/// Samples per topic: (payload, attachment).
+type Got = HashMap<String, Vec<(Vec<u8>, Vec<u8>)>>;
+
 fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     l.local_addr().unwrap().port()
@@ -164,12 +167,12 @@ async fn the_bridge_speaks_rmw_zenoh() {
         ]
     );
     let expect = [
-        format!("MP/%/%/RosAria/%tf/tf2_msgs::msg::dds_::TFMessage_/"),
-        format!("MP/%/%/RosAria/%RosAria%motors_state/std_msgs::msg::dds_::Bool_/"),
-        format!("MP/%/%/RosAria/%RosAria%map/nav_msgs::msg::dds_::OccupancyGrid_/"),
+        "MP/%/%/RosAria/%tf/tf2_msgs::msg::dds_::TFMessage_/".to_string(),
+        "MP/%/%/RosAria/%RosAria%motors_state/std_msgs::msg::dds_::Bool_/".to_string(),
+        "MP/%/%/RosAria/%RosAria%map/nav_msgs::msg::dds_::OccupancyGrid_/".to_string(),
         format!("MS/%/%/RosAria/%RosAria%cmd_vel/geometry_msgs::msg::dds_::Twist_/{TWIST_HASH}/::,1:,:,:,,"),
-        format!("SS/%/%/RosAria/%RosAria%enable_motors/std_srvs::srv::dds_::Empty_/"),
-        format!("SS/%/%/RosAria/%RosAria%disable_motors/std_srvs::srv::dds_::Empty_/"),
+        "SS/%/%/RosAria/%RosAria%enable_motors/std_srvs::srv::dds_::Empty_/".to_string(),
+        "SS/%/%/RosAria/%RosAria%disable_motors/std_srvs::srv::dds_::Empty_/".to_string(),
     ];
     for e in &expect {
         assert!(
@@ -221,9 +224,9 @@ async fn the_bridge_speaks_rmw_zenoh() {
                 .unwrap(),
         );
     }
-    let mut got: HashMap<String, Vec<(Vec<u8>, Vec<u8>)>> = HashMap::new();
+    let mut got: Got = HashMap::new();
     let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
-    let mut next = async |got: &mut HashMap<String, Vec<(Vec<u8>, Vec<u8>)>>| {
+    let mut next = async |got: &mut Got| {
         let (name, payload, att) = tokio::time::timeout_at(deadline, rx.recv())
             .await
             .expect("the topics within 10 s")
@@ -236,7 +239,7 @@ async fn the_bridge_speaks_rmw_zenoh() {
     }
     // motors_state is published when it changes (latched, as RosAria's): toggle it.
     rig.robot.disable_motors().await.unwrap();
-    let last_motors = |got: &HashMap<String, Vec<(Vec<u8>, Vec<u8>)>>| {
+    let last_motors = |got: &Got| {
         got.get("motors_state")
             .and_then(|v| v.last())
             .map(|(p, _)| msgs::decode_bool(p).unwrap())
