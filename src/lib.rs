@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 #![warn(unreachable_pub)]
 
+pub mod bags;
 pub mod cli;
 pub mod client;
 pub mod controller;

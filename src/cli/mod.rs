@@ -31,6 +31,7 @@ macro_rules! note_inline {
     }};
 }
 
+mod bags;
 mod calibrate;
 mod connect;
 mod demo;
@@ -177,6 +178,10 @@ pub enum Commands {
     CalibrateCompass(calibrate::CalibrateArgs),
     /// Show a recorded session in the browser, with a time slider.
     View(view::ViewArgs),
+    /// A RosAria bag (ROS 1 .bag or ROS 2 .mcap) as a p3d capture.
+    Import(bags::ImportArgs),
+    /// A recording as a ROS 2 bag (MCAP) with the ROS 2 bridge's topics.
+    Export(bags::ExportArgs),
 }
 
 impl Cli {
@@ -192,6 +197,8 @@ impl Cli {
             Commands::MapScore(a) => map::run_score(a),
             Commands::CalibrateCompass(a) => calibrate::run(a),
             Commands::View(a) => view::run(a),
+            Commands::Import(a) => bags::run_import(a),
+            Commands::Export(a) => bags::run_export(a),
         }
     }
 }
