@@ -29,11 +29,16 @@ impl RobotHandle {
 
     /// Sends a request and waits until the connection task took it.
     pub async fn request(&self, req: Request) -> Result<(), ClientError> {
-        let (tx, rx) = oneshot::channel();
-        self.cmd
-            .send(Cmd::Request(req, tx))
-            .await
-            .map_err(|_| ClientError::Closed)?;
-        rx.await.map_err(|_| ClientError::Closed)?
+        send_request(&self.cmd, req).await
     }
+}
+
+/// Sends a request on a connection's command queue and waits until the task took it (for
+/// [`RobotHandle`] and [`super::Robot`] alike).
+pub(crate) async fn send_request(cmd: &mpsc::Sender<Cmd>, req: Request) -> Result<(), ClientError> {
+    let (tx, rx) = oneshot::channel();
+    cmd.send(Cmd::Request(req, tx))
+        .await
+        .map_err(|_| ClientError::Closed)?;
+    rx.await.map_err(|_| ClientError::Closed)?
 }

@@ -136,12 +136,7 @@ impl Robot {
 
     /// Sends any request to the connection task.
     pub async fn request(&self, req: Request) -> Result<(), ClientError> {
-        let (tx, rx) = oneshot::channel();
-        self.cmd
-            .send(Cmd::Request(req, tx))
-            .await
-            .map_err(|_| ClientError::Closed)?;
-        rx.await.map_err(|_| ClientError::Closed)?
+        super::handle::send_request(&self.cmd, req).await
     }
 
     /// Queues VEL 0, RVEL 0 and ENABLE 0 without waiting, for code that cannot await (a
