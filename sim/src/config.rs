@@ -35,6 +35,9 @@ pub struct SimConfig {
     pub speed: f64,
     /// Override of the start pose (MobileSim's `--start`).
     pub start: Option<Isometry2<f64>>,
+    /// Start poses of the second, third, … robot (`--start` given more than once); robots
+    /// beyond the list go to free places around the start.
+    pub more_starts: Vec<Isometry2<f64>>,
     /// Record each robot's true trajectory (one point per SIP).
     pub keep_trajectory: bool,
     /// Battery voltage, decivolts.
@@ -66,6 +69,7 @@ impl Default for SimConfig {
             watchdog: 2.0,
             speed: 1.0,
             start: None,
+            more_starts: Vec::new(),
             keep_trajectory: false,
             battery_dv: 130,
             mobilesim_timing: false,

@@ -13,6 +13,7 @@ use p3d_protocol::packet::{ServerPacket, SimMapChanged};
 use p3d_protocol::{DecoderStats, FrameDecoder};
 
 use crate::config::SimConfig;
+use crate::fleet::{Bodies, Obstacles, Scene};
 use crate::maps::{MapLoadError, MapRequest};
 use crate::model::RobotModel;
 use crate::robot::{SimRobot, TrajectoryPoint};
@@ -88,12 +89,17 @@ pub struct SimCore {
     map_loading: bool,
     /// Which robot's client sent SIM_EXIT.
     exit_by: Option<RobotIndex>,
+    /// Every robot's body, indexed by place: what each robot's sensors and body meet
+    /// besides the walls.
+    bodies: Bodies,
 }
 
 impl SimCore {
     /// A simulation of `world` with no robots yet.
     pub fn new(cfg: SimConfig, world: World) -> Self {
+        let bodies = Bodies::new(&RobotModel::for_subclass(&cfg.model).body, &world);
         Self {
+            bodies,
             cfg,
             world: Arc::new(world),
             master_map: false,
@@ -134,10 +140,12 @@ impl SimCore {
         self.exit
     }
 
-    /// Adds a robot in free space (see [`crate::spawn`]): the start pose (the world's, or
-    /// `--start`), else 1 m further in −y per robot as MobileSim places them, else the free
-    /// place nearest the start. If every place is taken it goes to the start anyway (a fleet
-    /// of fixed robots must have all its members; [`SimCore::try_add_robot`] refuses instead).
+    /// Adds a robot in free space (see [`crate::spawn`]): its own `--start` pose if one was
+    /// given for it and is free, else the start pose (the world's, or the first `--start`),
+    /// else 1 m further in −y per robot as MobileSim places them, else the free place nearest
+    /// the start. If every place is taken it goes to the start anyway (a fleet of fixed
+    /// robots must have all its members; [`SimCore::try_add_robot`] refuses instead, and
+    /// [`SimCore::fleet_fits`] tells beforehand).
     pub fn add_robot(&mut self, kind: SessionKind, transient: bool) -> RobotIndex {
         match self.try_add_robot(kind, transient) {
             Ok(i) => i,
@@ -168,7 +176,10 @@ impl SimCore {
             .flatten()
             .map(|s| s.robot.true_pose.translation.vector.into())
             .collect();
-        let pose = if others.is_empty() {
+        let own = self.own_start();
+        let pose = if let Some(p) = own {
+            p
+        } else if others.is_empty() {
             // The first robot goes where the map says: no need to survey the free space.
             base
         } else {
@@ -201,6 +212,33 @@ impl SimCore {
         Ok(i)
     }
 
+    /// How many of `n` robots fit in this world from its start (what `--robots n` would
+    /// get before robots start overlapping), found by placing them in a scratch copy.
+    pub fn fleet_fits(cfg: &SimConfig, world: &World, n: usize) -> usize {
+        let mut scratch = SimCore::new(cfg.clone(), world.clone());
+        (0..n)
+            .take_while(|_| scratch.try_add_robot(SessionKind::MobileSim, false).is_ok())
+            .count()
+    }
+
+    /// The next robot's own `--start` pose, if it has one and it is free.
+    fn own_start(&self) -> Option<Isometry2<f64>> {
+        let k = self.placed.checked_sub(1)?;
+        let pose = *self.cfg.more_starts.get(k)?;
+        let body = RobotModel::for_subclass(&self.cfg.model).body;
+        let at: Vec<Point2<f64>> = body.iter().map(|v| pose * v).collect();
+        if Scene::new(&self.world, &self.bodies, None).touches(&at) {
+            tracing::warn!(
+                robot = self.placed,
+                x_mm = pose.translation.x,
+                y_mm = pose.translation.y,
+                "this robot's --start overlaps a wall or a robot; it goes to a free place instead"
+            );
+            return None;
+        }
+        Some(pose)
+    }
+
     fn base_pose(&self) -> Isometry2<f64> {
         self.cfg.start.unwrap_or_else(|| self.world.start_pose())
     }
@@ -221,6 +259,7 @@ impl SimCore {
             robot.keep_trajectory();
         }
         self.placed += 1;
+        let pose = robot.true_pose;
         let slot = Slot {
             robot,
             kind,
@@ -228,7 +267,7 @@ impl SimCore {
             transient,
             generation: 0,
         };
-        match self.slots.iter().position(Option::is_none) {
+        let i = match self.slots.iter().position(Option::is_none) {
             Some(i) => {
                 if let Some(s) = self.slots.get_mut(i) {
                     *s = Some(slot);
@@ -239,7 +278,19 @@ impl SimCore {
                 self.slots.push(Some(slot));
                 self.slots.len() - 1
             }
-        }
+        };
+        self.bodies.place(i, pose);
+        i
+    }
+
+    /// The bodies of every robot, as the sensors meet them.
+    pub fn bodies(&self) -> &Bodies {
+        &self.bodies
+    }
+
+    /// What robot `i` meets: the walls and every other robot.
+    pub fn scene(&self, i: RobotIndex) -> Scene<'_> {
+        Scene::new(&self.world, &self.bodies, Some(i))
     }
 
     /// Indices of the robots.
@@ -356,6 +407,7 @@ impl SimCore {
     fn process(&mut self, i: RobotIndex, bytes: &[u8]) {
         let now = self.time;
         let mut actions = Vec::new();
+        let world = Arc::clone(&self.world);
         let Some(slot) = self.slots.get_mut(i).and_then(Option::as_mut) else {
             return;
         };
@@ -380,6 +432,32 @@ impl SimCore {
             }
             conn.session
                 .on_frame(now, frame, &mut slot.robot, &mut conn.outbox, &mut actions);
+            // Moves take effect before the next command (a SIMSTAT right after SIM_SET_POSE
+            // reports the new pose).
+            actions.retain(|a| {
+                let to = match a {
+                    Action::SetPose(p) => *p,
+                    Action::Reset => slot.robot.home,
+                    _ => return true,
+                };
+                let scene = Scene::new(&world, &self.bodies, Some(i));
+                if scene.touches(&slot.robot.body_at(&to)) {
+                    conn.session.stats.refused_poses += 1;
+                    tracing::warn!(
+                        robot = i,
+                        x_mm = to.translation.x,
+                        y_mm = to.translation.y,
+                        "SIM_SET_POSE/SIM_RESET refused: the robot would overlap a wall or another robot there"
+                    );
+                } else {
+                    match a {
+                        Action::Reset => slot.robot.reset_to_home(),
+                        _ => slot.robot.teleport(to),
+                    }
+                    self.bodies.place(i, to);
+                }
+                false
+            });
         }
         self.apply(i, actions);
     }
@@ -399,6 +477,7 @@ impl SimCore {
             if let Some(s) = self.slots.get_mut(i) {
                 *s = None;
             }
+            self.bodies.remove(i);
         }
     }
 
@@ -462,9 +541,19 @@ impl SimCore {
         let world = Arc::clone(&self.world);
         let mut all_actions = Vec::new();
         let mut deferred = Vec::new();
+        // A robot moved from outside (a test, a map load) has jumped.
+        for (i, slot) in self.slots.iter().enumerate() {
+            if let Some(slot) = slot {
+                self.bodies.sync(i, slot.robot.true_pose);
+            }
+        }
+        // Each robot moves among the others where they are now (those before it in the
+        // order have made this step already).
         for (i, slot) in self.slots.iter_mut().enumerate() {
             let Some(slot) = slot.as_mut() else { continue };
-            slot.robot.step(dt, &world);
+            slot.robot
+                .step(dt, &Scene::new(&world, &self.bodies, Some(i)));
+            self.bodies.moved(i, slot.robot.true_pose);
             if let Some(conn) = slot.conn.as_mut() {
                 if !conn.deferred.is_empty() {
                     deferred.push((i, std::mem::take(&mut conn.deferred)));
@@ -473,6 +562,7 @@ impl SimCore {
         }
         // MobileSim's order within an update: move the robots, read the clients, then send
         // the SIPs.
+        self.bodies.end_step();
         for (i, bytes) in deferred {
             self.process(i, &bytes);
         }
@@ -483,8 +573,9 @@ impl SimCore {
                     continue;
                 }
                 let mut actions = Vec::new();
+                let scene = Scene::new(&world, &self.bodies, Some(i));
                 conn.session
-                    .on_step(now, &mut slot.robot, &world, &mut conn.outbox, &mut actions);
+                    .on_step(now, &mut slot.robot, &scene, &mut conn.outbox, &mut actions);
                 if conn.outbox.len() > MAX_OUTBOX {
                     conn.outbox.clear();
                     match slot.kind {
@@ -533,6 +624,8 @@ impl SimCore {
                     }
                 }
                 Action::ClearMasterMap => self.master_map = false,
+                // Taken in `process`, where the frame was read.
+                Action::SetPose(_) | Action::Reset => {}
                 Action::LoadMap { path, master } => self.request_map(i, path, master),
             }
         }
@@ -573,14 +666,31 @@ impl SimCore {
         match loaded {
             Ok(world) => {
                 tracing::info!(robot = req.requester, path = ?req.path, "map loaded");
+                self.bodies = Bodies::new(&RobotModel::for_subclass(&self.cfg.model).body, &world);
                 self.world = Arc::new(world);
                 self.spawn = None;
                 self.master_map = req.master;
+                // Every robot goes to a free place of the new map, as a fleet starts.
                 let start = self.world.start_pose();
-                for slot in self.slots.iter_mut().flatten() {
-                    slot.robot.home = start;
-                    slot.robot.teleport(start);
+                let radius = RobotModel::for_subclass(&self.cfg.model)
+                    .params
+                    .robot_radius;
+                let area = SpawnArea::new(&self.world, start.translation.vector.into(), radius);
+                let mut placed: Vec<Point2<f64>> = Vec::new();
+                for (i, slot) in self.slots.iter_mut().enumerate() {
+                    let Some(slot) = slot else { continue };
+                    let pose = if placed.is_empty() {
+                        start
+                    } else {
+                        area.choose(start.rotation.angle(), &placed, radius)
+                            .unwrap_or(start)
+                    };
+                    placed.push(pose.translation.vector.into());
+                    slot.robot.home = pose;
+                    slot.robot.teleport(pose);
+                    self.bodies.place(i, pose);
                 }
+                self.spawn = Some(Arc::new(area));
                 self.send_map_changed(req.requester, &req.path, 1);
             }
             Err(e) => {

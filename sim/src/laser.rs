@@ -10,7 +10,7 @@ use p3d_protocol::packet::{LaserExtPacket, LaserPacket, LaserReading, ServerPack
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::world::World;
+use crate::fleet::Obstacles;
 
 /// LMS200 range limit in its default mode, mm.
 pub const LMS200_MAX_RANGE_MM: f64 = 32_000.0;
@@ -85,11 +85,11 @@ impl Laser {
 
     /// One scan's packets, or none when off. `true_pose` places the rays; `odo` (mm, mm,
     /// deg) goes into 0x60 packets.
-    pub fn scan_packets<R: Rng>(
+    pub fn scan_packets<R: Rng, O: Obstacles + ?Sized>(
         &mut self,
         true_pose: &Isometry2<f64>,
         odo: (f64, f64, f64),
-        world: &World,
+        world: &O,
         rng: &mut R,
     ) -> Vec<ServerPacket> {
         if self.mode == LaserMode::Off {
@@ -103,17 +103,21 @@ impl Laser {
             -self.increment_deg
         };
         let noise = Normal::new(0.0, LMS200_NOISE_MM).ok();
-        let ranges: Vec<u16> = (0..n)
+        let headings: Vec<UnitComplex<f64>> = (0..n)
             .map(|i| {
                 let a = (self.start_deg + step * i as f64).to_radians();
-                let heading = true_pose.rotation * UnitComplex::new(a);
-                match world.ray_cast_heading(origin, heading, LMS200_MAX_RANGE_MM) {
-                    Some(h) => {
-                        let e = noise.map(|d| d.sample(rng)).unwrap_or(0.0);
-                        (h.distance + e).clamp(0.0, LMS200_MAX_RANGE_MM).round() as u16
-                    }
-                    None => LMS200_MAX_RANGE_MM as u16,
+                true_pose.rotation * UnitComplex::new(a)
+            })
+            .collect();
+        let ranges: Vec<u16> = world
+            .see_rays(origin, &headings, LMS200_MAX_RANGE_MM)
+            .into_iter()
+            .map(|hit| match hit {
+                Some(h) => {
+                    let e = noise.map(|d| d.sample(rng)).unwrap_or(0.0);
+                    (h.distance + e).clamp(0.0, LMS200_MAX_RANGE_MM).round() as u16
                 }
+                None => LMS200_MAX_RANGE_MM as u16,
             })
             .collect();
         let total = n as u16;
@@ -155,7 +159,7 @@ impl Laser {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::{Segment, Surface};
+    use crate::world::{Segment, Surface, World};
     use rand::SeedableRng;
 
     #[test]

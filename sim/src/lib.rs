@@ -22,6 +22,7 @@ pub mod compass;
 pub mod config;
 pub mod core;
 pub mod drive;
+pub mod fleet;
 pub mod laser;
 pub mod limits;
 pub mod maps;

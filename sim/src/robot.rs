@@ -19,11 +19,11 @@ use rand_pcg::Pcg64;
 
 use crate::compass::Compass;
 use crate::drive::{Drive, Limits};
+use crate::fleet::Obstacles;
 use crate::laser::Laser;
 use crate::model::RobotModel;
 use crate::odometry_error::{OdometryError, OdometryErrorMode};
 use crate::sonar::{SonarModel, SonarRing};
-use crate::world::World;
 
 /// How a robot is configured.
 #[derive(Debug, Clone)]
@@ -117,6 +117,9 @@ pub struct SimRobot {
     /// Broad phase: a point and how far the nearest wall is from it. While the body stays
     /// within that distance of it, no collision test is needed.
     clearance: Option<(Point2<f64>, f64)>,
+    /// Broad phase for the other robots: a point, how far the nearest other body was from it,
+    /// and the bodies' clock then ([`Obstacles::body_clock`]).
+    body_clearance: Option<(Point2<f64>, f64, f64, u64)>,
     /// Largest distance of a body vertex from the centre of rotation.
     body_radius: f64,
     /// Steps since the bumper contacts were last computed.
@@ -185,6 +188,7 @@ impl SimRobot {
             trajectory: None,
             last_sonar: Vec::new(),
             clearance: None,
+            body_clearance: None,
             bump_check: 0,
             body_radius: config
                 .model
@@ -268,6 +272,7 @@ impl SimRobot {
     pub fn teleport(&mut self, pose: Isometry2<f64>) {
         self.true_pose = pose;
         self.clearance = None;
+        self.body_clearance = None;
         self.laser.moved = true;
     }
 
@@ -275,12 +280,13 @@ impl SimRobot {
     pub fn reset_to_home(&mut self) {
         self.true_pose = self.home;
         self.clearance = None;
+        self.body_clearance = None;
         self.reset_odometry();
         self.laser.moved = true;
     }
 
     /// Advances the robot by `dt` seconds in `world`.
-    pub fn step(&mut self, dt: f64, world: &World) {
+    pub fn step<O: Obstacles + ?Sized>(&mut self, dt: f64, world: &O) {
         let out = self.drive.step(dt, self.odo.th.to_degrees());
         let dth = out.rot_vel.to_radians() * dt;
         let dist = out.vel * dt;
@@ -291,15 +297,14 @@ impl SimRobot {
             self.rear_bumps = 0;
             self.true_pose = candidate;
             (dist, dth)
-        } else if world.intersects_polygon(&self.body_at(&candidate)) {
+        } else if world.touches(&self.body_at(&candidate)) {
             self.collide(world, &candidate, dist, dth)
         } else {
             // Free, but still pressing against a wall if a millimetre more would touch it:
             // then the stall and the bumpers stay as they are (a robot pushing a wall stays
             // stalled, it does not flicker).
             let probe = advance(&candidate, dist.signum(), 0.0);
-            let pressing =
-                dist != 0.0 && self.stalled && world.intersects_polygon(&self.body_at(&probe));
+            let pressing = dist != 0.0 && self.stalled && world.touches(&self.body_at(&probe));
             if !pressing {
                 self.stalled = false;
                 self.front_bumps = 0;
@@ -317,10 +322,46 @@ impl SimRobot {
         }
     }
 
-    /// Whether the body at `pose` certainly touches nothing, from the cached clearance (the
-    /// distance from a remembered point to the nearest wall, refreshed when used up). In
-    /// open space this replaces the polygon test of nearly every step.
-    fn surely_free(&mut self, world: &World, pose: &Isometry2<f64>) -> bool {
+    /// Whether the body at `pose` certainly touches nothing, from the cached clearances (the
+    /// distance from a remembered point to the nearest wall, and to the nearest other robot,
+    /// refreshed when used up). In open space this replaces the polygon test of nearly every
+    /// step.
+    fn surely_free<O: Obstacles + ?Sized>(&mut self, world: &O, pose: &Isometry2<f64>) -> bool {
+        self.surely_clear_of_walls(world.walls(), pose) && self.surely_clear_of_bodies(world, pose)
+    }
+
+    /// [`SimRobot::surely_free`] for the other robots: the gap to the nearest other body, less
+    /// how far this robot has gone from where it was measured and how far any body may have
+    /// moved since ([`Obstacles::body_clock`]), must exceed this body's radius.
+    fn surely_clear_of_bodies<O: Obstacles + ?Sized>(
+        &mut self,
+        world: &O,
+        pose: &Isometry2<f64>,
+    ) -> bool {
+        let centre = Point2::from(pose.translation.vector);
+        let margin = self.body_radius + 1.0;
+        let (travel, epoch) = world.body_clock();
+        let left = |(at, gap, t0, e0): (Point2<f64>, f64, f64, u64)| {
+            if e0 != epoch {
+                return f64::NEG_INFINITY;
+            }
+            gap - (centre - at).norm() - (travel - t0)
+        };
+        if self.body_clearance.is_some_and(|c| left(c) > margin) {
+            return true;
+        }
+        // Looking a few body lengths around is enough to skip the test for a while.
+        let reach = 4.0 * self.body_radius + 2000.0;
+        let fresh = (centre, world.body_gap(centre, reach), travel, epoch);
+        self.body_clearance = Some(fresh);
+        left(fresh) > margin
+    }
+
+    fn surely_clear_of_walls(
+        &mut self,
+        world: &crate::world::World,
+        pose: &Isometry2<f64>,
+    ) -> bool {
         let centre = Point2::from(pose.translation.vector);
         // Within 1 mm of contact the exact test decides (and keeps the stall state honest).
         let margin = self.body_radius + 1.0;
@@ -346,15 +387,15 @@ impl SimRobot {
     /// as MobileSim); rotation goes ahead only if it does not push the body into a wall. A
     /// robot already overlapping a wall (teleported there) may make any move that does not
     /// deepen the overlap, so it can back out.
-    fn collide(
+    fn collide<O: Obstacles + ?Sized>(
         &mut self,
-        world: &World,
+        world: &O,
         candidate: &Isometry2<f64>,
         dist: f64,
         dth: f64,
     ) -> (f64, f64) {
         let body_now = self.body_at(&self.true_pose);
-        let current_overlap = if world.intersects_polygon(&body_now) {
+        let current_overlap = if world.touches(&body_now) {
             overlap(world, &body_now)
         } else {
             0.0
@@ -383,7 +424,7 @@ impl SimRobot {
         for _ in 0..rounds {
             let mid = (lo + hi) / 2.0;
             let p = advance(&self.true_pose, dist * mid, dth * mid);
-            if world.intersects_polygon(&self.body_at(&p)) {
+            if world.touches(&self.body_at(&p)) {
                 hi = mid;
             } else {
                 lo = mid;
@@ -395,7 +436,7 @@ impl SimRobot {
         let rest = dth - moved.1;
         if rest != 0.0 {
             let turned = advance(&self.true_pose, 0.0, rest);
-            if !world.intersects_polygon(&self.body_at(&turned)) {
+            if !world.touches(&self.body_at(&turned)) {
                 self.true_pose = turned;
                 moved.1 = dth;
             }
@@ -421,10 +462,10 @@ impl SimRobot {
     /// centre picks a segment of the front ring (bearing within ±90°) or the rear ring,
     /// 5 segments of 27° each, numbered as ARIA's `ArBumpers` places them (front segment 0
     /// at +54°, rear segment 0 at −126°).
-    fn bump_bits(&self, world: &World, pose: &Isometry2<f64>) -> (u8, u8) {
+    fn bump_bits<O: Obstacles + ?Sized>(&self, world: &O, pose: &Isometry2<f64>) -> (u8, u8) {
         let mut front = 0u8;
         let mut rear = 0u8;
-        for c in world.contacts(&self.body_at(pose)) {
+        for c in world.contacts_with(&self.body_at(pose)) {
             let local = pose.inverse_transform_point(&c.point);
             let bearing = local.y.atan2(local.x).to_degrees();
             let seg = |b: f64| ((67.5 - b) / 27.0).floor().clamp(0.0, 4.0) as u8;
@@ -453,7 +494,7 @@ impl SimRobot {
     }
 
     /// The SIP for this moment (protocol.md §4.5, MobileSim's layout and tail).
-    pub fn sip(&mut self, world: &World) -> Sip {
+    pub fn sip<O: Obstacles + ?Sized>(&mut self, world: &O) -> Sip {
         let conv = self.config.model.conversions();
         let (vel, rot_vel) = self.drive.velocities();
         let wheel = (rot_vel / conv.diff_conv).to_radians();
@@ -575,7 +616,10 @@ impl SimRobot {
     }
 
     /// One laser scan's packets.
-    pub fn laser_packets(&mut self, world: &World) -> Vec<p3d_protocol::ServerPacket> {
+    pub fn laser_packets<O: Obstacles + ?Sized>(
+        &mut self,
+        world: &O,
+    ) -> Vec<p3d_protocol::ServerPacket> {
         let odo = (self.odo.x, self.odo.y, self.odo.th.to_degrees());
         let pose = self.true_pose;
         self.laser.scan_packets(&pose, odo, world, &mut self.rng)
@@ -603,9 +647,9 @@ fn advance(pose: &Isometry2<f64>, dist: f64, dth: f64) -> Isometry2<f64> {
 }
 
 /// How much wall lies inside a body polygon (total length of overlapping segment parts).
-fn overlap(world: &World, body: &[Point2<f64>]) -> f64 {
+fn overlap<O: Obstacles + ?Sized>(world: &O, body: &[Point2<f64>]) -> f64 {
     world
-        .contacts(body)
+        .contacts_with(body)
         .iter()
         .map(|c| (c.exit - c.entry).norm())
         .sum()

@@ -24,8 +24,8 @@ use p3d_protocol::packet::{RobotId, ServerPacket, SimDevice, SimInfo, Tcm2Packet
 use p3d_protocol::{Command, FrameRef, SimCtrl};
 
 use crate::compass::{true_compass_deg, CompassModel};
+use crate::fleet::Obstacles;
 use crate::robot::SimRobot;
-use crate::world::World;
 
 /// Which kind of server this session imitates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,6 +75,11 @@ pub enum Action {
     ClearMasterMap,
     /// HOSTBAUD: switch the line to this rate once the outbox is flushed.
     SetBaud(u32),
+    /// SIM_SET_POSE: move the robot's true pose here, unless its body would overlap a wall or
+    /// another robot there. Taken by the core before the next command is read.
+    SetPose(Isometry2<f64>),
+    /// SIM_RESET: the robot home with its odometry at zero, on the same condition.
+    Reset,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -124,6 +129,8 @@ pub struct SessionStats {
     pub watchdog_trips: u64,
     /// Unknown or unsupported commands ignored.
     pub ignored: u64,
+    /// SIM_SET_POSE and SIM_RESET refused: the body would have overlapped a wall or a robot.
+    pub refused_poses: u64,
 }
 
 /// One client's session.
@@ -350,11 +357,12 @@ impl Session {
             Command::SimLrfSetRes { value, .. } => {
                 robot.laser.set_increment_hundredths(i32::from(value))
             }
-            Command::SimSetPose { x, y, th } => robot.teleport(Isometry2::new(
+            // The core moves the robot, if nothing is in the way (it knows the other robots).
+            Command::SimSetPose { x, y, th } => actions.push(Action::SetPose(Isometry2::new(
                 Vector2::new(f64::from(x), f64::from(y)),
                 f64::from(th).to_radians(),
-            )),
-            Command::SimReset => robot.reset_to_home(),
+            ))),
+            Command::SimReset => actions.push(Action::Reset),
             Command::SimMessage(m) => tracing::info!(message = %m, "SIM_MESSAGE"),
             Command::SimExit(code) => actions.push(Action::Exit(i32::from(code))),
             Command::SimStat(v) => match v {
@@ -470,11 +478,11 @@ impl Session {
     }
 
     /// Called after every physics step: handshake timeout, watchdog, and the SIP cycle.
-    pub fn on_step(
+    pub fn on_step<O: Obstacles + ?Sized>(
         &mut self,
         now: f64,
         robot: &mut SimRobot,
-        world: &World,
+        world: &O,
         out: &mut BytesMut,
         actions: &mut Vec<Action>,
     ) {

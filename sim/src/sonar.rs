@@ -41,7 +41,8 @@ use nalgebra::{Isometry2, Point2, UnitComplex};
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::world::{Beam, Surface, World};
+use crate::fleet::Obstacles;
+use crate::world::{Beam, Segment, Surface};
 use p3d_protocol::packet::SonarReading;
 use p3d_protocol::params::SonarUnit;
 
@@ -190,7 +191,13 @@ impl SonarRing {
 
     /// Fires the transducers due in `(t0, t1]` from the robot's true pose at `t1` (the step
     /// is short against the firing period). Only the realistic model fires between SIPs.
-    pub fn step<R: Rng>(&mut self, t1: f64, pose: &Isometry2<f64>, world: &World, rng: &mut R) {
+    pub fn step<R: Rng, O: Obstacles + ?Sized>(
+        &mut self,
+        t1: f64,
+        pose: &Isometry2<f64>,
+        world: &O,
+        rng: &mut R,
+    ) {
         let SonarModel::Realistic(p) = self.model else {
             return;
         };
@@ -223,12 +230,12 @@ impl SonarRing {
         }
     }
 
-    fn realistic_reading<R: Rng>(
+    fn realistic_reading<R: Rng, O: Obstacles + ?Sized>(
         &self,
         p: &RealisticSonar,
         u: &Transducer,
         pose: &Isometry2<f64>,
-        world: &World,
+        world: &O,
         rng: &mut R,
     ) -> u16 {
         // Draws in a fixed order whatever the outcome, so one phenomenon's setting does
@@ -240,19 +247,20 @@ impl SonarRing {
         }
         let origin = pose * u.offset;
         let heading = pose.rotation * u.axis;
-        let Some(hit) = world.beam_cast(origin, heading, &self.beam) else {
+        // The nearest wall or other robot in the beam.
+        let Some(hit) = world.see_beam(origin, heading, &self.beam) else {
             return to_raw(p.max_range);
         };
-        let segment = world.segments().get(hit.segment_index);
-        let smooth = segment.is_some_and(|s| s.surface == Surface::Smooth);
+        let segment = Some(hit.segment);
+        let smooth = hit.segment.surface == Surface::Smooth;
         // A glancing smooth surface mirrors the pulse away, unless the point met is an edge
         // or a corner, which scatters it back whatever the incidence.
         let mirrored = smooth
             && hit.incidence_angle > p.specular_limit
-            && !(hit.distance <= p.edge_max_range && world.is_edge(hit.segment_index, hit.point));
+            && !(hit.distance <= p.edge_max_range && hit.edge);
         let distance = if mirrored {
             match segment.filter(|_| multipath) {
-                Some(s) => match mirrored_path(world, origin, hit.point, s, p.max_range) {
+                Some(s) => match mirrored_path(world, origin, hit.point, &s, p.max_range) {
                     Some(d) => d,
                     None => return to_raw(p.max_range),
                 },
@@ -271,10 +279,10 @@ impl SonarRing {
 
     /// The readings for the SIP about to be sent. MobileSim's model computes all transducers
     /// now, from `pose`; the realistic model hands over what fired since the last SIP.
-    pub fn take_for_sip<R: Rng>(
+    pub fn take_for_sip<R: Rng, O: Obstacles + ?Sized>(
         &mut self,
         pose: &Isometry2<f64>,
-        world: &World,
+        world: &O,
         rng: &mut R,
     ) -> Vec<SonarReading> {
         match self.model {
@@ -285,7 +293,7 @@ impl SonarRing {
                 .map(|u| {
                     let origin = pose * u.offset;
                     let heading = pose.rotation * u.axis;
-                    let range = match world.ray_cast_heading(origin, heading, MS_MAX) {
+                    let range = match world.see_ray(origin, heading, MS_MAX) {
                         Some(h) => {
                             let noise = rng.random_range(-0.5..=0.5) * MS_NOISE;
                             (h.distance + noise).clamp(MS_MIN, MS_MAX)
@@ -305,11 +313,11 @@ impl SonarRing {
 /// The length of the path of a pulse from `origin` that met segment `s` at `hit` and went on
 /// mirrored to the next surface (and back the same way): `|hit - origin|` plus the mirrored
 /// ray's distance, if that is within `max_range`.
-fn mirrored_path(
-    world: &World,
+fn mirrored_path<O: Obstacles + ?Sized>(
+    world: &O,
     origin: Point2<f64>,
     hit: Point2<f64>,
-    s: &crate::world::Segment,
+    s: &Segment,
     max_range: f64,
 ) -> Option<f64> {
     let d1 = (hit - origin).norm();
@@ -319,7 +327,7 @@ fn mirrored_path(
     // Start a millimetre off the wall so the ray does not hit the wall it left.
     let start = hit + mirrored;
     let heading = UnitComplex::new(mirrored.y.atan2(mirrored.x));
-    let second = world.ray_cast_heading(start, heading, max_range - d1)?;
+    let second = world.see_ray(start, heading, max_range - d1)?;
     let total = d1 + 1.0 + second.distance;
     (total < max_range).then_some(total)
 }
@@ -331,7 +339,7 @@ fn to_raw(mm: f64) -> u16 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::Segment;
+    use crate::world::World;
     use nalgebra::{Isometry2, Vector2};
     use p3d_protocol::params::RobotParams;
     use rand::SeedableRng;

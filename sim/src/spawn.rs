@@ -15,7 +15,7 @@
 //! Places of robots that left are free again, so they are reused. The lattice is computed once
 //! per world and bounded ([`MAX_CELLS`]); if nothing is free the caller is told.
 
-use std::collections::{HashSet, VecDeque};
+use std::collections::{HashMap, HashSet, VecDeque};
 
 use nalgebra::{Isometry2, Point2, Vector2};
 
@@ -100,7 +100,28 @@ impl SpawnArea {
         radius_mm: f64,
     ) -> Option<Isometry2<f64>> {
         let spacing = 2.0 * radius_mm + 2.0 * MARGIN_MM;
-        let untaken = |p: Point2<f64>| others.iter().all(|o| (o - p).norm() >= spacing);
+        // The others filed in cells of `spacing`, so each test looks at 9 cells, not at
+        // every robot (a fleet of a thousand places in well under a second).
+        let key = |p: &Point2<f64>| {
+            (
+                (p.x / spacing).floor() as i64,
+                (p.y / spacing).floor() as i64,
+            )
+        };
+        let mut filed: HashMap<(i64, i64), Vec<Point2<f64>>> = HashMap::new();
+        for o in others {
+            filed.entry(key(o)).or_default().push(*o);
+        }
+        let untaken = |p: Point2<f64>| {
+            let (i, j) = key(&p);
+            (i - 1..=i + 1).all(|a| {
+                (j - 1..=j + 1).all(|b| {
+                    filed
+                        .get(&(a, b))
+                        .is_none_or(|v| v.iter().all(|o| (o - p).norm() >= spacing))
+                })
+            })
+        };
         let at = |p: Point2<f64>| Isometry2::new(p.coords, th_rad);
         let step = (COLUMN_MM / PITCH_MM).round() as i64;
         for k in 0..=others.len() as i64 {

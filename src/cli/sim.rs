@@ -29,7 +29,8 @@ pub struct SimArgs {
     /// Address to listen on.
     #[arg(long, default_value = "127.0.0.1")]
     pub bind: IpAddr,
-    /// Number of robots, one per port: port, port+1, …
+    /// Number of robots, one per port: port, port+1, … Each starts on a free place: its own
+    /// --start if given, else the start pose and the free places around it.
     #[arg(long, default_value_t = 1, conflicts_with = "factory")]
     pub robots: u16,
     /// One port, any number of clients, a robot each (MobileSim's -R).
@@ -83,9 +84,11 @@ pub struct SimArgs {
     /// Watchdog: the robot stops after this long without a packet, ms.
     #[arg(long, default_value_t = 2000)]
     pub watchdog_ms: u32,
-    /// Start pose x,y,th (mm, mm, degrees) instead of the map's RobotHome.
-    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
-    pub start: Option<(f64, f64, f64)>,
+    /// Start pose x,y,th (mm, mm, degrees) instead of the map's RobotHome. Repeat it for a
+    /// fleet: the k-th --start is the k-th robot's (robots beyond the list go to free places
+    /// around the first).
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true, action = clap::ArgAction::Append)]
+    pub start: Vec<(f64, f64, f64)>,
     /// Serial mode: create a pseudo-terminal and link it at PATH (a robot on a serial port).
     #[arg(long)]
     pub serial: Option<PathBuf>,
@@ -159,7 +162,8 @@ impl SimArgs {
         Bound::closed("--compass-noise", 0.0, 180.0, " degrees").check(self.compass_noise)?;
         Bound::closed("--watchdog-ms", 1.0, 600_000.0, " ms").check(f64::from(self.watchdog_ms))?;
         if !self.factory {
-            Bound::closed("--robots", 1.0, 256.0, "").check(f64::from(self.robots))?;
+            Bound::closed("--robots", 1.0, f64::from(MAX_ROBOTS), "")
+                .check(f64::from(self.robots))?;
         }
         if self.step_ms == 0 || self.step_ms > 1000 {
             return Err(CliError::Other(format!(
@@ -207,9 +211,10 @@ impl SimArgs {
                 OdoArg::Constant => OdometryErrorMode::Constant,
             }
         };
-        cfg.start = self
-            .start
-            .map(|(x, y, th)| Isometry2::new(Vector2::new(x, y), th.to_radians()));
+        let pose =
+            |&(x, y, th): &(f64, f64, f64)| Isometry2::new(Vector2::new(x, y), th.to_radians());
+        cfg.start = self.start.first().map(pose);
+        cfg.more_starts = self.start.iter().skip(1).map(pose).collect();
         cfg.keep_trajectory = self.trajectory.is_some();
         cfg.map_dirs = if !self.map_dir.is_empty() {
             self.map_dir.clone()
@@ -231,6 +236,24 @@ impl SimArgs {
 
 fn parse_view_addr(s: &str) -> Result<SocketAddr, String> {
     crate::view::parse_addr(s).map_err(|e| e.to_string())
+}
+
+/// Most robots of one `p3d sim` (one TCP port each).
+pub(crate) const MAX_ROBOTS: u16 = 2000;
+
+/// Refuses a fleet that does not fit: robots placed on top of each other would be stuck
+/// together (each is an obstacle to the others).
+fn check_fleet_fits(a: &SimArgs, cfg: &SimConfig, world: &World) -> Result<(), CliError> {
+    let n = usize::from(a.robots.max(1));
+    let fits = p3d_sim::SimCore::fleet_fits(cfg, world, n);
+    if fits < n {
+        return Err(CliError::Other(format!(
+            "--robots {n}: only {fits} robots fit in {} without touching a wall or each \
+             other (reachable from the start); use a larger --map or fewer robots",
+            a.map
+        )));
+    }
+    Ok(())
 }
 
 /// Binds and starts the live view of a simulator (the URL is printed).
@@ -269,6 +292,9 @@ pub(crate) fn load_world(spec: &str) -> Result<World, CliError> {
 pub(super) fn run(a: SimArgs) -> Result<(), CliError> {
     let cfg = a.config()?;
     let world = load_world(&a.map)?;
+    if !a.factory && a.serial.is_none() {
+        check_fleet_fits(&a, &cfg, &world)?;
+    }
     // Zenoh (--ros2) refuses tokio's current-thread scheduler; one worker is the same cost.
     let mut builder = if a.ros2.ros2 {
         let mut b = tokio::runtime::Builder::new_multi_thread();

@@ -1,7 +1,7 @@
 use super::*;
 use crate::compass::CompassModel;
 use crate::sonar::RealisticSonar;
-use crate::world::{MapFile, Segment, Surface};
+use crate::world::{MapFile, Segment, Surface, World};
 use p3d_protocol::odometry::Odometry;
 
 fn config(sonar: SonarModel, odo: OdometryErrorMode) -> RobotConfig {

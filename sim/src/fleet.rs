@@ -1,0 +1,568 @@
+//! Robots as obstacles to each other: the moving bodies of a fleet, their spatial index, and
+//! the [`Obstacles`] a robot's sensors and collision test query (the walls, plus every other
+//! robot's body).
+//!
+//! Every robot has the same model, so its body is one small [`World`] in the robot's own
+//! frame ([`Bodies::shape`]), built once. A query against another robot is the same query
+//! against that shape, with the origin and direction taken into the other robot's frame and
+//! the answer taken back: distances and incidence angles do not change under a rigid motion,
+//! so the sonar's beam model, the laser's rays and the collision test treat a robot exactly
+//! as they treat a wall of the same outline (flat, hard panels: [`Surface::Smooth`]; its
+//! corners are edges that scatter, as a wall's are).
+//!
+//! The index is a uniform grid of [`CELL_MM`] cells over the world's bounds (robots outside
+//! them are kept in the border cells, so nothing is lost, only searched more). Each robot is
+//! filed by its centre; a query pads its box by the body's radius. Moving a robot within a
+//! cell costs one store.
+//!
+//! What a query may skip: [`Bodies::travel`] bounds how far any body has moved since a given
+//! moment (the sum over steps of the largest step any body made), and [`Bodies::epoch`]
+//! changes whenever a body jumps (placed, removed, teleported). A robot that found the nearest
+//! other body `g` mm away needs no body test until the bodies may have closed that gap.
+
+use nalgebra::{Isometry2, Point2, UnitComplex};
+
+use crate::world::{Beam, Contact, Segment, Surface, World};
+
+/// Side of an index cell, mm.
+pub const CELL_MM: f64 = 1000.0;
+/// Most cells along one side of the index (a larger world gets larger cells).
+const MAX_CELLS_PER_SIDE: usize = 512;
+/// How far past the walls' bounding box the index reaches before it clamps, mm.
+const INDEX_MARGIN_MM: f64 = 10_000.0;
+
+/// What a ray or a beam met first: a wall or another robot's body.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seen {
+    /// From the origin, mm.
+    pub distance: f64,
+    /// The point met, mm, world frame.
+    pub point: Point2<f64>,
+    /// Angle between the line origin -> point and the surface normal, `[0, pi/2]` rad.
+    pub incidence_angle: f64,
+    /// The surface met, world frame (for a mirrored second path).
+    pub segment: Segment,
+    /// The point is an edge or a corner of what was met, not the middle of a face.
+    pub edge: bool,
+    /// The robot whose body was met; `None` for a wall.
+    pub robot: Option<usize>,
+}
+
+/// What a robot's sensors and body meet. [`World`] alone is the world of a robot on its own;
+/// [`Scene`] adds the other robots.
+pub trait Obstacles {
+    /// The walls.
+    fn walls(&self) -> &World;
+    /// The nearest surface in the sonar beam (see [`World::beam_cast`]).
+    fn see_beam(&self, origin: Point2<f64>, heading: UnitComplex<f64>, beam: &Beam)
+        -> Option<Seen>;
+    /// The nearest surface along the ray (see [`World::ray_cast_heading`]).
+    fn see_ray(&self, origin: Point2<f64>, heading: UnitComplex<f64>, max: f64) -> Option<Seen>;
+    /// [`Obstacles::see_ray`] for a fan of rays from one origin (a laser scan).
+    fn see_rays(
+        &self,
+        origin: Point2<f64>,
+        headings: &[UnitComplex<f64>],
+        max: f64,
+    ) -> Vec<Option<Seen>> {
+        headings
+            .iter()
+            .map(|h| self.see_ray(origin, *h, max))
+            .collect()
+    }
+    /// Whether the convex polygon touches anything.
+    fn touches(&self, polygon: &[Point2<f64>]) -> bool;
+    /// Where the convex polygon touches anything (points in the world frame).
+    fn contacts_with(&self, polygon: &[Point2<f64>]) -> Vec<Contact>;
+    /// A lower bound on the distance from `centre` to the nearest other robot's body (its
+    /// bounding circle), looking `reach` mm around: `reach` if none is that near.
+    fn body_gap(&self, centre: Point2<f64>, reach: f64) -> f64;
+    /// The bodies' clock: ([`Bodies::travel`], [`Bodies::epoch`]). A gap measured at one
+    /// reading has shrunk by at most the difference in travel since, while the epoch stays.
+    fn body_clock(&self) -> (f64, u64);
+}
+
+fn wall_seen(
+    world: &World,
+    distance: f64,
+    point: Point2<f64>,
+    incidence: f64,
+    index: usize,
+) -> Option<Seen> {
+    let segment = *world.segments().get(index)?;
+    Some(Seen {
+        distance,
+        point,
+        incidence_angle: incidence,
+        segment,
+        edge: world.is_edge(index, point),
+        robot: None,
+    })
+}
+
+impl Obstacles for World {
+    fn walls(&self) -> &World {
+        self
+    }
+
+    fn see_beam(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        beam: &Beam,
+    ) -> Option<Seen> {
+        let h = self.beam_cast(origin, heading, beam)?;
+        wall_seen(
+            self,
+            h.distance,
+            h.point,
+            h.incidence_angle,
+            h.segment_index,
+        )
+    }
+
+    fn see_ray(&self, origin: Point2<f64>, heading: UnitComplex<f64>, max: f64) -> Option<Seen> {
+        let h = self.ray_cast_heading(origin, heading, max)?;
+        wall_seen(
+            self,
+            h.distance,
+            h.point,
+            h.incidence_angle,
+            h.segment_index,
+        )
+    }
+
+    fn touches(&self, polygon: &[Point2<f64>]) -> bool {
+        self.intersects_polygon(polygon)
+    }
+
+    fn contacts_with(&self, polygon: &[Point2<f64>]) -> Vec<Contact> {
+        self.contacts(polygon)
+    }
+
+    fn body_gap(&self, _centre: Point2<f64>, reach: f64) -> f64 {
+        reach
+    }
+
+    fn body_clock(&self) -> (f64, u64) {
+        (0.0, 0)
+    }
+}
+
+/// The bodies of every robot in a simulation, indexed by where they are.
+#[derive(Debug, Clone)]
+pub struct Bodies {
+    shape: World,
+    radius: f64,
+    poses: Vec<Option<Isometry2<f64>>>,
+    filed: Vec<Option<usize>>,
+    cells: Vec<Vec<u32>>,
+    lo: Point2<f64>,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    travel: f64,
+    step_max: f64,
+    epoch: u64,
+}
+
+impl Bodies {
+    /// An empty fleet of robots with body outline `body` (robot frame, mm) in `world`.
+    pub fn new(body: &[Point2<f64>], world: &World) -> Bodies {
+        let segments = body
+            .iter()
+            .zip(body.iter().cycle().skip(1))
+            .map(|(&a, &b)| Segment {
+                a,
+                b,
+                surface: Surface::Smooth,
+            })
+            .collect();
+        let shape = World::from_segments(segments, Isometry2::identity());
+        let radius = body.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
+        let b = world.bounds();
+        let lo = Point2::new(b.min.x - INDEX_MARGIN_MM, b.min.y - INDEX_MARGIN_MM);
+        let span = (b.max.x - b.min.x).max(b.max.y - b.min.y) + 2.0 * INDEX_MARGIN_MM;
+        let cell = CELL_MM.max(span / MAX_CELLS_PER_SIDE as f64);
+        let n = |extent: f64| ((extent + 2.0 * INDEX_MARGIN_MM) / cell).ceil().max(1.0) as usize;
+        let (nx, ny) = (n(b.max.x - b.min.x), n(b.max.y - b.min.y));
+        Bodies {
+            shape,
+            radius,
+            poses: Vec::new(),
+            filed: Vec::new(),
+            cells: vec![Vec::new(); nx * ny],
+            lo,
+            cell,
+            nx,
+            ny,
+            travel: 0.0,
+            step_max: 0.0,
+            epoch: 0,
+        }
+    }
+
+    /// The body outline as a world in the robot's own frame.
+    pub fn shape(&self) -> &World {
+        &self.shape
+    }
+
+    /// Largest distance of a body vertex from a robot's centre, mm.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// Robot `i`'s pose, if it has a body here.
+    pub fn pose(&self, i: usize) -> Option<Isometry2<f64>> {
+        self.poses.get(i).copied().flatten()
+    }
+
+    /// Sum over steps of the largest distance any body moved in the step (the current
+    /// step's so far included), mm.
+    pub fn travel(&self) -> f64 {
+        self.travel + self.step_max
+    }
+
+    /// Changes whenever a body appears, leaves or jumps.
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
+
+    fn cell_xy(&self, p: Point2<f64>) -> (usize, usize) {
+        let f = |v: f64, lo: f64, n: usize| {
+            let k = ((v - lo) / self.cell).floor();
+            if k.is_nan() {
+                0
+            } else {
+                k.clamp(0.0, (n - 1) as f64) as usize
+            }
+        };
+        (f(p.x, self.lo.x, self.nx), f(p.y, self.lo.y, self.ny))
+    }
+
+    fn file(&mut self, i: usize, pose: Option<Isometry2<f64>>) {
+        if self.poses.len() <= i {
+            self.poses.resize(i + 1, None);
+            self.filed.resize(i + 1, None);
+        }
+        let cell = pose.map(|p| {
+            let (x, y) = self.cell_xy(p.translation.vector.into());
+            y * self.nx + x
+        });
+        let old = self.filed.get(i).copied().flatten();
+        if old != cell {
+            if let Some(list) = old.and_then(|c| self.cells.get_mut(c)) {
+                list.retain(|&k| k as usize != i);
+            }
+            if let Some(list) = cell.and_then(|c| self.cells.get_mut(c)) {
+                list.push(i as u32);
+            }
+            if let Some(f) = self.filed.get_mut(i) {
+                *f = cell;
+            }
+        }
+        if let Some(p) = self.poses.get_mut(i) {
+            *p = pose;
+        }
+    }
+
+    /// Robot `i` appears at, or jumps to, `pose`.
+    pub fn place(&mut self, i: usize, pose: Isometry2<f64>) {
+        self.epoch += 1;
+        self.file(i, Some(pose));
+    }
+
+    /// Robot `i` is gone.
+    pub fn remove(&mut self, i: usize) {
+        self.epoch += 1;
+        self.file(i, None);
+    }
+
+    /// Robot `i` moved to `pose` in the current step (by driving: see [`Bodies::end_step`]).
+    pub fn moved(&mut self, i: usize, pose: Isometry2<f64>) {
+        let Some(old) = self.pose(i) else {
+            self.place(i, pose);
+            return;
+        };
+        let d = (pose.translation.vector - old.translation.vector).norm();
+        self.step_max = self.step_max.max(d);
+        self.file(i, Some(pose));
+    }
+
+    /// Robot `i` is wherever `pose` says: a no-op if it is already there, else a jump.
+    pub fn sync(&mut self, i: usize, pose: Isometry2<f64>) {
+        if self.pose(i) != Some(pose) {
+            self.place(i, pose);
+        }
+    }
+
+    /// The step is over: its largest move goes on the odometer.
+    pub fn end_step(&mut self) {
+        self.travel += self.step_max;
+        self.step_max = 0.0;
+    }
+
+    /// Robots (other than `me`) whose bodies may reach into the box `lo..hi`.
+    fn near(
+        &self,
+        lo: Point2<f64>,
+        hi: Point2<f64>,
+        me: Option<usize>,
+    ) -> impl Iterator<Item = (usize, Isometry2<f64>)> + '_ {
+        let r = self.radius;
+        let (x0, y0) = self.cell_xy(Point2::new(lo.x - r, lo.y - r));
+        let (x1, y1) = self.cell_xy(Point2::new(hi.x + r, hi.y + r));
+        (y0..=y1)
+            .flat_map(move |y| (x0..=x1).map(move |x| y * self.nx + x))
+            .filter_map(|c| self.cells.get(c))
+            .flatten()
+            .map(|&k| k as usize)
+            .filter(move |&k| Some(k) != me)
+            .filter_map(|k| self.pose(k).map(|p| (k, p)))
+    }
+
+    /// Whether any body other than `me` is filed at all.
+    fn others(&self, me: Option<usize>) -> bool {
+        self.poses
+            .iter()
+            .enumerate()
+            .any(|(k, p)| p.is_some() && Some(k) != me)
+    }
+}
+
+/// The walls and the other robots, as robot `me` meets them.
+#[derive(Debug, Clone, Copy)]
+pub struct Scene<'a> {
+    world: &'a World,
+    bodies: &'a Bodies,
+    me: Option<usize>,
+}
+
+impl<'a> Scene<'a> {
+    /// `world` with the bodies of every robot but `me`.
+    pub fn new(world: &'a World, bodies: &'a Bodies, me: Option<usize>) -> Scene<'a> {
+        Scene { world, bodies, me }
+    }
+
+    /// A hit on robot `k`'s body (shape frame) taken back into the world frame.
+    fn body_seen(
+        &self,
+        k: usize,
+        pose: &Isometry2<f64>,
+        distance: f64,
+        local_point: Point2<f64>,
+        incidence: f64,
+        index: usize,
+    ) -> Option<Seen> {
+        let s = self.bodies.shape.segments().get(index)?;
+        Some(Seen {
+            distance,
+            point: pose * local_point,
+            incidence_angle: incidence,
+            segment: Segment {
+                a: pose * s.a,
+                b: pose * s.b,
+                surface: s.surface,
+            },
+            edge: self.bodies.shape.is_edge(index, local_point),
+            robot: Some(k),
+        })
+    }
+
+    /// The nearest of `best` and what the bodies in the box `lo..hi` give through `query`
+    /// (origin and heading in the body's frame).
+    fn nearest_body<F>(
+        &self,
+        mut best: Option<Seen>,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        reach: f64,
+        query: F,
+    ) -> Option<Seen>
+    where
+        F: Fn(&World, Point2<f64>, UnitComplex<f64>) -> Option<(f64, Point2<f64>, f64, usize)>,
+    {
+        let reach = best.map_or(reach, |b| b.distance.min(reach));
+        if !reach.is_finite() && !self.bodies.others(self.me) {
+            return best;
+        }
+        let r = if reach.is_finite() {
+            reach
+        } else {
+            f64::MAX / 4.0
+        };
+        let lo = Point2::new(origin.x - r, origin.y - r);
+        let hi = Point2::new(origin.x + r, origin.y + r);
+        let radius = self.bodies.radius;
+        for (k, pose) in self.bodies.near(lo, hi, self.me) {
+            let centre: Point2<f64> = pose.translation.vector.into();
+            let limit = best.map_or(reach, |b| b.distance);
+            if (centre - origin).norm() - radius > limit {
+                continue;
+            }
+            let o = pose.inverse_transform_point(&origin);
+            let h = pose.rotation.inverse() * heading;
+            if let Some((d, p, inc, idx)) = query(&self.bodies.shape, o, h) {
+                if best.is_none_or(|b| d < b.distance) {
+                    best = self.body_seen(k, &pose, d, p, inc, idx).or(best);
+                }
+            }
+        }
+        best
+    }
+
+    /// Other bodies whose bounding circle may touch the polygon.
+    fn touching_bodies<'p>(
+        &'p self,
+        polygon: &'p [Point2<f64>],
+    ) -> impl Iterator<Item = (usize, Isometry2<f64>)> + 'p {
+        let (mut lo, mut hi) = (
+            Point2::new(f64::INFINITY, f64::INFINITY),
+            Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for p in polygon {
+            lo = Point2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Point2::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        let finite = lo.x.is_finite() && lo.y.is_finite() && hi.x.is_finite() && hi.y.is_finite();
+        let r = self.bodies.radius;
+        self.bodies
+            .near(lo, hi, self.me)
+            .filter(move |_| finite)
+            .filter(move |(_, p)| {
+                let c = p.translation.vector;
+                c.x + r >= lo.x && c.x - r <= hi.x && c.y + r >= lo.y && c.y - r <= hi.y
+            })
+    }
+
+    fn local(
+        pose: &Isometry2<f64>,
+        polygon: &[Point2<f64>],
+    ) -> arrayvec::ArrayVec<Point2<f64>, 16> {
+        polygon
+            .iter()
+            .take(16)
+            .map(|p| pose.inverse_transform_point(p))
+            .collect()
+    }
+}
+
+impl Obstacles for Scene<'_> {
+    fn walls(&self) -> &World {
+        self.world
+    }
+
+    fn see_beam(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        beam: &Beam,
+    ) -> Option<Seen> {
+        let wall = self.world.see_beam(origin, heading, beam);
+        self.nearest_body(wall, origin, heading, beam.max_range(), |shape, o, h| {
+            shape
+                .beam_cast(o, h, beam)
+                .map(|c| (c.distance, c.point, c.incidence_angle, c.segment_index))
+        })
+    }
+
+    fn see_ray(&self, origin: Point2<f64>, heading: UnitComplex<f64>, max: f64) -> Option<Seen> {
+        let wall = self.world.see_ray(origin, heading, max);
+        self.nearest_body(wall, origin, heading, max, |shape, o, h| {
+            shape
+                .ray_cast_heading(o, h, max)
+                .map(|c| (c.distance, c.point, c.incidence_angle, c.segment_index))
+        })
+    }
+
+    fn see_rays(
+        &self,
+        origin: Point2<f64>,
+        headings: &[UnitComplex<f64>],
+        max: f64,
+    ) -> Vec<Option<Seen>> {
+        // The bodies within range, found once for the whole fan.
+        let r = if max.is_finite() { max } else { f64::MAX / 4.0 };
+        let radius = self.bodies.radius;
+        let near: Vec<(usize, Isometry2<f64>)> = self
+            .bodies
+            .near(
+                Point2::new(origin.x - r, origin.y - r),
+                Point2::new(origin.x + r, origin.y + r),
+                self.me,
+            )
+            .filter(|(_, p)| {
+                (Point2::<f64>::from(p.translation.vector) - origin).norm() - radius <= max
+            })
+            .collect();
+        headings
+            .iter()
+            .map(|&heading| {
+                let mut best = self.world.see_ray(origin, heading, max);
+                for (k, pose) in &near {
+                    let limit = best.map_or(max, |b| b.distance);
+                    let o = pose.inverse_transform_point(&origin);
+                    let h = pose.rotation.inverse() * heading;
+                    if let Some(c) = self.bodies.shape.ray_cast_heading(o, h, limit) {
+                        if best.is_none_or(|b| c.distance < b.distance) {
+                            best = self
+                                .body_seen(
+                                    *k,
+                                    pose,
+                                    c.distance,
+                                    c.point,
+                                    c.incidence_angle,
+                                    c.segment_index,
+                                )
+                                .or(best);
+                        }
+                    }
+                }
+                best
+            })
+            .collect()
+    }
+
+    fn touches(&self, polygon: &[Point2<f64>]) -> bool {
+        self.world.intersects_polygon(polygon)
+            || self.touching_bodies(polygon).any(|(_, pose)| {
+                self.bodies
+                    .shape
+                    .intersects_polygon(&Self::local(&pose, polygon))
+            })
+    }
+
+    fn contacts_with(&self, polygon: &[Point2<f64>]) -> Vec<Contact> {
+        let mut out = self.world.contacts(polygon);
+        for (_, pose) in self.touching_bodies(polygon) {
+            for c in self.bodies.shape.contacts(&Self::local(&pose, polygon)) {
+                out.push(Contact {
+                    // Not an index into the walls: a body's edge.
+                    segment_index: usize::MAX,
+                    entry: pose * c.entry,
+                    exit: pose * c.exit,
+                    point: pose * c.point,
+                });
+            }
+        }
+        out
+    }
+
+    fn body_gap(&self, centre: Point2<f64>, reach: f64) -> f64 {
+        let lo = Point2::new(centre.x - reach, centre.y - reach);
+        let hi = Point2::new(centre.x + reach, centre.y + reach);
+        self.bodies
+            .near(lo, hi, self.me)
+            .map(|(_, p)| {
+                (Point2::<f64>::from(p.translation.vector) - centre).norm() - self.bodies.radius
+            })
+            .fold(reach, f64::min)
+    }
+
+    fn body_clock(&self) -> (f64, u64) {
+        (self.bodies.travel(), self.bodies.epoch)
+    }
+}
+
+#[cfg(test)]
+mod tests;
