@@ -283,6 +283,16 @@ impl SimCore {
         i
     }
 
+    /// Removes robot `i` (its client, if any, is dropped): it is no longer in the world.
+    pub fn remove_robot(&mut self, i: RobotIndex) {
+        if let Some(s) = self.slots.get_mut(i) {
+            if s.is_some() {
+                *s = None;
+                self.bodies.remove(i);
+            }
+        }
+    }
+
     /// The bodies of every robot, as the sensors meet them.
     pub fn bodies(&self) -> &Bodies {
         &self.bodies

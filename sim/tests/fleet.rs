@@ -1,0 +1,316 @@
+//! Robots in one world are obstacles to each other, through the protocol as a client sees
+//! them: bumpers and stall in the SIP, sonar and laser ranges, SIM_SET_POSE refused, start
+//! poses. Each robot has its own session, as each ARIA client has.
+
+use nalgebra::{Isometry2, Vector2};
+use p3d_protocol::packet::sip::stall_bits;
+use p3d_protocol::packet::{ServerPacket, Sip};
+use p3d_protocol::params::RobotParams;
+use p3d_protocol::{decode_all, Command};
+use p3d_sim::model::RobotModel;
+use p3d_sim::odometry_error::OdometryErrorMode;
+use p3d_sim::session::SessionKind;
+use p3d_sim::sonar::{RealisticSonar, SonarModel};
+use p3d_sim::world::{bundled, MapFile, World};
+use p3d_sim::{SimConfig, SimCore};
+
+fn cfg(sonar: SonarModel) -> SimConfig {
+    SimConfig {
+        sonar,
+        odometry_error: OdometryErrorMode::None,
+        ..SimConfig::default()
+    }
+}
+
+fn box10m() -> World {
+    World::from_map(&MapFile::parse(bundled("box10m").unwrap()).unwrap())
+}
+
+fn send(c: &mut SimCore, r: usize, cmds: &[Command]) {
+    for cmd in cmds {
+        c.feed(r, &cmd.to_bytes().unwrap());
+    }
+}
+
+fn packets(c: &mut SimCore, r: usize) -> Vec<ServerPacket> {
+    let (frames, stats) = decode_all(&c.take_output(r));
+    assert_eq!(stats.bad_checksum, 0);
+    frames
+        .iter()
+        .map(|f| ServerPacket::parse(f.as_ref()).unwrap())
+        .collect()
+}
+
+fn sips(c: &mut SimCore, r: usize) -> Vec<Sip> {
+    packets(c, r)
+        .into_iter()
+        .filter_map(|p| match p {
+            ServerPacket::Sip(s) => Some(s),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A robot at `pose` with a client through the handshake, motors on, SIPs flowing.
+fn robot_at(c: &mut SimCore, pose: Isometry2<f64>) -> usize {
+    let r = c.add_robot_at(SessionKind::MobileSim, false, pose);
+    c.attach(r).unwrap();
+    send(c, r, &[Command::Pulse, Command::Sync1, Command::Sync2]);
+    send(c, r, &[Command::Open, Command::Enable(true)]);
+    let _ = c.take_output(r);
+    r
+}
+
+fn pose(x: f64, y: f64, th_deg: f64) -> Isometry2<f64> {
+    Isometry2::new(Vector2::new(x, y), th_deg.to_radians())
+}
+
+/// Runs the simulation, every client sending a PULSE each 100 ms (a quiet client trips the
+/// watchdog, which stops its robot).
+fn run(c: &mut SimCore, seconds: f64) {
+    let steps = (seconds / c.config().step).round() as usize;
+    let per_pulse = (0.1 / c.config().step).round().max(1.0) as usize;
+    for k in 0..steps {
+        if k % per_pulse == 0 {
+            for r in c.robots() {
+                c.feed(r, &Command::Pulse.to_bytes().unwrap());
+            }
+        }
+        c.step();
+    }
+}
+
+/// Rear extent of the P3-DX body, mm (positive).
+fn rear() -> f64 {
+    -RobotModel::for_subclass("p3dx")
+        .body
+        .iter()
+        .map(|p| p.x)
+        .fold(f64::MAX, f64::min)
+}
+
+/// Front extent of the P3-DX body, mm.
+fn front() -> f64 {
+    RobotModel::for_subclass("p3dx")
+        .body
+        .iter()
+        .map(|p| p.x)
+        .fold(f64::MIN, f64::max)
+}
+
+#[test]
+fn two_robots_driven_head_on_stop_at_contact_with_bumpers_set() {
+    let mut c = SimCore::new(cfg(SonarModel::MobileSim), World::empty());
+    let a = robot_at(&mut c, pose(0.0, 0.0, 0.0));
+    let b = robot_at(&mut c, pose(2000.0, 0.0, 180.0));
+    for r in [a, b] {
+        send(&mut c, r, &[Command::Vel(300)]);
+    }
+    run(&mut c, 6.0);
+    let (pa, pb) = (c.robot(a).unwrap().true_pose, c.robot(b).unwrap().true_pose);
+    let gap = (pb.translation.vector - pa.translation.vector).norm() - 2.0 * front();
+    // Touching: no overlap, and stopped within a few millimetres of each other (each moves
+    // at most 3 mm per 10 ms step at 300 mm/s).
+    assert!((0.0..5.0).contains(&gap), "gap between the fronts {gap} mm");
+    for r in [a, b] {
+        let robot = c.robot(r).unwrap();
+        assert!(robot.stalled(), "robot {r} stalled");
+        let (front_bumps, rear_bumps) = robot.bumpers();
+        // Head on: the middle front segment (bearing 0) and nothing behind.
+        assert_ne!(front_bumps & 0b00100, 0, "robot {r} front bumps {front_bumps:05b}");
+        assert_eq!(rear_bumps, 0);
+        assert_eq!(robot.collisions, 1, "one contact, not a flicker");
+        let last = sips(&mut c, r).pop().expect("SIPs");
+        assert_ne!(last.stall_bumpers & stall_bits::LEFT_STALL, 0);
+        assert_ne!(last.stall_bumpers & stall_bits::RIGHT_STALL, 0);
+        assert_ne!(last.stall_bumpers & stall_bits::front_segment(2), 0);
+    }
+    // The stall is the body's doing: each can back away.
+    for r in [a, b] {
+        send(&mut c, r, &[Command::Vel(-200)]);
+    }
+    run(&mut c, 2.0);
+    for r in [a, b] {
+        let robot = c.robot(r).unwrap();
+        assert!(!robot.stalled());
+        assert_eq!(robot.bumpers(), (0, 0));
+    }
+    let (pa, pb) = (c.robot(a).unwrap().true_pose, c.robot(b).unwrap().true_pose);
+    assert!((pb.translation.vector - pa.translation.vector).norm() > 2.0 * front() + 300.0);
+}
+
+#[test]
+fn a_robot_driving_into_a_standing_one_stops_without_pushing_it() {
+    let mut c = SimCore::new(cfg(SonarModel::MobileSim), World::empty());
+    let a = robot_at(&mut c, pose(0.0, 0.0, 0.0));
+    // Broadside on: the mover's front meets the other's flank.
+    let b = robot_at(&mut c, pose(1200.0, 0.0, 90.0));
+    send(&mut c, a, &[Command::Vel(400)]);
+    run(&mut c, 5.0);
+    let standing = c.robot(b).unwrap();
+    assert_eq!(standing.true_pose, pose(1200.0, 0.0, 90.0));
+    assert!(!standing.stalled());
+    let mover = c.robot(a).unwrap();
+    assert!(mover.stalled());
+    let half_width = RobotParams::for_subclass("p3dx").robot_width / 2.0;
+    let reach = mover.true_pose.translation.x + front();
+    assert!(
+        (1200.0 - half_width - reach) < 5.0 && reach <= 1200.0 - half_width,
+        "front at {reach}, flank at {}",
+        1200.0 - half_width
+    );
+}
+
+/// The readings of transducer `n` in the SIPs.
+fn readings(sips: &[Sip], n: u8) -> Vec<f64> {
+    sips.iter()
+        .flat_map(|s| s.sonar.iter())
+        .filter(|r| r.number == n)
+        .map(|r| f64::from(r.range_raw))
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    assert!(!v.is_empty());
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn one_robots_sonar_sees_the_other_at_the_right_range() {
+    let units = RobotParams::for_subclass("p3dx").sonar;
+    let axis = |n: u8| units.iter().find(|u| u.number == n).copied().unwrap();
+    for sonar in [
+        SonarModel::MobileSim,
+        SonarModel::Realistic(RealisticSonar::ideal()),
+    ] {
+        // Near enough that the MobileSim model's one ray along each axis meets the other
+        // robot too (at 10° off the line between them).
+        for (distance, heading) in [(900.0, 180.0), (1000.0, 0.0), (800.0, 90.0)] {
+            let mut c = SimCore::new(cfg(sonar), World::empty());
+            let a = robot_at(&mut c, pose(0.0, 0.0, 0.0));
+            let b = robot_at(&mut c, pose(distance, 0.0, heading));
+            run(&mut c, 3.0);
+            let got = sips(&mut c, a);
+            // The face of the other robot that looks at this one, mm from its centre.
+            let body = RobotModel::for_subclass("p3dx").body;
+            let face = match heading as i64 {
+                180 => body.iter().map(|p| p.x).fold(f64::MIN, f64::max),
+                0 => -body.iter().map(|p| p.x).fold(f64::MAX, f64::min),
+                _ => body.iter().map(|p| p.y).fold(f64::MIN, f64::max),
+            };
+            for n in [3u8, 4] {
+                let u = axis(n);
+                let square = distance - face - u.x_mm;
+                // A ray meets the face along its axis; a cone at the foot of the perpendicular.
+                let want = match sonar {
+                    SonarModel::MobileSim => square / u.heading_deg.to_radians().cos(),
+                    _ => square,
+                };
+                let r = median(readings(&got, n));
+                assert!(
+                    (r - want).abs() < 25.0,
+                    "{sonar:?}, other robot {distance} mm ahead facing {heading}°: \
+                     sonar {n} reads {r}, the other's face is {want:.0} mm away"
+                );
+            }
+            // Transducers looking away see nothing (the empty world).
+            let side = median(readings(&got, 0));
+            assert!(side >= 4999.0, "sonar 0 reads {side}");
+            // Without the other robot the same transducers see nothing either.
+            c.detach(b);
+            let _ = c.take_output(a);
+            c.remove_robot(b);
+            run(&mut c, 3.0);
+            let alone = median(readings(&sips(&mut c, a), 3));
+            assert!(alone >= 4999.0, "{sonar:?}: alone, sonar 3 reads {alone}");
+        }
+    }
+}
+
+#[test]
+fn the_laser_sees_the_other_robot() {
+    let mut c = SimCore::new(cfg(SonarModel::MobileSim), box10m());
+    let a = robot_at(&mut c, pose(-2000.0, 0.0, 0.0));
+    let _b = robot_at(&mut c, pose(0.0, 0.0, 180.0));
+    // ARIA's simulated laser: enable.
+    send(&mut c, a, &[Command::AdSel(1)]);
+    run(&mut c, 1.0);
+    let ranges: Vec<u16> = packets(&mut c, a)
+        .into_iter()
+        .filter_map(|p| match p {
+            ServerPacket::Laser(l) => Some(l),
+            _ => None,
+        })
+        .flat_map(|l| l.ranges_mm)
+        .collect();
+    assert!(!ranges.is_empty(), "laser packets");
+    let nearest = ranges.iter().copied().min().unwrap();
+    // The other's front face is 2000 - front() from the laser at the robot centre; the box
+    // walls are 3 m away or more.
+    let want = 2000.0 - front();
+    assert!(
+        (f64::from(nearest) - want).abs() < 40.0,
+        "nearest laser range {nearest}, the other robot at {want:.0}"
+    );
+}
+
+#[test]
+fn sim_set_pose_into_another_robot_or_a_wall_is_refused() {
+    let mut c = SimCore::new(cfg(SonarModel::MobileSim), box10m());
+    let a = robot_at(&mut c, pose(0.0, 0.0, 0.0));
+    let _b = robot_at(&mut c, pose(2000.0, 0.0, 0.0));
+    let stat = |c: &mut SimCore| {
+        send(c, a, &[Command::SimStat(1)]);
+        packets(c, a)
+            .into_iter()
+            .filter_map(|p| match p {
+                ServerPacket::SimStat(s) => Some((s.true_x_mm, s.true_y_mm)),
+                _ => None,
+            })
+            .last()
+            .unwrap()
+    };
+    // Onto the other robot, and overlapping it by a few centimetres.
+    for (x, y) in [(2000, 0), (2000 - (front() + rear()) as i32 + 30, 0)] {
+        send(&mut c, a, &[Command::SimSetPose { x, y, th: 0 }]);
+        assert_eq!(stat(&mut c), (0, 0), "SIM_SET_POSE to {x},{y} refused");
+    }
+    // Into the box's wall (the box is 10 m across, centred on the start).
+    send(&mut c, a, &[Command::SimSetPose { x: 0, y: 4990, th: 0 }]);
+    assert_eq!(stat(&mut c), (0, 0));
+    assert_eq!(c.session_stats(a).unwrap().refused_poses, 3);
+    // Next to the other robot, touching nothing: done.
+    let beside = 2000 - (front() + rear()) as i32 - 30;
+    send(&mut c, a, &[Command::SimSetPose { x: beside, y: 0, th: 0 }]);
+    assert_eq!(stat(&mut c), (beside, 0));
+    // SIM_RESET home is free again: done.
+    send(&mut c, a, &[Command::SimReset]);
+    assert_eq!(stat(&mut c), (0, 0));
+}
+
+#[test]
+fn a_fleet_starts_on_free_places_and_each_start_is_its_own() {
+    let world = box10m();
+    let mut cfg = cfg(SonarModel::MobileSim);
+    cfg.start = Some(pose(-3000.0, -3000.0, 45.0));
+    cfg.more_starts = vec![pose(3000.0, 3000.0, -90.0), pose(3000.0, 3000.0, 0.0)];
+    let mut c = SimCore::new(cfg.clone(), world.clone());
+    let robots: Vec<usize> = (0..12)
+        .map(|_| c.try_add_robot(SessionKind::MobileSim, false).unwrap())
+        .collect();
+    let p = |r: usize| c.robot(r).unwrap().true_pose;
+    assert_eq!(p(robots[0]), pose(-3000.0, -3000.0, 45.0));
+    assert_eq!(p(robots[1]), pose(3000.0, 3000.0, -90.0));
+    // The third robot's own start is taken by the second: it goes to a free place.
+    assert_ne!(p(robots[2]).translation, p(robots[1]).translation);
+    // Nobody touches a wall or another robot.
+    for &r in &robots {
+        let body = c.robot(r).unwrap().body_at(&p(r));
+        assert!(!p3d_sim::fleet::Obstacles::touches(&c.scene(r), &body), "robot {r}");
+    }
+    // box10m holds a few hundred, not a thousand; an empty world's open floor as many.
+    let fits = SimCore::fleet_fits(&cfg, &world, 1000);
+    assert!((100..1000).contains(&fits), "{fits} robots fit in box10m");
+}
+
