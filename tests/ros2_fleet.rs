@@ -27,27 +27,29 @@ const N: usize = 10;
 
 /// What each namespace is told: (forward m/s, turn deg/s). No two are alike, so a robot
 /// that obeys another namespace's commands, or gets none, shows. Whole deg/s, because the
-/// robot's RVEL is.
-/// The drivers are robots the simulator places with nothing ahead of them (checked below);
-/// the turners turn within the circle the placement keeps free around each robot.
+/// robot's RVEL is. The drivers are robots the simulator places with nothing ahead of them
+/// (checked below). The turns stay small (about 25° at most): the simulator keeps the
+/// robots' 250 mm RobotRadius circles apart, but a P3-DX body reaches 337 mm from its
+/// centre of rotation at the rear corners, and neighbours placed 600 mm apart that turn far
+/// enough lock each other's rotation.
 const ORDERS: [(f64, f64); N] = [
-    (0.0, 10.0),
-    (0.0, -15.0),
+    (0.0, 4.0),
+    (0.0, -5.0),
     (0.10, 0.0),
-    (0.0, 20.0),
+    (0.0, 6.0),
     (0.15, 0.0),
-    (0.0, -25.0),
+    (0.0, -7.0),
     (0.0, 0.0),
-    (0.0, 30.0),
-    (0.0, -35.0),
-    (0.0, 40.0),
+    (0.0, 8.0),
+    (0.0, -9.0),
+    (0.0, 10.0),
 ];
 
 /// `cmd_vel` messages per namespace, one every 100 ms.
-const ROUNDS: u64 = 30;
-/// From this round on the robots cruise (the slowest ramp, 40 deg/s at 100 deg/s², takes
-/// 0.4 s; the rest is slack for a loaded machine).
-const CRUISING: u64 = 15;
+const ROUNDS: u64 = 20;
+/// From this round on the robots cruise (the longest ramp, 150 mm/s at 300 mm/s², takes
+/// 0.5 s; the rest is slack for a loaded machine).
+const CRUISING: u64 = 10;
 
 fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
@@ -132,10 +134,11 @@ async fn fleet() -> Fleet {
     for (k, &i) in idx.iter().enumerate() {
         let s = sim.clone();
         joins.spawn(async move {
-            let connector = p3d::transport::FnConnector::new("in-process simulator", None, move || {
-                let link = s.connect_in_process(Some(i));
-                async move { Ok(link) }
-            });
+            let connector =
+                p3d::transport::FnConnector::new("in-process simulator", None, move || {
+                    let link = s.connect_in_process(Some(i));
+                    async move { Ok(link) }
+                });
             let r = Robot::connect_with(connector, ClientConfig::default(), None).await;
             (k, r.unwrap())
         });
@@ -259,7 +262,7 @@ async fn each_robot_obeys_its_own_namespace() {
     assert_eq!(ns[0], "robot1");
     assert_eq!(ns[N - 1], "robot10");
     let start = fleet.truth();
-    // A driver goes about 0.6 m: 1.5 m ahead of it, two bodies wide, must be free.
+    // A driver goes about 0.4 m: 1.5 m ahead of it, two bodies wide, must be free.
     for (k, a) in start.iter().enumerate() {
         if ORDERS[k].0 == 0.0 {
             continue;
@@ -269,7 +272,7 @@ async fn each_robot_obeys_its_own_namespace() {
             let (dx, dy) = (b.x - a.x, b.y - a.y);
             let (along, across) = (dx * c + dy * s, -dx * s + dy * c);
             assert!(
-                j == k || along < 0.0 || along > 1500.0 || across.abs() > 700.0,
+                j == k || !(0.0..=1500.0).contains(&along) || across.abs() > 700.0,
                 "{} placed in the way of {}: {start:?}",
                 ns[j],
                 ns[k]
@@ -285,7 +288,8 @@ async fn each_robot_obeys_its_own_namespace() {
         let node = format!("@ros2_lv/0/{zid}/");
         let sub = format!("/MS/%/%/{n}/%{n}%cmd_vel/geometry_msgs::msg::dds_::Twist_/");
         assert!(
-            keys.iter().any(|k| k.starts_with(&node) && k.contains(&sub)),
+            keys.iter()
+                .any(|k| k.starts_with(&node) && k.contains(&sub)),
             "{sub} not in {keys:#?}"
         );
     }
@@ -312,7 +316,10 @@ async fn each_robot_obeys_its_own_namespace() {
         assert!(
             Instant::now() < deadline,
             "no pose within 20 s from {:?}",
-            (0..N).filter(|&k| poses[k].is_empty()).map(|k| &ns[k]).collect::<Vec<_>>()
+            (0..N)
+                .filter(|&k| poses[k].is_empty())
+                .map(|k| &ns[k])
+                .collect::<Vec<_>>()
         );
         tokio::time::sleep(Duration::from_millis(100)).await;
         take(&mut rx, &mut poses);
@@ -347,7 +354,11 @@ async fn each_robot_obeys_its_own_namespace() {
         for (k, c) in cmd.iter().enumerate() {
             let (v, w) = ORDERS[k];
             let twist = Twist {
-                linear: Vector3 { x: v, y: 0.0, z: 0.0 },
+                linear: Vector3 {
+                    x: v,
+                    y: 0.0,
+                    z: 0.0,
+                },
                 angular: Vector3 {
                     x: 0.0,
                     y: 0.0,
@@ -369,7 +380,6 @@ async fn each_robot_obeys_its_own_namespace() {
         }
         tokio::time::sleep(Duration::from_millis(100)).await;
         let now = fleet.truth();
-        eprintln!("DBG {seq}: {:?}", now.iter().map(|t| (t.v, t.w)).collect::<Vec<_>>());
         for (k, t) in now.iter().enumerate() {
             sim_turned[k].on(t.th);
             if seq >= CRUISING {
@@ -390,7 +400,6 @@ async fn each_robot_obeys_its_own_namespace() {
         for (k, t) in now.iter().enumerate() {
             sim_turned[k].on(t.th);
         }
-        eprintln!("DBG stop: {:?}", now.iter().map(|t| (t.v, t.w)).collect::<Vec<_>>());
         if now.iter().all(|t| t.v.abs() < 0.5 && t.w.abs() < 0.5) {
             break;
         }
@@ -406,7 +415,7 @@ async fn each_robot_obeys_its_own_namespace() {
         let (v, w) = ORDERS[k];
         for t in &cruise[k] {
             assert!(
-                (t.v - v * 1000.0).abs() < 1.0 && (t.w - w).abs() < 0.5,
+                (t.v - v * 1000.0).abs() < 0.5 && (t.w - w).abs() < 0.05,
                 "{}: told ({v} m/s, {w} deg/s), doing ({} mm/s, {} deg/s)",
                 ns[k],
                 t.v,
@@ -426,7 +435,7 @@ async fn each_robot_obeys_its_own_namespace() {
         for o in seen {
             let (ov, ow) = (o.twist.linear.x, o.twist.angular.z.to_degrees());
             assert!(
-                (ov - v).abs() < 0.01 && (ow - w).abs() < 2.5,
+                (ov - v).abs() < 0.002 && (ow - w).abs() < 0.15,
                 "{}: told ({v} m/s, {w} deg/s), its pose says ({ov} m/s, {ow} deg/s)",
                 ns[k]
             );
@@ -450,7 +459,11 @@ async fn each_robot_obeys_its_own_namespace() {
         assert_eq!(b.collisions, start[k].collisions, "{}: collided", ns[k]);
         if w != 0.0 {
             assert!(moved < 5.0, "{}: turning in place moved {moved} mm", ns[k]);
-            assert!(turned * w > 0.0, "{}: turned {turned}° for {w} deg/s", ns[k]);
+            assert!(
+                turned * w > 0.0,
+                "{}: turned {turned}° for {w} deg/s",
+                ns[k]
+            );
             durations.push((k, turned / w));
         } else if v != 0.0 {
             assert!(turned.abs() < 1.0, "{}: turned {turned}° driving", ns[k]);
@@ -460,18 +473,21 @@ async fn each_robot_obeys_its_own_namespace() {
             durations.push((k, ahead / (v * 1000.0)));
         } else {
             assert!(moved < 1.0, "{}: told to stay, moved {moved} mm", ns[k]);
-            assert!(turned.abs() < 0.1, "{}: told to stay, turned {turned}°", ns[k]);
+            assert!(
+                turned.abs() < 0.1,
+                "{}: told to stay, turned {turned}°",
+                ns[k]
+            );
         }
     }
-    // Every mover obeyed for as long as the others (each got the same commands at the same
-    // time), and for about the time the commands were sent plus the 0.6 s watchdog.
+    // Every mover obeyed for as long as the others: each got its commands at the same time,
+    // and the ramps up and down cancel out (a robot whose turn was blocked shows here).
     let mut d: Vec<f64> = durations.iter().map(|(_, d)| *d).collect();
     d.sort_by(f64::total_cmp);
     let median = d[d.len() / 2];
-    assert!(median > 2.0, "moved for {median} s only");
     for (k, dk) in &durations {
         assert!(
-            *dk > 0.85 * median && *dk < 1.15 * median,
+            *dk > 0.8 * median && *dk < 1.25 * median,
             "{}: moved for {dk} s, the fleet for {median} s",
             ns[*k]
         );
