@@ -21,7 +21,10 @@ fn world(name: &str) -> World {
 /// A simulation with `n` robots, each driven by a client: handshake, OPEN, motors on, and a
 /// circle (`vel` mm/s, `rvel` deg/s) that stays clear of the walls, so sonar, the collision
 /// broad phase and odometry all work as they do while wall following.
-fn setup(world: World, n: usize, vel: i16, rvel: i16) -> (SimCore, Vec<usize>) {
+/// The robots on a 1.5 m grid, or (`spawn`) where `p3d sim --robots n` puts them:
+/// side by side on the free floor around the start, 0.62 m apart, every one an obstacle to
+/// its neighbours' sonar and bodies.
+fn setup_placed(world: World, n: usize, vel: i16, rvel: i16, spawn: bool) -> (SimCore, Vec<usize>) {
     let mut core = SimCore::new(
         SimConfig {
             step: 0.010,
@@ -35,7 +38,11 @@ fn setup(world: World, n: usize, vel: i16, rvel: i16) -> (SimCore, Vec<usize>) {
             // Robots side by side on a 1.5 m grid (one per maze cell), all inside the world.
             let offset = Vector2::new(1500.0 * (k % 7) as f64, 1500.0 * (k / 7) as f64);
             let pose = Isometry2::new(start.translation.vector + offset, 0.0);
-            let r = core.add_robot_at(SessionKind::MobileSim, false, pose);
+            let r = if spawn {
+                core.add_robot(SessionKind::MobileSim, false)
+            } else {
+                core.add_robot_at(SessionKind::MobileSim, false, pose)
+            };
             core.attach(r).unwrap();
             for c in [
                 Command::Pulse,
@@ -79,20 +86,58 @@ fn bench(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     // In the maze the robot starts in the middle of a 1.5 m cell: a tight circle keeps it
     // there, ~380 mm from the walls at its closest.
-    for (name, w, n, vel, rvel) in [
-        ("1 robot, mapping-room", world("mapping-room"), 1, 300, 30),
-        ("1 robot, world3", world("world3"), 1, 300, 30),
-        ("1 robot, maze 10k segments", maze.clone(), 1, 100, 45),
+    for (name, w, n, vel, rvel, spawn) in [
+        (
+            "1 robot, mapping-room",
+            world("mapping-room"),
+            1,
+            300,
+            30,
+            false,
+        ),
+        ("1 robot, world3", world("world3"), 1, 300, 30, false),
+        (
+            "1 robot, maze 10k segments",
+            maze.clone(),
+            1,
+            100,
+            45,
+            false,
+        ),
         (
             "50 robots, box10m (most outside it)",
             world("box10m"),
             50,
             300,
             30,
+            false,
         ),
-        ("50 robots, maze 10k segments", maze.clone(), 50, 100, 45),
+        (
+            "50 robots, maze 10k segments",
+            maze.clone(),
+            50,
+            100,
+            45,
+            false,
+        ),
+        (
+            "100 robots, maze 10k segments",
+            maze.clone(),
+            100,
+            100,
+            45,
+            false,
+        ),
+        (
+            "100 robots side by side, warehouse",
+            world("warehouse"),
+            100,
+            100,
+            45,
+            true,
+        ),
     ] {
-        let (mut core, robots) = setup(w, n, vel, rvel);
+        let (mut core, robots) = setup_placed(w, n, vel, rvel, spawn);
         g.bench_function(name, |b| {
             b.iter(|| black_box(one_second(&mut core, &robots, &pulse)))
         });

@@ -1,5 +1,10 @@
-//! Runs one driven robot for many simulated seconds, for profilers:
-//! `cargo build --release -p p3d-sim --example profile_step && perf record target/release/examples/profile_step`.
+//! Runs driven robots for many simulated seconds, for profilers:
+//! `cargo build --release -p p3d-sim --example profile_step && perf record target/release/examples/profile_step [SECONDS]`.
+//!
+//! `ROBOTS=N` drives a fleet of N placed as `p3d sim --robots N` places them (in `warehouse`
+//! unless `WORLD` names another world); `MAZE=1` one robot in a 10k-segment maze; else one
+//! robot in world3. `GRID=1` puts the fleet on a 1.5 m grid instead (the `sim` bench's maze
+//! layout, with `MAZE=1`).
 use p3d_protocol::Command;
 use p3d_sim::session::SessionKind;
 use p3d_sim::world::{bundled, MapFile, World};
@@ -10,53 +15,82 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(2000);
-    let w = if std::env::var_os("MAZE").is_some() {
+    let fleet: usize = std::env::var("ROBOTS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
+    let maze = std::env::var_os("MAZE").is_some();
+    let name = std::env::var("WORLD").unwrap_or_else(|_| {
+        if fleet > 1 {
+            "warehouse".into()
+        } else {
+            "world3".into()
+        }
+    });
+    let w = if maze {
         World::from_map(&p3d_sim::world::generate::maze(1, 100, 100, 1500.0))
     } else {
-        World::from_map(&MapFile::parse(bundled("world3").unwrap()).unwrap())
+        World::from_map(&MapFile::parse(bundled(&name).unwrap()).unwrap())
     };
     let mut core = SimCore::new(SimConfig::default(), w);
-    let r = core.add_robot(SessionKind::MobileSim, false);
-    core.attach(r).unwrap();
-    for c in [
-        Command::Pulse,
-        Command::Sync1,
-        Command::Sync2,
-        Command::Open,
-        Command::Enable(true),
-        Command::Vel(if std::env::var_os("MAZE").is_some() {
-            100
-        } else {
-            300
-        }),
-        Command::RVel(if std::env::var_os("MAZE").is_some() {
-            45
-        } else {
-            30
-        }),
-    ] {
-        core.feed(r, &c.to_bytes().unwrap());
-    }
+    let (vel, rvel) = if maze || fleet > 1 {
+        (100, 45)
+    } else {
+        (300, 30)
+    };
+    let grid = std::env::var_os("GRID").is_some();
+    let start = core.world().start_pose();
+    let robots: Vec<usize> = (0..fleet)
+        .map(|k| {
+            // GRID=1: on a 1.5 m grid, 7 a row, as the `sim` bench places them (one per
+            // maze cell).
+            let r = if grid {
+                let offset =
+                    nalgebra::Vector2::new(1500.0 * (k % 7) as f64, 1500.0 * (k / 7) as f64);
+                let pose = nalgebra::Isometry2::new(start.translation.vector + offset, 0.0);
+                core.add_robot_at(SessionKind::MobileSim, false, pose)
+            } else {
+                core.add_robot(SessionKind::MobileSim, false)
+            };
+            core.attach(r).unwrap();
+            for c in [
+                Command::Pulse,
+                Command::Sync1,
+                Command::Sync2,
+                Command::Open,
+                Command::Enable(true),
+                Command::Vel(vel),
+                Command::RVel(rvel),
+            ] {
+                core.feed(r, &c.to_bytes().unwrap());
+            }
+            r
+        })
+        .collect();
     let pulse = Command::Pulse.to_bytes().unwrap();
     let t = std::time::Instant::now();
     let mut bytes = 0;
     for s in 0..seconds * 100 {
         core.step();
-        if s % 10 == 9 {
-            bytes += core.take_output(r).len();
-        }
-        if s % 50 == 0 {
-            core.feed(r, &pulse);
+        for &r in &robots {
+            if s % 10 == 9 {
+                bytes += core.take_output(r).len();
+            }
+            if s % 50 == 0 {
+                core.feed(r, &pulse);
+            }
         }
     }
     let e = t.elapsed().as_secs_f64();
-    let rb = core.robot(r).unwrap();
-    println!(
-        "stalled {} collisions {} pose {:?}",
-        rb.stalled(),
-        rb.collisions,
-        rb.true_pose.translation.vector
-    );
+    let collisions: u64 = robots
+        .iter()
+        .map(|&r| core.robot(r).unwrap().collisions)
+        .sum();
+    let stalled = robots
+        .iter()
+        .filter(|&&r| core.robot(r).unwrap().stalled())
+        .count();
+    println!("{fleet} robots: {stalled} stalled now, {collisions} collisions");
     println!(
         "{seconds} simulated s in {e:.3} s: {:.0}x real time, {bytes} bytes",
         seconds as f64 / e

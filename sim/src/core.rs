@@ -29,6 +29,32 @@ pub const FLOOD_FRAMES_PER_SECOND: u32 = 2000;
 /// Output a client may leave unread before it is dropped, bytes.
 pub const MAX_OUTBOX: usize = 256 * 1024;
 
+/// Runs `f` on every robot. `f` touches only its own slot and reads what is shared, so the
+/// order does not matter (and a parallel loop would give the same result; measured, the
+/// wake-ups of a thread pool every 10 ms step cost more than a fleet of 100 gains).
+fn for_each_slot<F>(slots: &mut [Option<Slot>], f: F)
+where
+    F: Fn(RobotIndex, &mut Slot),
+{
+    for (i, s) in slots.iter_mut().enumerate() {
+        if let Some(s) = s {
+            f(i, s)
+        }
+    }
+}
+
+/// [`for_each_slot`] collecting what `f` returns, in robot order.
+fn map_slots<T, F>(slots: &mut [Option<Slot>], f: F) -> Vec<(RobotIndex, T)>
+where
+    F: Fn(RobotIndex, &mut Slot) -> Option<T>,
+{
+    slots
+        .iter_mut()
+        .enumerate()
+        .filter_map(|(i, s)| s.as_mut().and_then(|s| f(i, s)).map(|t| (i, t)))
+        .collect()
+}
+
 /// A client attached to a robot.
 #[derive(Debug)]
 struct Conn {
@@ -183,9 +209,7 @@ impl SimCore {
             // The first robot goes where the map says: no need to survey the free space.
             base
         } else {
-            let radius = RobotModel::for_subclass(&self.cfg.model)
-                .params
-                .robot_radius;
+            let radius = self.spawn_radius();
             let area = match &self.spawn {
                 Some(a) => Arc::clone(a),
                 None => {
@@ -237,6 +261,17 @@ impl SimCore {
             return None;
         }
         Some(pose)
+    }
+
+    /// The room a robot needs around its centre to turn in place: its body's farthest corner
+    /// (337 mm for a P3-DX, more than the parameter file's 250 mm RobotRadius).
+    fn spawn_radius(&self) -> f64 {
+        let model = RobotModel::for_subclass(&self.cfg.model);
+        model
+            .body
+            .iter()
+            .map(|p| p.coords.norm())
+            .fold(model.params.robot_radius, f64::max)
     }
 
     fn base_pose(&self) -> Isometry2<f64> {
@@ -549,7 +584,6 @@ impl SimCore {
         self.time = self.steps as f64 * dt;
         let now = self.time;
         let world = Arc::clone(&self.world);
-        let mut all_actions = Vec::new();
         let mut deferred = Vec::new();
         // A robot moved from outside (a test, a map load) has jumped.
         for (i, slot) in self.slots.iter().enumerate() {
@@ -558,11 +592,12 @@ impl SimCore {
             }
         }
         // Each robot moves among the others where they are now (those before it in the
-        // order have made this step already).
+        // order have made this step already): one after the other, as two robots must not
+        // both move into the same gap.
         for (i, slot) in self.slots.iter_mut().enumerate() {
             let Some(slot) = slot.as_mut() else { continue };
             slot.robot
-                .step(dt, &Scene::new(&world, &self.bodies, Some(i)));
+                .move_step(dt, &Scene::new(&world, &self.bodies, Some(i)));
             self.bodies.moved(i, slot.robot.true_pose);
             if let Some(conn) = slot.conn.as_mut() {
                 if !conn.deferred.is_empty() {
@@ -570,41 +605,44 @@ impl SimCore {
                 }
             }
         }
+        self.bodies.end_step();
+        // Then each robot senses the others where they all are now (each reads the shared
+        // scene and writes only itself).
+        let bodies = &self.bodies;
+        for_each_slot(&mut self.slots, |i, slot| {
+            slot.robot.sense(&Scene::new(&world, bodies, Some(i)));
+        });
         // MobileSim's order within an update: move the robots, read the clients, then send
         // the SIPs.
-        self.bodies.end_step();
         for (i, bytes) in deferred {
             self.process(i, &bytes);
         }
-        for (i, slot) in self.slots.iter_mut().enumerate() {
-            let Some(slot) = slot.as_mut() else { continue };
-            if let Some(conn) = slot.conn.as_mut() {
-                if conn.closing.is_some() {
-                    continue;
-                }
-                let mut actions = Vec::new();
-                let scene = Scene::new(&world, &self.bodies, Some(i));
+        // Every session's cycle (SIPs and the rest), each into its own client's outbox.
+        let bodies = &self.bodies;
+        let all_actions = map_slots(&mut self.slots, |i, slot| {
+            let conn = slot.conn.as_mut()?;
+            if conn.closing.is_some() {
+                return None;
+            }
+            let mut actions = Vec::new();
+            {
+                let scene = Scene::new(&world, bodies, Some(i));
                 conn.session
                     .on_step(now, &mut slot.robot, &scene, &mut conn.outbox, &mut actions);
-                if conn.outbox.len() > MAX_OUTBOX {
-                    conn.outbox.clear();
-                    match slot.kind {
-                        // A serial line sends into the void when nobody listens.
-                        SessionKind::Firmware => {}
-                        SessionKind::MobileSim => {
-                            tracing::warn!(
-                                robot = i,
-                                "client does not read its packets; dropping it"
-                            );
-                            conn.closing = Some("client stopped reading");
-                        }
+            }
+            if conn.outbox.len() > MAX_OUTBOX {
+                conn.outbox.clear();
+                match slot.kind {
+                    // A serial line sends into the void when nobody listens.
+                    SessionKind::Firmware => {}
+                    SessionKind::MobileSim => {
+                        tracing::warn!(robot = i, "client does not read its packets; dropping it");
+                        conn.closing = Some("client stopped reading");
                     }
                 }
-                if !actions.is_empty() {
-                    all_actions.push((i, actions));
-                }
             }
-        }
+            (!actions.is_empty()).then_some(actions)
+        });
         for (i, actions) in all_actions {
             self.apply(i, actions);
         }
@@ -682,9 +720,7 @@ impl SimCore {
                 self.master_map = req.master;
                 // Every robot goes to a free place of the new map, as a fleet starts.
                 let start = self.world.start_pose();
-                let radius = RobotModel::for_subclass(&self.cfg.model)
-                    .params
-                    .robot_radius;
+                let radius = self.spawn_radius();
                 let area = SpawnArea::new(&self.world, start.translation.vector.into(), radius);
                 let mut placed: Vec<Point2<f64>> = Vec::new();
                 for (i, slot) in self.slots.iter_mut().enumerate() {

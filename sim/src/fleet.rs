@@ -20,10 +20,13 @@
 //! changes whenever a body jumps (placed, removed, teleported). A robot that found the nearest
 //! other body `g` mm away needs no body test until the bodies may have closed that gap.
 
-use nalgebra::{Isometry2, Point2, UnitComplex};
+use arrayvec::ArrayVec;
+use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
 
 use crate::world::{Beam, Contact, Segment, Surface, World};
 
+/// The first radius searched for other robots, mm: a crowd's neighbours are nearer.
+const NEAR_MM: f64 = 1000.0;
 /// Side of an index cell, mm.
 pub const CELL_MM: f64 = 1000.0;
 /// Most cells along one side of the index (a larger world gets larger cells).
@@ -53,25 +56,42 @@ pub struct Seen {
 pub trait Obstacles {
     /// The walls.
     fn walls(&self) -> &World;
-    /// The nearest surface in the sonar beam (see [`World::beam_cast`]).
-    fn see_beam(&self, origin: Point2<f64>, heading: UnitComplex<f64>, beam: &Beam)
-        -> Option<Seen>;
-    /// The nearest surface along the ray (see [`World::ray_cast_heading`]).
-    fn see_ray(&self, origin: Point2<f64>, heading: UnitComplex<f64>, max: f64) -> Option<Seen>;
+    /// The nearest surface in the sonar beam (see [`World::beam_cast`]). `clear`: no other
+    /// robot's body is nearer than this to `origin` (0 when not known), so the bodies need
+    /// no look within it.
+    fn see_beam(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        beam: &Beam,
+        clear: f64,
+    ) -> Option<Seen>;
+    /// The nearest surface along the ray (see [`World::ray_cast_heading`]); `clear` as for
+    /// [`Obstacles::see_beam`].
+    fn see_ray(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        max: f64,
+        clear: f64,
+    ) -> Option<Seen>;
     /// [`Obstacles::see_ray`] for a fan of rays from one origin (a laser scan).
     fn see_rays(
         &self,
         origin: Point2<f64>,
         headings: &[UnitComplex<f64>],
         max: f64,
+        clear: f64,
     ) -> Vec<Option<Seen>> {
         headings
             .iter()
-            .map(|h| self.see_ray(origin, *h, max))
+            .map(|h| self.see_ray(origin, *h, max, clear))
             .collect()
     }
     /// Whether the convex polygon touches anything.
     fn touches(&self, polygon: &[Point2<f64>]) -> bool;
+    /// Whether the convex polygon touches another robot's body.
+    fn touches_bodies(&self, polygon: &[Point2<f64>]) -> bool;
     /// Where the convex polygon touches anything (points in the world frame).
     fn contacts_with(&self, polygon: &[Point2<f64>]) -> Vec<Contact>;
     /// A lower bound on the distance from `centre` to the nearest other robot's body (its
@@ -110,6 +130,7 @@ impl Obstacles for World {
         origin: Point2<f64>,
         heading: UnitComplex<f64>,
         beam: &Beam,
+        _clear: f64,
     ) -> Option<Seen> {
         let h = self.beam_cast(origin, heading, beam)?;
         wall_seen(
@@ -121,7 +142,13 @@ impl Obstacles for World {
         )
     }
 
-    fn see_ray(&self, origin: Point2<f64>, heading: UnitComplex<f64>, max: f64) -> Option<Seen> {
+    fn see_ray(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        max: f64,
+        _clear: f64,
+    ) -> Option<Seen> {
         let h = self.ray_cast_heading(origin, heading, max)?;
         wall_seen(
             self,
@@ -134,6 +161,10 @@ impl Obstacles for World {
 
     fn touches(&self, polygon: &[Point2<f64>]) -> bool {
         self.intersects_polygon(polygon)
+    }
+
+    fn touches_bodies(&self, _polygon: &[Point2<f64>]) -> bool {
+        false
     }
 
     fn contacts_with(&self, polygon: &[Point2<f64>]) -> Vec<Contact> {
@@ -162,8 +193,11 @@ pub struct Bodies {
     nx: usize,
     ny: usize,
     travel: f64,
-    step_max: f64,
+    /// The square of the largest move of the current step, mm².
+    step_max2: f64,
     epoch: u64,
+    /// Bodies here.
+    present: usize,
 }
 
 impl Bodies {
@@ -197,8 +231,9 @@ impl Bodies {
             nx,
             ny,
             travel: 0.0,
-            step_max: 0.0,
+            step_max2: 0.0,
             epoch: 0,
+            present: 0,
         }
     }
 
@@ -220,7 +255,7 @@ impl Bodies {
     /// Sum over steps of the largest distance any body moved in the step (the current
     /// step's so far included), mm.
     pub fn travel(&self) -> f64 {
-        self.travel + self.step_max
+        self.travel + self.step_max2.sqrt()
     }
 
     /// Changes whenever a body appears, leaves or jumps.
@@ -229,14 +264,9 @@ impl Bodies {
     }
 
     fn cell_xy(&self, p: Point2<f64>) -> (usize, usize) {
-        let f = |v: f64, lo: f64, n: usize| {
-            let k = ((v - lo) / self.cell).floor();
-            if k.is_nan() {
-                0
-            } else {
-                k.clamp(0.0, (n - 1) as f64) as usize
-            }
-        };
+        // Truncation is the floor for the non-negative values kept; `as` sends NaN to 0 and
+        // saturates the rest.
+        let f = |v: f64, lo: f64, n: usize| (((v - lo) / self.cell).max(0.0) as usize).min(n - 1);
         (f(p.x, self.lo.x, self.nx), f(p.y, self.lo.y, self.ny))
     }
 
@@ -249,6 +279,12 @@ impl Bodies {
             let (x, y) = self.cell_xy(p.translation.vector.into());
             y * self.nx + x
         });
+        let was = self.pose(i).is_some();
+        match (was, pose.is_some()) {
+            (false, true) => self.present += 1,
+            (true, false) => self.present -= 1,
+            _ => {}
+        }
         let old = self.filed.get(i).copied().flatten();
         if old != cell {
             if let Some(list) = old.and_then(|c| self.cells.get_mut(c)) {
@@ -284,8 +320,9 @@ impl Bodies {
             self.place(i, pose);
             return;
         };
-        let d = (pose.translation.vector - old.translation.vector).norm();
-        self.step_max = self.step_max.max(d);
+        // Squared here, one square root per step in `travel`.
+        let d2 = (pose.translation.vector - old.translation.vector).norm_squared();
+        self.step_max2 = self.step_max2.max(d2);
         self.file(i, Some(pose));
     }
 
@@ -298,8 +335,8 @@ impl Bodies {
 
     /// The step is over: its largest move goes on the odometer.
     pub fn end_step(&mut self) {
-        self.travel += self.step_max;
-        self.step_max = 0.0;
+        self.travel += self.step_max2.sqrt();
+        self.step_max2 = 0.0;
     }
 
     /// Robots (other than `me`) whose bodies may reach into the box `lo..hi`.
@@ -321,13 +358,61 @@ impl Bodies {
             .filter_map(|k| self.pose(k).map(|p| (k, p)))
     }
 
-    /// Whether any body other than `me` is filed at all.
+    /// Whether any body other than `me` is here at all.
     fn others(&self, me: Option<usize>) -> bool {
-        self.poses
-            .iter()
-            .enumerate()
-            .any(|(k, p)| p.is_some() && Some(k) != me)
+        let mine = me.is_some_and(|i| self.pose(i).is_some());
+        self.present > usize::from(mine)
     }
+}
+
+/// The bounding box of the sector with apex `o`, axis `heading`, half-width `half` and radius
+/// `r`: the apex, the arc's ends and each axis direction the arc crosses.
+fn sector_box(
+    o: Point2<f64>,
+    heading: UnitComplex<f64>,
+    half: f64,
+    r: f64,
+) -> (Point2<f64>, Point2<f64>) {
+    if half >= std::f64::consts::FRAC_PI_2 {
+        return (Point2::new(o.x - r, o.y - r), Point2::new(o.x + r, o.y + r));
+    }
+    let (sin_h, cos_h) = half.sin_cos();
+    let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
+    let (mut lo, mut hi) = (o, o);
+    let mut add = |d: Vector2<f64>| {
+        let p = o + d * r;
+        lo = Point2::new(lo.x.min(p.x), lo.y.min(p.y));
+        hi = Point2::new(hi.x.max(p.x), hi.y.max(p.y));
+    };
+    // The arc's ends: the axis turned by -half and +half.
+    add(Vector2::new(
+        u.x * cos_h + u.y * sin_h,
+        u.y * cos_h - u.x * sin_h,
+    ));
+    add(Vector2::new(
+        u.x * cos_h - u.y * sin_h,
+        u.y * cos_h + u.x * sin_h,
+    ));
+    // An axis direction within half of the heading: the arc reaches its extreme there.
+    for a in [
+        Vector2::new(1.0, 0.0),
+        Vector2::new(0.0, 1.0),
+        Vector2::new(-1.0, 0.0),
+        Vector2::new(0.0, -1.0),
+    ] {
+        if u.dot(&a) >= cos_h {
+            add(a);
+        }
+    }
+    (lo, hi)
+}
+
+/// A sector looked along: apex, axis, half-width (0 for a ray).
+#[derive(Debug, Clone, Copy)]
+struct Look {
+    origin: Point2<f64>,
+    heading: UnitComplex<f64>,
+    half_width: f64,
 }
 
 /// The walls and the other robots, as robot `me` meets them.
@@ -369,36 +454,101 @@ impl<'a> Scene<'a> {
         })
     }
 
-    /// The nearest of `best` and what the bodies in the box `lo..hi` give through `query`
-    /// (origin and heading in the body's frame).
+    /// The nearest of `best` and what the other bodies give through `query` (origin and
+    /// heading in the body's frame), for a sector of half-width `half_width` (0: a ray) and
+    /// radius `reach` from `origin` along `heading`. Only bodies whose bounding circle meets
+    /// the sector, and could be nearer than what was met so far, are queried, nearest first;
+    /// none is nearer than `from`.
     fn nearest_body<F>(
         &self,
         mut best: Option<Seen>,
-        origin: Point2<f64>,
-        heading: UnitComplex<f64>,
+        look: &Look,
         reach: f64,
+        from: f64,
         query: F,
     ) -> Option<Seen>
     where
         F: Fn(&World, Point2<f64>, UnitComplex<f64>) -> Option<(f64, Point2<f64>, f64, usize)>,
     {
-        let reach = best.map_or(reach, |b| b.distance.min(reach));
-        if !reach.is_finite() && !self.bodies.others(self.me) {
+        if !self.bodies.others(self.me) {
             return best;
         }
-        let r = if reach.is_finite() {
-            reach
-        } else {
-            f64::MAX / 4.0
-        };
-        let lo = Point2::new(origin.x - r, origin.y - r);
-        let hi = Point2::new(origin.x + r, origin.y + r);
-        let radius = self.bodies.radius;
-        for (k, pose) in self.bodies.near(lo, hi, self.me) {
-            let centre: Point2<f64> = pose.translation.vector.into();
-            let limit = best.map_or(reach, |b| b.distance);
-            if (centre - origin).norm() - radius > limit {
+        let reach = best.map_or(reach, |b| b.distance.min(reach));
+        if reach.is_nan() {
+            return best;
+        }
+        let r = reach.clamp(0.0, f64::MAX / 4.0);
+        // Near first: if something is met within a short radius, nothing farther can beat
+        // it (every body with a point that near is among the near ones).
+        for radius in [NEAR_MM, 3.0 * NEAR_MM, r] {
+            let phase = radius.min(r);
+            // Known free of bodies up to `from`.
+            if phase <= from && phase < r {
                 continue;
+            }
+            best = self.nearest_body_within(best, look, phase, &query);
+            if phase >= r || best.is_some_and(|b| b.distance <= phase) {
+                break;
+            }
+        }
+        best
+    }
+
+    /// [`Scene::nearest_body`] over the bodies that reach into the sector of radius `r`.
+    fn nearest_body_within<F>(
+        &self,
+        mut best: Option<Seen>,
+        look: &Look,
+        r: f64,
+        query: &F,
+    ) -> Option<Seen>
+    where
+        F: Fn(&World, Point2<f64>, UnitComplex<f64>) -> Option<(f64, Point2<f64>, f64, usize)>,
+    {
+        let Look {
+            origin,
+            heading,
+            half_width,
+        } = *look;
+        let radius = self.bodies.radius;
+        let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
+        let (sin_hw, cos_hw) = half_width.min(std::f64::consts::PI).sin_cos();
+        let wide = half_width >= std::f64::consts::FRAC_PI_2;
+        let (lo, hi) = sector_box(origin, heading, half_width, r);
+        let mut candidates: ArrayVec<(f64, usize, Isometry2<f64>), 32> = ArrayVec::new();
+        let mut overflow = Vec::new();
+        for (k, pose) in self.bodies.near(lo, hi, self.me) {
+            let v = Point2::<f64>::from(pose.translation.vector) - origin;
+            let d = v.norm();
+            if d - radius > r {
+                continue;
+            }
+            // Outside the circle, the circle spans s = asin(radius / d) either side of its
+            // centre: it meets the sector if the angle to its centre is within half-width + s,
+            // that is cos(angle) >= cos(half-width + s).
+            if !wide && d > radius {
+                let rho = radius / d;
+                let cos_limit = cos_hw * (1.0 - rho * rho).sqrt() - sin_hw * rho;
+                if u.dot(&v) < cos_limit * d - 1e-9 {
+                    continue;
+                }
+            }
+            let c = ((d - radius).max(0.0), k, pose);
+            if let Err(e) = candidates.try_push(c) {
+                overflow.push(e.element());
+            }
+        }
+        let mut all: Vec<(f64, usize, Isometry2<f64>)>;
+        let list: &mut [(f64, usize, Isometry2<f64>)] = if overflow.is_empty() {
+            candidates.as_mut_slice()
+        } else {
+            all = candidates.into_iter().chain(overflow).collect();
+            all.as_mut_slice()
+        };
+        list.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        for &(nearest, k, pose) in list.iter() {
+            if best.is_some_and(|b| nearest > b.distance) {
+                break;
             }
             let o = pose.inverse_transform_point(&origin);
             let h = pose.rotation.inverse() * heading;
@@ -457,18 +607,63 @@ impl Obstacles for Scene<'_> {
         origin: Point2<f64>,
         heading: UnitComplex<f64>,
         beam: &Beam,
+        clear: f64,
     ) -> Option<Seen> {
-        let wall = self.world.see_beam(origin, heading, beam);
-        self.nearest_body(wall, origin, heading, beam.max_range(), |shape, o, h| {
+        let (half, max) = (beam.half_width(), beam.max_range());
+        if !self.bodies.others(self.me) || clear >= max {
+            return self.world.see_beam(origin, heading, beam, 0.0);
+        }
+        let look = Look {
+            origin,
+            heading,
+            half_width: half,
+        };
+        let query = |shape: &World, o, h| {
             shape
                 .beam_cast(o, h, beam)
                 .map(|c| (c.distance, c.point, c.incidence_angle, c.segment_index))
-        })
+        };
+        // The walls within a short radius first (a short walk through the world's grid):
+        // then only the bodies nearer than the wall met need a look.
+        let first = NEAR_MM.min(max);
+        if let Some(w) = self
+            .world
+            .see_beam(origin, heading, &beam.with_range(first), 0.0)
+        {
+            if w.distance <= clear {
+                return Some(w);
+            }
+            return self.nearest_body_within(Some(w), &look, w.distance, &query);
+        }
+        // No wall that near. In a crowd another robot may be: then it is the answer.
+        if clear < first {
+            let near = self.nearest_body_within(None, &look, first, &query);
+            if near.is_some() {
+                return near;
+            }
+        }
+        let wall = self.world.see_beam(origin, heading, beam, 0.0);
+        self.nearest_body(wall, &look, max, first.max(clear), query)
     }
 
-    fn see_ray(&self, origin: Point2<f64>, heading: UnitComplex<f64>, max: f64) -> Option<Seen> {
-        let wall = self.world.see_ray(origin, heading, max);
-        self.nearest_body(wall, origin, heading, max, |shape, o, h| {
+    fn see_ray(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        max: f64,
+        clear: f64,
+    ) -> Option<Seen> {
+        let wall = self.world.see_ray(origin, heading, max, 0.0);
+        if !self.bodies.others(self.me) || clear >= max || wall.is_some_and(|w| w.distance <= clear)
+        {
+            return wall;
+        }
+        let look = Look {
+            origin,
+            heading,
+            half_width: 0.0,
+        };
+        self.nearest_body(wall, &look, max, clear, |shape, o, h| {
             shape
                 .ray_cast_heading(o, h, max)
                 .map(|c| (c.distance, c.point, c.incidence_angle, c.segment_index))
@@ -480,7 +675,14 @@ impl Obstacles for Scene<'_> {
         origin: Point2<f64>,
         headings: &[UnitComplex<f64>],
         max: f64,
+        clear: f64,
     ) -> Vec<Option<Seen>> {
+        if clear >= max {
+            return headings
+                .iter()
+                .map(|h| self.world.see_ray(origin, *h, max, 0.0))
+                .collect();
+        }
         // The bodies within range, found once for the whole fan.
         let r = if max.is_finite() { max } else { f64::MAX / 4.0 };
         let radius = self.bodies.radius;
@@ -498,9 +700,17 @@ impl Obstacles for Scene<'_> {
         headings
             .iter()
             .map(|&heading| {
-                let mut best = self.world.see_ray(origin, heading, max);
+                let mut best = self.world.see_ray(origin, heading, max, 0.0);
+                let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
                 for (k, pose) in &near {
                     let limit = best.map_or(max, |b| b.distance);
+                    // The ray passes the bounding circle by, or it lies behind or beyond.
+                    let v = Point2::<f64>::from(pose.translation.vector) - origin;
+                    let along = u.dot(&v);
+                    let across = (u.x * v.y - u.y * v.x).abs();
+                    if across > radius || along < -radius || along - radius > limit {
+                        continue;
+                    }
                     let o = pose.inverse_transform_point(&origin);
                     let h = pose.rotation.inverse() * heading;
                     if let Some(c) = self.bodies.shape.ray_cast_heading(o, h, limit) {
@@ -524,8 +734,12 @@ impl Obstacles for Scene<'_> {
     }
 
     fn touches(&self, polygon: &[Point2<f64>]) -> bool {
-        self.world.intersects_polygon(polygon)
-            || self.touching_bodies(polygon).any(|(_, pose)| {
+        self.world.intersects_polygon(polygon) || self.touches_bodies(polygon)
+    }
+
+    fn touches_bodies(&self, polygon: &[Point2<f64>]) -> bool {
+        self.bodies.others(self.me)
+            && self.touching_bodies(polygon).any(|(_, pose)| {
                 self.bodies
                     .shape
                     .intersects_polygon(&Self::local(&pose, polygon))

@@ -90,6 +90,7 @@ impl Laser {
         true_pose: &Isometry2<f64>,
         odo: (f64, f64, f64),
         world: &O,
+        clear: f64,
         rng: &mut R,
     ) -> Vec<ServerPacket> {
         if self.mode == LaserMode::Off {
@@ -110,7 +111,7 @@ impl Laser {
             })
             .collect();
         let ranges: Vec<u16> = world
-            .see_rays(origin, &headings, LMS200_MAX_RANGE_MM)
+            .see_rays(origin, &headings, LMS200_MAX_RANGE_MM, clear)
             .into_iter()
             .map(|hit| match hit {
                 Some(h) => {
@@ -175,10 +176,10 @@ mod tests {
         let mut l = Laser::new(0.0);
         let mut g = rand_pcg::Pcg64::seed_from_u64(3);
         assert!(l
-            .scan_packets(&Isometry2::identity(), (0.0, 0.0, 0.0), &w, &mut g)
+            .scan_packets(&Isometry2::identity(), (0.0, 0.0, 0.0), &w, 0.0, &mut g)
             .is_empty());
         l.enable(2);
-        let pk = l.scan_packets(&Isometry2::identity(), (0.0, 0.0, 0.0), &w, &mut g);
+        let pk = l.scan_packets(&Isometry2::identity(), (0.0, 0.0, 0.0), &w, 0.0, &mut g);
         assert_eq!(pk.len(), 6);
         let mut all = Vec::new();
         for p in &pk {

@@ -285,19 +285,32 @@ impl SimRobot {
         self.laser.moved = true;
     }
 
-    /// Advances the robot by `dt` seconds in `world`.
+    /// Advances the robot by `dt` seconds in `world`: [`SimRobot::move_step`], then
+    /// [`SimRobot::sense`].
     pub fn step<O: Obstacles + ?Sized>(&mut self, dt: f64, world: &O) {
+        self.move_step(dt, world);
+        self.sense(world);
+    }
+
+    /// Moves the robot by `dt` seconds of its drive, against what is in `world` (stall and
+    /// bumpers), and integrates its odometry.
+    pub fn move_step<O: Obstacles + ?Sized>(&mut self, dt: f64, world: &O) {
         let out = self.drive.step(dt, self.odo.th.to_degrees());
         let dth = out.rot_vel.to_radians() * dt;
         let dist = out.vel * dt;
         let candidate = advance(&self.true_pose, dist, dth);
-        let (applied_dist, applied_dth) = if self.surely_free(world, &candidate) {
+        let walls_clear = self.surely_clear_of_walls(world.walls(), &candidate);
+        let bodies_clear = self.surely_clear_of_bodies(world, &candidate);
+        let body = self.body_at(&candidate);
+        let (applied_dist, applied_dth) = if walls_clear && bodies_clear {
             self.stalled = false;
             self.front_bumps = 0;
             self.rear_bumps = 0;
             self.true_pose = candidate;
             (dist, dth)
-        } else if world.touches(&self.body_at(&candidate)) {
+        } else if (!walls_clear && world.walls().intersects_polygon(&body))
+            || (!bodies_clear && world.touches_bodies(&body))
+        {
             self.collide(world, &candidate, dist, dth)
         } else {
             // Free, but still pressing against a wall if a millimetre more would touch it:
@@ -316,21 +329,34 @@ impl SimRobot {
         self.drive.settle_heading(self.odo.th.to_degrees());
         self.integrate_odometry(applied_dist, applied_dth, dt, out.rot_vel);
         self.time += dt;
+    }
+
+    /// Fires the sonar transducers due by now, from where the robot is.
+    pub fn sense<O: Obstacles + ?Sized>(&mut self, world: &O) {
         if self.sonar_on {
             let pose = self.true_pose;
-            self.sonar.step(self.time, &pose, world, &mut self.rng);
+            let clear = self.bodies_clear(world);
+            self.sonar
+                .step(self.time, &pose, world, clear, &mut self.rng);
         }
     }
 
-    /// Whether the body at `pose` certainly touches nothing, from the cached clearances (the
-    /// distance from a remembered point to the nearest wall, and to the nearest other robot,
-    /// refreshed when used up). In open space this replaces the polygon test of nearly every
-    /// step.
-    fn surely_free<O: Obstacles + ?Sized>(&mut self, world: &O, pose: &Isometry2<f64>) -> bool {
-        self.surely_clear_of_walls(world.walls(), pose) && self.surely_clear_of_bodies(world, pose)
+    /// How far from any point of this body the other robots' bodies are at least, from the
+    /// cached gap ([`SimRobot::surely_clear_of_bodies`]); 0 when not known. The sensors skip
+    /// the other robots within it.
+    fn bodies_clear<O: Obstacles + ?Sized>(&self, world: &O) -> f64 {
+        let (travel, epoch) = world.body_clock();
+        let centre = Point2::from(self.true_pose.translation.vector);
+        match self.body_clearance {
+            Some((at, gap, t0, e0)) if e0 == epoch => {
+                (gap - (centre - at).norm() - (travel - t0) - self.body_radius).max(0.0)
+            }
+            _ => 0.0,
+        }
     }
 
-    /// [`SimRobot::surely_free`] for the other robots: the gap to the nearest other body, less
+    /// Whether the body at `pose` certainly touches no other robot, from the cached gap to the
+    /// nearest other body (refreshed when used up): that gap, less
     /// how far this robot has gone from where it was measured and how far any body may have
     /// moved since ([`Obstacles::body_clock`]), must exceed this body's radius.
     fn surely_clear_of_bodies<O: Obstacles + ?Sized>(
@@ -357,6 +383,9 @@ impl SimRobot {
         left(fresh) > margin
     }
 
+    /// Whether the body at `pose` certainly touches no wall, from the cached clearance (the
+    /// distance from a remembered point to the nearest wall, refreshed when used up). In open
+    /// space this replaces the polygon test of nearly every step.
     fn surely_clear_of_walls(
         &mut self,
         world: &crate::world::World,
@@ -481,10 +510,18 @@ impl SimRobot {
     fn integrate_odometry(&mut self, dist: f64, dth: f64, dt: f64, rot_vel_deg: f64) {
         let e = self.odom_error.next(&mut self.rng);
         let dth_o = dth * (1.0 + e.th);
-        let mid = self.odo.th + dth_o / 2.0;
-        self.odo.x += dist * (1.0 + e.x) * mid.cos();
-        self.odo.y += dist * (1.0 + e.y) * mid.sin();
-        self.odo.th = fix_angle_rad(self.odo.th + dth_o);
+        if dist != 0.0 {
+            let (sin, cos) = (self.odo.th + dth_o / 2.0).sin_cos();
+            self.odo.x += dist * (1.0 + e.x) * cos;
+            self.odo.y += dist * (1.0 + e.y) * sin;
+        }
+        let th = self.odo.th + dth_o;
+        // Already in (−π, π] nearly always: no division then.
+        self.odo.th = if th > -std::f64::consts::PI && th <= std::f64::consts::PI {
+            th
+        } else {
+            fix_angle_rad(th)
+        };
         // Wheel travel from the odometric motion, for ENCODER packets.
         let tpm = self.config.model.ticks_per_mm;
         let half_track = self.config.model.track_mm / 2.0;
@@ -520,7 +557,8 @@ impl SimRobot {
         }
         let sonar = if self.sonar_on {
             let pose = self.true_pose;
-            self.sonar.take_for_sip(&pose, world, &mut self.rng)
+            let clear = self.bodies_clear(world);
+            self.sonar.take_for_sip(&pose, world, clear, &mut self.rng)
         } else {
             Vec::new()
         };
@@ -622,7 +660,9 @@ impl SimRobot {
     ) -> Vec<p3d_protocol::ServerPacket> {
         let odo = (self.odo.x, self.odo.y, self.odo.th.to_degrees());
         let pose = self.true_pose;
-        self.laser.scan_packets(&pose, odo, world, &mut self.rng)
+        let clear = self.bodies_clear(world);
+        self.laser
+            .scan_packets(&pose, odo, world, clear, &mut self.rng)
     }
 }
 
@@ -630,8 +670,18 @@ impl SimRobot {
 /// rotation algebra only: one `sin_cos` of the small turn, no `atan2`.
 fn advance(pose: &Isometry2<f64>, dist: f64, dth: f64) -> Isometry2<f64> {
     let (c, s) = (pose.rotation.cos_angle(), pose.rotation.sin_angle());
-    let turn = UnitComplex::new(dth);
-    let (dc, ds) = (turn.cos_angle(), turn.sin_angle());
+    // A step's turn is small: its sine and cosine by their series (to x^7, below 1e-15 for
+    // the 0.1 rad of the fastest turn in a 10 ms step), else the library's.
+    let (ds, dc) = if dth.abs() < 0.1 {
+        let x2 = dth * dth;
+        (
+            dth * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0))),
+            1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0)),
+        )
+    } else {
+        dth.sin_cos()
+    };
+    let turn = UnitComplex::from_cos_sin_unchecked(dc, ds);
     // Displacement in the robot frame along the arc, then rotated into the world.
     let (fx, fy) = if dth.abs() < 1e-9 {
         (dist, 0.0)

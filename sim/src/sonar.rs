@@ -196,6 +196,7 @@ impl SonarRing {
         t1: f64,
         pose: &Isometry2<f64>,
         world: &O,
+        clear: f64,
         rng: &mut R,
     ) {
         let SonarModel::Realistic(p) = self.model else {
@@ -212,7 +213,7 @@ impl SonarRing {
                 let k = self.next_in_bank[bank] % list.len();
                 self.next_in_bank[bank] = (k + 1) % list.len();
                 if let Some(u) = list.get(k).and_then(|&i| self.units.get(i)).copied() {
-                    let range = self.realistic_reading(&p, &u, pose, world, rng);
+                    let range = self.realistic_reading(&p, &u, pose, world, clear, rng);
                     let reading = SonarReading {
                         number: u.number,
                         range_raw: range,
@@ -236,6 +237,7 @@ impl SonarRing {
         u: &Transducer,
         pose: &Isometry2<f64>,
         world: &O,
+        clear: f64,
         rng: &mut R,
     ) -> u16 {
         // Draws in a fixed order whatever the outcome, so one phenomenon's setting does
@@ -248,7 +250,7 @@ impl SonarRing {
         let origin = pose * u.offset;
         let heading = pose.rotation * u.axis;
         // The nearest wall or other robot in the beam.
-        let Some(hit) = world.see_beam(origin, heading, &self.beam) else {
+        let Some(hit) = world.see_beam(origin, heading, &self.beam, clear) else {
             return to_raw(p.max_range);
         };
         let segment = Some(hit.segment);
@@ -260,7 +262,7 @@ impl SonarRing {
             && !(hit.distance <= p.edge_max_range && hit.edge);
         let distance = if mirrored {
             match segment.filter(|_| multipath) {
-                Some(s) => match mirrored_path(world, origin, hit.point, &s, p.max_range) {
+                Some(s) => match mirrored_path(world, origin, hit.point, &s, p.max_range, clear) {
                     Some(d) => d,
                     None => return to_raw(p.max_range),
                 },
@@ -283,6 +285,7 @@ impl SonarRing {
         &mut self,
         pose: &Isometry2<f64>,
         world: &O,
+        clear: f64,
         rng: &mut R,
     ) -> Vec<SonarReading> {
         match self.model {
@@ -293,7 +296,7 @@ impl SonarRing {
                 .map(|u| {
                     let origin = pose * u.offset;
                     let heading = pose.rotation * u.axis;
-                    let range = match world.see_ray(origin, heading, MS_MAX) {
+                    let range = match world.see_ray(origin, heading, MS_MAX, clear) {
                         Some(h) => {
                             let noise = rng.random_range(-0.5..=0.5) * MS_NOISE;
                             (h.distance + noise).clamp(MS_MIN, MS_MAX)
@@ -319,6 +322,7 @@ fn mirrored_path<O: Obstacles + ?Sized>(
     hit: Point2<f64>,
     s: &Segment,
     max_range: f64,
+    clear: f64,
 ) -> Option<f64> {
     let d1 = (hit - origin).norm();
     let along = (s.b - s.a).try_normalize(1e-9)?;
@@ -327,7 +331,8 @@ fn mirrored_path<O: Obstacles + ?Sized>(
     // Start a millimetre off the wall so the ray does not hit the wall it left.
     let start = hit + mirrored;
     let heading = UnitComplex::new(mirrored.y.atan2(mirrored.x));
-    let second = world.see_ray(start, heading, max_range - d1)?;
+    // No body is nearer the origin than `clear`, so none nearer the wall than `clear - d1`.
+    let second = world.see_ray(start, heading, max_range - d1, (clear - d1 - 1.0).max(0.0))?;
     let total = d1 + 1.0 + second.distance;
     (total < max_range).then_some(total)
 }
@@ -374,7 +379,7 @@ mod tests {
         let params = RobotParams::p3dx();
         let mut ring = SonarRing::new(SonarModel::MobileSim, &params.sonar);
         let w = wall_world(2000.0, Surface::Smooth);
-        let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut rng());
+        let r = ring.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut rng());
         assert_eq!(r.len(), 16);
         // Sonar 3 at x = 166 pointing 10° left: 1834 / cos(10°).
         let s3 = r.iter().find(|s| s.number == 3).unwrap();
@@ -405,13 +410,13 @@ mod tests {
             ..RealisticSonar::ideal()
         };
         let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
-        ring.step(0.0, &Isometry2::identity(), &w, &mut rng());
-        let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut rng());
+        ring.step(0.0, &Isometry2::identity(), &w, 0.0, &mut rng());
+        let r = ring.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut rng());
         assert_eq!(r.len(), 1);
         let expected = (1000.0f64.powi(2) + 150.0f64.powi(2)).sqrt();
         assert!((f64::from(r[0].range_raw) - expected).abs() <= 1.0, "{r:?}");
         let mut ms = SonarRing::new(SonarModel::MobileSim, &one_unit(0.0));
-        let r = ms.take_for_sip(&Isometry2::identity(), &w, &mut rng());
+        let r = ms.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut rng());
         assert_eq!(r[0].range_raw, 5000);
     }
 
@@ -434,8 +439,8 @@ mod tests {
             for surface in [Surface::Smooth, Surface::Rough] {
                 let w = wall_world(1500.0, surface);
                 let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(heading));
-                ring.step(0.0, &Isometry2::identity(), &w, &mut rng());
-                let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw;
+                ring.step(0.0, &Isometry2::identity(), &w, 0.0, &mut rng());
+                let r = ring.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut rng())[0].range_raw;
                 let echo = r < 5000;
                 let want = smooth_echo || surface == Surface::Rough;
                 assert_eq!(echo, want, "heading {heading} {surface:?}: {r}");
@@ -454,8 +459,8 @@ mod tests {
             ..p
         };
         let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
-        ring.step(0.0, &Isometry2::identity(), w, &mut rng());
-        ring.take_for_sip(&Isometry2::identity(), w, &mut rng())[0].range_raw
+        ring.step(0.0, &Isometry2::identity(), w, 0.0, &mut rng());
+        ring.take_for_sip(&Isometry2::identity(), w, 0.0, &mut rng())[0].range_raw
     }
 
     #[test]
@@ -515,9 +520,9 @@ mod tests {
         for sip in 1..=32 {
             while t < sip as f64 * 0.1 - 1e-9 {
                 t += 0.01;
-                ring.step(t, &Isometry2::identity(), &w, &mut g);
+                ring.step(t, &Isometry2::identity(), &w, 0.0, &mut g);
             }
-            let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut g);
+            let r = ring.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut g);
             per_sip.push(r.len());
             order.extend(r.iter().map(|s| s.number));
         }
@@ -541,9 +546,9 @@ mod tests {
         let mut g = rng();
         // A minute of firing with no SIP taken.
         for k in 1..=6000 {
-            ring.step(k as f64 * 0.01, &Isometry2::identity(), &w, &mut g);
+            ring.step(k as f64 * 0.01, &Isometry2::identity(), &w, 0.0, &mut g);
         }
-        let r = ring.take_for_sip(&Isometry2::identity(), &w, &mut g);
+        let r = ring.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut g);
         assert_eq!(r.len(), 16);
         let mut numbers: Vec<u8> = r.iter().map(|s| s.number).collect();
         numbers.sort();
@@ -560,8 +565,10 @@ mod tests {
             let vals: Vec<f64> = (0..400)
                 .map(|_| {
                     let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
-                    ring.step(0.0, &Isometry2::identity(), &w, &mut g);
-                    f64::from(ring.take_for_sip(&Isometry2::identity(), &w, &mut g)[0].range_raw)
+                    ring.step(0.0, &Isometry2::identity(), &w, 0.0, &mut g);
+                    f64::from(
+                        ring.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut g)[0].range_raw,
+                    )
                 })
                 .collect();
             let mean = vals.iter().sum::<f64>() / vals.len() as f64;
@@ -572,9 +579,15 @@ mod tests {
         assert!(far > 3.0 * near, "near {near} far {far}");
         let w = wall_world(40.0, Surface::Rough);
         let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(0.0));
-        ring.step(0.0, &Isometry2::new(Vector2::zeros(), 0.0), &w, &mut rng());
+        ring.step(
+            0.0,
+            &Isometry2::new(Vector2::zeros(), 0.0),
+            &w,
+            0.0,
+            &mut rng(),
+        );
         assert_eq!(
-            ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw,
+            ring.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut rng())[0].range_raw,
             100
         );
     }
@@ -607,8 +620,8 @@ mod tests {
         };
         let read = |p: RealisticSonar| {
             let mut ring = SonarRing::new(SonarModel::Realistic(p), &one_unit(-30.0));
-            ring.step(0.0, &Isometry2::identity(), &w, &mut rng());
-            f64::from(ring.take_for_sip(&Isometry2::identity(), &w, &mut rng())[0].range_raw)
+            ring.step(0.0, &Isometry2::identity(), &w, 0.0, &mut rng());
+            f64::from(ring.take_for_sip(&Isometry2::identity(), &w, 0.0, &mut rng())[0].range_raw)
         };
         // The cone's nearest point on the smooth wall is at 45° (-30 - 15): 500 sqrt 2 away.
         // Mirrored there the pulse runs at +45° to x = 3000: 2500 sqrt 2 more.
@@ -645,9 +658,9 @@ mod tests {
         for k in 1..=6000 {
             let t = k as f64 * 0.01;
             let pose = Isometry2::new(Vector2::new(300.0, -200.0), t * 0.3);
-            ring.step(t, &pose, &w, &mut g);
+            ring.step(t, &pose, &w, 0.0, &mut g);
             if k % 10 == 0 {
-                for r in ring.take_for_sip(&pose, &w, &mut g) {
+                for r in ring.take_for_sip(&pose, &w, 0.0, &mut g) {
                     if r.range_raw < 3000 {
                         under3 += 1;
                         artefacts += u32::from(r.range_raw == 2465);

@@ -117,7 +117,11 @@ fn two_robots_driven_head_on_stop_at_contact_with_bumpers_set() {
         assert!(robot.stalled(), "robot {r} stalled");
         let (front_bumps, rear_bumps) = robot.bumpers();
         // Head on: the middle front segment (bearing 0) and nothing behind.
-        assert_ne!(front_bumps & 0b00100, 0, "robot {r} front bumps {front_bumps:05b}");
+        assert_ne!(
+            front_bumps & 0b00100,
+            0,
+            "robot {r} front bumps {front_bumps:05b}"
+        );
         assert_eq!(rear_bumps, 0);
         assert_eq!(robot.collisions, 1, "one contact, not a flicker");
         let last = sips(&mut c, r).pop().expect("SIPs");
@@ -268,7 +272,7 @@ fn sim_set_pose_into_another_robot_or_a_wall_is_refused() {
                 ServerPacket::SimStat(s) => Some((s.true_x_mm, s.true_y_mm)),
                 _ => None,
             })
-            .last()
+            .next_back()
             .unwrap()
     };
     // Onto the other robot, and overlapping it by a few centimetres.
@@ -277,12 +281,28 @@ fn sim_set_pose_into_another_robot_or_a_wall_is_refused() {
         assert_eq!(stat(&mut c), (0, 0), "SIM_SET_POSE to {x},{y} refused");
     }
     // Into the box's wall (the box is 10 m across, centred on the start).
-    send(&mut c, a, &[Command::SimSetPose { x: 0, y: 4990, th: 0 }]);
+    send(
+        &mut c,
+        a,
+        &[Command::SimSetPose {
+            x: 0,
+            y: 4990,
+            th: 0,
+        }],
+    );
     assert_eq!(stat(&mut c), (0, 0));
     assert_eq!(c.session_stats(a).unwrap().refused_poses, 3);
     // Next to the other robot, touching nothing: done.
     let beside = 2000 - (front() + rear()) as i32 - 30;
-    send(&mut c, a, &[Command::SimSetPose { x: beside, y: 0, th: 0 }]);
+    send(
+        &mut c,
+        a,
+        &[Command::SimSetPose {
+            x: beside,
+            y: 0,
+            th: 0,
+        }],
+    );
     assert_eq!(stat(&mut c), (beside, 0));
     // SIM_RESET home is free again: done.
     send(&mut c, a, &[Command::SimReset]);
@@ -307,10 +327,19 @@ fn a_fleet_starts_on_free_places_and_each_start_is_its_own() {
     // Nobody touches a wall or another robot.
     for &r in &robots {
         let body = c.robot(r).unwrap().body_at(&p(r));
-        assert!(!p3d_sim::fleet::Obstacles::touches(&c.scene(r), &body), "robot {r}");
+        assert!(
+            !p3d_sim::fleet::Obstacles::touches(&c.scene(r), &body),
+            "robot {r}"
+        );
     }
     // box10m holds a few hundred, not a thousand; an empty world's open floor as many.
     let fits = SimCore::fleet_fits(&cfg, &world, 1000);
     assert!((100..1000).contains(&fits), "{fits} robots fit in box10m");
 }
 
+#[test]
+fn a_thousand_robots_fit_in_the_warehouse() {
+    let world = World::from_map(&MapFile::parse(bundled("warehouse").unwrap()).unwrap());
+    let cfg = cfg(SonarModel::MobileSim);
+    assert_eq!(SimCore::fleet_fits(&cfg, &world, 1000), 1000);
+}

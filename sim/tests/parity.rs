@@ -236,7 +236,7 @@ fn drive_sonar_poses_and_front_sonar_track_the_recording() {
         }
         // And our sonar model placed exactly at the recorded pose.
         let pose = Isometry2::new(Vector2::new(rp.0, rp.1), rp.2.to_radians());
-        let modelled = ring.take_for_sip(&pose, &world, &mut rng);
+        let modelled = ring.take_for_sip(&pose, &world, 0.0, &mut rng);
         let m = Sip {
             sonar: modelled.into_iter().collect(),
             ..Sip::default()

@@ -17,7 +17,7 @@ use crate::scenario::SonarChoice;
 /// Arguments of `p3d demo`.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// World: a bundled world (world1, world2, world3, mapping-room, box10m), random:SEED (a
+    /// World: a bundled world (world1, world2, world3, mapping-room, box10m, warehouse), random:SEED (a
     /// generated office world) or an ARIA .map file.
     #[arg(long, default_value = "mapping-room")]
     pub world: String,

@@ -19,7 +19,7 @@ use crate::scenario::SonarChoice;
 /// Arguments of `p3d sim`.
 #[derive(Debug, Args)]
 pub struct SimArgs {
-    /// World: a bundled world (world1, world2, world3, mapping-room, box10m), random:SEED (a
+    /// World: a bundled world (world1, world2, world3, mapping-room, box10m, warehouse), random:SEED (a
     /// generated office world) or an ARIA .map file.
     #[arg(long, short = 'm', default_value = "box10m")]
     pub map: String,

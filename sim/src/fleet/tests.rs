@@ -66,7 +66,7 @@ proptest! {
     fn rays_and_beams_meet_bodies_as_drawn_walls(
         others in proptest::collection::vec(pose(), 1..6),
         ox in -4000.0..4000.0f64, oy in -4000.0..4000.0f64, h in -3.2..3.2f64,
-        half in 0.0..0.6f64, range in 100.0..12000.0f64,
+        half in 0.0..0.6f64, range in 100.0..12000.0f64, share in 0.0..1.0f64,
     ) {
         let w = walls();
         let b = bodies(&w, &others);
@@ -74,14 +74,14 @@ proptest! {
         let reference = drawn(&w, &others);
         let o = Point2::new(ox, oy);
         let heading = UnitComplex::new(h);
-        let got = scene.see_ray(o, heading, range).map(|s| s.distance);
+        let got = scene.see_ray(o, heading, range, 0.0).map(|s| s.distance);
         let want = reference.ray_cast_heading(o, heading, range).map(|s| s.distance);
         match (got, want) {
             (Some(g), Some(r)) => prop_assert!((g - r).abs() < 1e-6, "ray {g} vs {r}"),
             (g, r) => prop_assert_eq!(g, r),
         }
         let beam = Beam::new(half, range);
-        let got = scene.see_beam(o, heading, &beam);
+        let got = scene.see_beam(o, heading, &beam, 0.0);
         let want = reference.beam_cast(o, heading, &beam);
         match (got, want) {
             (Some(g), Some(r)) => {
@@ -96,8 +96,20 @@ proptest! {
             }
             (g, r) => prop_assert_eq!(g.map(|s| s.distance), r.map(|s| s.distance)),
         }
+        // Told that no body is nearer than it is (any share of the true distance), the
+        // answers are the same.
+        let nearest = drawn(&World::empty(), &others)
+            .nearest_surface(o, f64::INFINITY)
+            .map_or(f64::INFINITY, |n| n.distance);
+        let clear = if nearest.is_finite() { nearest * share } else { 1e9 };
+        let told = scene.see_beam(o, heading, &beam, clear).map(|s| (s.distance, s.robot));
+        let untold = scene.see_beam(o, heading, &beam, 0.0).map(|s| (s.distance, s.robot));
+        prop_assert_eq!(told, untold);
+        let told = scene.see_ray(o, heading, range, clear).map(|s| (s.distance, s.robot));
+        let untold = scene.see_ray(o, heading, range, 0.0).map(|s| (s.distance, s.robot));
+        prop_assert_eq!(told, untold);
         let fan = [heading, heading * UnitComplex::new(0.3), heading * UnitComplex::new(-1.0)];
-        for (k, s) in scene.see_rays(o, &fan, range).into_iter().enumerate() {
+        for (k, s) in scene.see_rays(o, &fan, range, 0.0).into_iter().enumerate() {
             let r = reference.ray_cast_heading(o, fan[k], range);
             prop_assert_eq!(s.map(|s| (s.distance * 1e6).round()), r.map(|r| (r.distance * 1e6).round()));
         }
@@ -150,13 +162,18 @@ fn a_robot_does_not_see_its_own_body() {
     let b = bodies(&w, &[me]);
     let inside = Point2::new(100.0, 0.0);
     assert!(Scene::new(&w, &b, Some(0))
-        .see_ray(inside, UnitComplex::new(0.0), 5000.0)
+        .see_ray(inside, UnitComplex::new(0.0), 5000.0, 0.0)
         .is_none());
     let poly: Vec<Point2<f64>> = body().iter().map(|p| me * p).collect();
     assert!(!Scene::new(&w, &b, Some(0)).touches(&poly));
     // Another robot asking sees it.
     let seen = Scene::new(&w, &b, Some(1))
-        .see_ray(Point2::new(2000.0, 0.0), UnitComplex::new(std::f64::consts::PI), 5000.0)
+        .see_ray(
+            Point2::new(2000.0, 0.0),
+            UnitComplex::new(std::f64::consts::PI),
+            5000.0,
+            0.0,
+        )
         .expect("the body");
     assert_eq!(seen.robot, Some(0));
     let front = body().iter().map(|p| p.x).fold(f64::MIN, f64::max);
@@ -171,22 +188,36 @@ fn moving_refiles_and_removing_forgets() {
     let (t0, e0) = (b.travel(), b.epoch());
     let far = Isometry2::new(Vector2::new(4000.0, 4000.0), 0.0);
     for k in 1..=400 {
-        b.moved(0, Isometry2::new(Vector2::new(10.0 * k as f64, 10.0 * k as f64), 0.0));
+        b.moved(
+            0,
+            Isometry2::new(Vector2::new(10.0 * k as f64, 10.0 * k as f64), 0.0),
+        );
         b.end_step();
     }
     assert_eq!(b.epoch(), e0, "driving is not a jump");
     let travelled = b.travel() - t0;
-    assert!((travelled - 400.0 * 200f64.sqrt()).abs() < 1e-6, "{travelled}");
+    assert!(
+        (travelled - 400.0 * 200f64.sqrt()).abs() < 1e-6,
+        "{travelled}"
+    );
     assert_eq!(b.pose(0), Some(far));
     let scene = Scene::new(&w, &b, None);
     let near_far = scene.body_gap(Point2::new(4000.0, 3000.0), 3000.0);
-    assert!((near_far - (1000.0 - b.radius())).abs() < 1e-6, "{near_far}");
+    assert!(
+        (near_far - (1000.0 - b.radius())).abs() < 1e-6,
+        "{near_far}"
+    );
     let near_origin = scene.body_gap(Point2::new(0.0, 0.0), 3000.0);
     assert_eq!(near_origin, 3000.0, "nothing left at the origin");
     b.remove(0);
     assert_ne!(b.epoch(), e0);
     assert!(Scene::new(&w, &b, None)
-        .see_ray(Point2::new(4000.0, 3000.0), UnitComplex::new(std::f64::consts::FRAC_PI_2), 5000.0)
+        .see_ray(
+            Point2::new(4000.0, 3000.0),
+            UnitComplex::new(std::f64::consts::FRAC_PI_2),
+            5000.0,
+            0.0
+        )
         .is_some_and(|s| s.robot.is_none()));
 }
 
@@ -196,7 +227,12 @@ fn robots_far_outside_the_index_are_still_found() {
     let out = Isometry2::new(Vector2::new(80_000.0, -70_000.0), 0.0);
     let b = bodies(&w, &[out]);
     let s = Scene::new(&w, &b, None)
-        .see_ray(Point2::new(78_000.0, -70_000.0), UnitComplex::new(0.0), 5000.0)
+        .see_ray(
+            Point2::new(78_000.0, -70_000.0),
+            UnitComplex::new(0.0),
+            5000.0,
+            0.0,
+        )
         .expect("the body outside the walls");
     assert_eq!(s.robot, Some(0));
 }

@@ -11,12 +11,15 @@
 //! * `mapping-room`: 8 x 6 m room with an alcove, a chamfered corner and a box on a wall, for
 //!   mapping while wall following (thesis figure 6.19).
 //! * `box10m`: 10 x 10 m box centred on the origin with a 0.5 x 2 m block, robot at the origin.
+//! * `warehouse`: a 40 x 30 m hall for fleets: five 16 m racks with 4.5 m aisles in its east
+//!   half, an open floor with six pillars in its west half, robots starting on that floor
+//!   (a thousand P3-DX fit).
 //!
 //! And one family that is not shipped but made on demand: `random:SEED` is the office world
 //! [`generate::office`](super::generate::office) builds from `SEED` (any `u64`), the same on
 //! every machine.
 
-const WORLDS: [(&str, &str); 5] = [
+const WORLDS: [(&str, &str); 6] = [
     ("world1", include_str!("../../worlds/world1.map")),
     ("world2", include_str!("../../worlds/world2.map")),
     ("world3", include_str!("../../worlds/world3.map")),
@@ -25,6 +28,7 @@ const WORLDS: [(&str, &str); 5] = [
         include_str!("../../worlds/mapping-room.map"),
     ),
     ("box10m", include_str!("../../worlds/box10m.map")),
+    ("warehouse", include_str!("../../worlds/warehouse.map")),
 ];
 
 /// The `.map` text of a bundled world, by name with or without the `.map` extension.

@@ -55,7 +55,14 @@ fn bundled_lookup() {
     let names: Vec<_> = bundled_names().collect();
     assert_eq!(
         names,
-        ["world1", "world2", "world3", "mapping-room", "box10m"]
+        [
+            "world1",
+            "world2",
+            "world3",
+            "mapping-room",
+            "box10m",
+            "warehouse"
+        ]
     );
     assert_eq!(bundled("world1.map"), bundled("world1"));
     assert_eq!(bundled("nope"), None);

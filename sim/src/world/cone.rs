@@ -51,6 +51,18 @@ impl Beam {
     pub fn max_range(&self) -> f64 {
         self.max_range
     }
+
+    /// The same sector with another radius (a NaN counts as 0), without redoing the trigonometry.
+    pub fn with_range(&self, max_range: f64) -> Beam {
+        Beam {
+            max_range: if max_range.is_nan() {
+                0.0
+            } else {
+                max_range.max(0.0)
+            },
+            ..*self
+        }
+    }
 }
 
 impl World {
