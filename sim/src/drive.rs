@@ -212,6 +212,11 @@ impl Drive {
         self.vel = 0.0;
     }
 
+    /// A collision stopped a turn (the body would swing into something).
+    pub fn turn_blocked(&mut self) {
+        self.rot_vel = 0.0;
+    }
+
     /// Advances `dt` seconds. `heading_deg` is the odometric heading (HEAD goals are in that
     /// frame). Returns the velocities to integrate over the step.
     pub fn step(&mut self, dt: f64, heading_deg: f64) -> DriveOutput {

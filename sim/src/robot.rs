@@ -112,8 +112,11 @@ pub struct SimRobot {
     encoders: (f64, f64),
     /// Simulated seconds since power-on.
     pub time: f64,
-    /// Number of times translation was blocked by a collision (rising edges).
+    /// Number of times the body was stopped by a collision, translation or turn (rising
+    /// edges of the stall).
     pub collisions: u64,
+    /// Of [`SimRobot::collisions`], those where the body touched another robot.
+    pub robot_contacts: u64,
     /// Broad phase: a point and how far the nearest wall is from it. While the body stays
     /// within that distance of it, no collision test is needed.
     clearance: Option<(Point2<f64>, f64)>,
@@ -185,6 +188,7 @@ impl SimRobot {
             encoders: (0.0, 0.0),
             time: 0.0,
             collisions: 0,
+            robot_contacts: 0,
             trajectory: None,
             last_sonar: Vec::new(),
             clearance: None,
@@ -442,7 +446,7 @@ impl SimRobot {
                 self.true_pose = *candidate;
                 return (dist, dth);
             }
-            self.mark_stall(dist, bumps);
+            self.mark_stall(dist != 0.0, dth != 0.0, bumps);
             return (0.0, 0.0);
         }
         // Move as far as the wall lets (bisection on the fraction of the step), so the body
@@ -470,17 +474,28 @@ impl SimRobot {
                 moved.1 = dth;
             }
         }
-        self.mark_stall(dist, bumps);
+        let blocked = dist != 0.0 || moved.1 != dth;
+        if blocked && !self.stalled && world.touches_bodies(&self.body_at(candidate)) {
+            self.robot_contacts += 1;
+        }
+        self.mark_stall(dist != 0.0, moved.1 != dth, bumps);
         moved
     }
 
-    fn mark_stall(&mut self, dist: f64, bumps: (u8, u8)) {
-        if dist != 0.0 {
+    /// Something stopped the body: translation (`moved`), or a turn (`turned`; the body
+    /// would swing into it). Either stalls the wheels, as a real robot's motors stall.
+    fn mark_stall(&mut self, moved: bool, turned: bool, bumps: (u8, u8)) {
+        if moved || turned {
             if !self.stalled {
                 self.collisions += 1;
             }
             self.stalled = true;
-            self.drive.blocked();
+            if moved {
+                self.drive.blocked();
+            }
+            if turned {
+                self.drive.turn_blocked();
+            }
         }
         if self.config.bumpers {
             (self.front_bumps, self.rear_bumps) = bumps;

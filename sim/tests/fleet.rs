@@ -343,3 +343,40 @@ fn a_thousand_robots_fit_in_the_warehouse() {
     let cfg = cfg(SonarModel::MobileSim);
     assert_eq!(SimCore::fleet_fits(&cfg, &world, 1000), 1000);
 }
+
+#[test]
+fn a_turn_blocked_by_a_neighbour_stalls_and_counts() {
+    let mut c = SimCore::new(cfg(SonarModel::MobileSim), World::empty());
+    let a = robot_at(&mut c, pose(0.0, 0.0, 0.0));
+    // Side by side, the flanks clear, but a corner of a turning P3-DX sweeps farther out
+    // than its flank.
+    let body = RobotModel::for_subclass("p3dx").body;
+    let corner = body.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
+    let flank = body.iter().map(|p| p.y).fold(0.0, f64::max);
+    let apart = flank + corner - 30.0;
+    let b = robot_at(&mut c, pose(0.0, apart, 0.0));
+    // Clockwise the rear-left corner (the farthest) swings towards the neighbour, facing it
+    // after a 63° turn.
+    send(&mut c, a, &[Command::RVel(-30)]);
+    run(&mut c, 4.0);
+    let turner = c.robot(a).unwrap();
+    let th = turner.true_pose.rotation.angle().to_degrees();
+    assert!((-63.0..-20.0).contains(&th), "turned {th}°");
+    assert!(turner.stalled(), "a blocked turn stalls the wheels");
+    assert_eq!((turner.collisions, turner.robot_contacts), (1, 1));
+    assert_eq!(turner.drive.velocities().1, 0.0);
+    let last = sips(&mut c, a).pop().unwrap();
+    assert_ne!(last.stall_bumpers & stall_bits::LEFT_STALL, 0);
+    assert_eq!(c.robot(b).unwrap().true_pose, pose(0.0, apart, 0.0));
+    // Turning the other way is free.
+    send(&mut c, a, &[Command::RVel(30)]);
+    run(&mut c, 2.0);
+    assert!(!c.robot(a).unwrap().stalled());
+    // Against a wall it is a collision but not a robot contact.
+    let mut c = SimCore::new(cfg(SonarModel::MobileSim), box10m());
+    let a = robot_at(&mut c, pose(0.0, 5000.0 - corner + 30.0, 0.0));
+    send(&mut c, a, &[Command::RVel(-30)]);
+    run(&mut c, 4.0);
+    let r = c.robot(a).unwrap();
+    assert_eq!((r.collisions, r.robot_contacts), (1, 0));
+}
