@@ -2,7 +2,9 @@
 //! ARIA client does: handshake, OPEN, ENABLE, then VEL/RVEL every 500 ms while reading SIPs.
 //!
 //! `cargo run --release -p p3d-sim --example loadgen -- 127.0.0.1:8200 100 70`
-//! (address, clients, seconds). Prints the SIPs received per client per second.
+//! (address, clients, seconds): every client on that port (`p3d sim --factory`). With a
+//! fourth argument `ports`, client k connects to port + k (`p3d sim --robots N`). Prints the
+//! SIPs received per client per second: the mean, and the lowest and highest client's.
 
 use std::time::Duration;
 
@@ -55,15 +57,28 @@ async fn main() {
     let addr = args.next().unwrap_or_else(|| "127.0.0.1:8101".into());
     let n: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(100);
     let seconds: u64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(60);
+    let ports = args.next().is_some_and(|a| a == "ports");
+    let addr_of = |k: usize| -> String {
+        if !ports {
+            return addr.clone();
+        }
+        let (host, port) = addr.rsplit_once(':').unwrap_or((&addr, "8101"));
+        let port: usize = port.parse().unwrap_or(8101);
+        format!("{host}:{}", port + k)
+    };
     let tasks: Vec<_> = (0..n)
-        .map(|_| tokio::spawn(client(addr.clone(), seconds)))
+        .map(|k| tokio::spawn(client(addr_of(k), seconds)))
         .collect();
-    let mut total = 0;
+    let mut each = Vec::with_capacity(n);
     for t in tasks {
-        total += t.await.unwrap_or(0);
+        each.push(t.await.unwrap_or(0));
     }
+    let rate = |s: u64| s as f64 / seconds as f64;
+    let total: u64 = each.iter().sum();
     println!(
-        "{n} clients, {seconds} s: {:.2} SIPs per client per second",
-        total as f64 / n as f64 / seconds as f64
+        "{n} clients, {seconds} s: {:.2} SIPs per client per second (lowest {:.2}, highest {:.2})",
+        total as f64 / n as f64 / seconds as f64,
+        rate(each.iter().copied().min().unwrap_or(0)),
+        rate(each.iter().copied().max().unwrap_or(0)),
     );
 }

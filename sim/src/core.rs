@@ -29,30 +29,33 @@ pub const FLOOD_FRAMES_PER_SECOND: u32 = 2000;
 /// Output a client may leave unread before it is dropped, bytes.
 pub const MAX_OUTBOX: usize = 256 * 1024;
 
-/// Runs `f` on every robot. `f` touches only its own slot and reads what is shared, so the
-/// order does not matter (and a parallel loop would give the same result; measured, the
-/// wake-ups of a thread pool every 10 ms step cost more than a fleet of 100 gains).
-fn for_each_slot<F>(slots: &mut [Option<Slot>], f: F)
-where
-    F: Fn(RobotIndex, &mut Slot),
-{
-    for (i, s) in slots.iter_mut().enumerate() {
-        if let Some(s) = s {
-            f(i, s)
+/// One session's cycle after its robot's step (SIPs and the rest, into its client's outbox);
+/// the actions it asks of the core.
+fn session_cycle(
+    now: f64,
+    i: RobotIndex,
+    slot: &mut Slot,
+    scene: &Scene<'_>,
+) -> Option<Vec<Action>> {
+    let conn = slot.conn.as_mut()?;
+    if conn.closing.is_some() {
+        return None;
+    }
+    let mut actions = Vec::new();
+    conn.session
+        .on_step(now, &mut slot.robot, scene, &mut conn.outbox, &mut actions);
+    if conn.outbox.len() > MAX_OUTBOX {
+        conn.outbox.clear();
+        match slot.kind {
+            // A serial line sends into the void when nobody listens.
+            SessionKind::Firmware => {}
+            SessionKind::MobileSim => {
+                tracing::warn!(robot = i, "client does not read its packets; dropping it");
+                conn.closing = Some("client stopped reading");
+            }
         }
     }
-}
-
-/// [`for_each_slot`] collecting what `f` returns, in robot order.
-fn map_slots<T, F>(slots: &mut [Option<Slot>], f: F) -> Vec<(RobotIndex, T)>
-where
-    F: Fn(RobotIndex, &mut Slot) -> Option<T>,
-{
-    slots
-        .iter_mut()
-        .enumerate()
-        .filter_map(|(i, s)| s.as_mut().and_then(|s| f(i, s)).map(|t| (i, t)))
-        .collect()
+    (!actions.is_empty()).then_some(actions)
 }
 
 /// A client attached to a robot.
@@ -118,6 +121,10 @@ pub struct SimCore {
     /// Every robot's body, indexed by place: what each robot's sensors and body meet
     /// besides the walls.
     bodies: Bodies,
+    /// A scratch copy ([`SimCore::fleet_fits`]): placements are not logged.
+    quiet: bool,
+    /// A robot was handed out for changes ([`SimCore::robot_mut`]).
+    bodies_dirty: bool,
 }
 
 impl SimCore {
@@ -126,6 +133,8 @@ impl SimCore {
         let bodies = Bodies::new(&RobotModel::for_subclass(&cfg.model).body, &world);
         Self {
             bodies,
+            quiet: false,
+            bodies_dirty: false,
             cfg,
             world: Arc::new(world),
             master_map: false,
@@ -226,6 +235,9 @@ impl SimCore {
                 .ok_or(AttachError::NoRoom)?
         };
         let i = self.add_robot_at(kind, transient, pose);
+        if self.quiet {
+            return Ok(i);
+        }
         tracing::info!(
             robot = i,
             x_mm = pose.translation.x,
@@ -240,6 +252,7 @@ impl SimCore {
     /// get before robots start overlapping), found by placing them in a scratch copy.
     pub fn fleet_fits(cfg: &SimConfig, world: &World, n: usize) -> usize {
         let mut scratch = SimCore::new(cfg.clone(), world.clone());
+        scratch.quiet = true;
         (0..n)
             .take_while(|_| scratch.try_add_robot(SessionKind::MobileSim, false).is_ok())
             .count()
@@ -360,6 +373,8 @@ impl SimCore {
 
     /// A robot, for tests and scripted scenarios.
     pub fn robot_mut(&mut self, i: RobotIndex) -> Option<&mut SimRobot> {
+        // It may be moved: its body is looked up again before the next step.
+        self.bodies_dirty = true;
         self.slot_mut(i).map(|s| &mut s.robot)
     }
 
@@ -584,65 +599,52 @@ impl SimCore {
         self.time = self.steps as f64 * dt;
         let now = self.time;
         let world = Arc::clone(&self.world);
-        let mut deferred = Vec::new();
         // A robot moved from outside (a test, a map load) has jumped.
-        for (i, slot) in self.slots.iter().enumerate() {
-            if let Some(slot) = slot {
-                self.bodies.sync(i, slot.robot.true_pose);
+        if std::mem::take(&mut self.bodies_dirty) {
+            for (i, slot) in self.slots.iter().enumerate() {
+                if let Some(slot) = slot {
+                    self.bodies.sync(i, slot.robot.true_pose);
+                }
             }
         }
-        // Each robot moves among the others where they are now (those before it in the
-        // order have made this step already): one after the other, as two robots must not
-        // both move into the same gap.
+        // MobileSim's order within an update: move the robots, read the clients, then send
+        // the SIPs. Otherwise each robot's session runs right after the robot, while its
+        // state is in the cache (a fleet of a thousand is memory-bound).
+        let one_pass = !self.cfg.mobilesim_timing;
+        let mut deferred = Vec::new();
+        let mut all_actions = Vec::new();
+        // Each robot moves and senses among the others where they are now (those before it
+        // in the order have made this step already): one after the other, as two robots
+        // must not both move into the same gap.
         for (i, slot) in self.slots.iter_mut().enumerate() {
             let Some(slot) = slot.as_mut() else { continue };
             slot.robot
-                .move_step(dt, &Scene::new(&world, &self.bodies, Some(i)));
+                .step(dt, &Scene::new(&world, &self.bodies, Some(i)));
             self.bodies.moved(i, slot.robot.true_pose);
-            if let Some(conn) = slot.conn.as_mut() {
+            if one_pass {
+                let scene = Scene::new(&world, &self.bodies, Some(i));
+                if let Some(actions) = session_cycle(now, i, slot, &scene) {
+                    all_actions.push((i, actions));
+                }
+            } else if let Some(conn) = slot.conn.as_mut() {
                 if !conn.deferred.is_empty() {
                     deferred.push((i, std::mem::take(&mut conn.deferred)));
                 }
             }
         }
         self.bodies.end_step();
-        // Then each robot senses the others where they all are now (each reads the shared
-        // scene and writes only itself).
-        let bodies = &self.bodies;
-        for_each_slot(&mut self.slots, |i, slot| {
-            slot.robot.sense(&Scene::new(&world, bodies, Some(i)));
-        });
-        // MobileSim's order within an update: move the robots, read the clients, then send
-        // the SIPs.
-        for (i, bytes) in deferred {
-            self.process(i, &bytes);
-        }
-        // Every session's cycle (SIPs and the rest), each into its own client's outbox.
-        let bodies = &self.bodies;
-        let all_actions = map_slots(&mut self.slots, |i, slot| {
-            let conn = slot.conn.as_mut()?;
-            if conn.closing.is_some() {
-                return None;
+        if !one_pass {
+            for (i, bytes) in deferred {
+                self.process(i, &bytes);
             }
-            let mut actions = Vec::new();
-            {
-                let scene = Scene::new(&world, bodies, Some(i));
-                conn.session
-                    .on_step(now, &mut slot.robot, &scene, &mut conn.outbox, &mut actions);
-            }
-            if conn.outbox.len() > MAX_OUTBOX {
-                conn.outbox.clear();
-                match slot.kind {
-                    // A serial line sends into the void when nobody listens.
-                    SessionKind::Firmware => {}
-                    SessionKind::MobileSim => {
-                        tracing::warn!(robot = i, "client does not read its packets; dropping it");
-                        conn.closing = Some("client stopped reading");
-                    }
+            for (i, slot) in self.slots.iter_mut().enumerate() {
+                let Some(slot) = slot.as_mut() else { continue };
+                let scene = Scene::new(&world, &self.bodies, Some(i));
+                if let Some(actions) = session_cycle(now, i, slot, &scene) {
+                    all_actions.push((i, actions));
                 }
             }
-            (!actions.is_empty()).then_some(actions)
-        });
+        }
         for (i, actions) in all_actions {
             self.apply(i, actions);
         }

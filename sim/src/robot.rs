@@ -79,8 +79,12 @@ pub struct OdoPose {
 /// A simulated robot.
 #[derive(Debug, Clone)]
 pub struct SimRobot {
-    /// Configuration it was built with.
-    pub config: RobotConfig,
+    /// Configuration it was built with (boxed: most of it is read only at the handshake,
+    /// and a fleet's robots are stepped together, so each robot's step state is kept
+    /// small).
+    pub config: Box<RobotConfig>,
+    /// Encoder ticks per mm and half the wheel track, mm, from the model (read every step).
+    wheels: (f64, f64),
     /// True pose in the world, mm / rad.
     pub true_pose: Isometry2<f64>,
     /// Where SIM_RESET puts it.
@@ -125,6 +129,9 @@ pub struct SimRobot {
     body_clearance: Option<(Point2<f64>, f64, f64, u64)>,
     /// Largest distance of a body vertex from the centre of rotation.
     body_radius: f64,
+    /// The body outline (the model's first 16 vertices), kept here rather than behind the
+    /// model's pointer: a fleet's robots read it every step.
+    body: ArrayVec<Point2<f64>, 16>,
     /// Steps since the bumper contacts were last computed.
     bump_check: u32,
     trajectory: Option<Vec<TrajectoryPoint>>,
@@ -200,7 +207,9 @@ impl SimRobot {
                 .iter()
                 .map(|p| p.coords.norm())
                 .fold(0.0, f64::max),
-            config,
+            body: config.model.body.iter().take(16).copied().collect(),
+            wheels: (config.model.ticks_per_mm, config.model.track_mm / 2.0),
+            config: Box::new(config),
         }
     }
 
@@ -231,13 +240,7 @@ impl SimRobot {
 
     /// The body polygon at a pose, world frame (on the stack: this runs every step).
     pub fn body_at(&self, pose: &Isometry2<f64>) -> ArrayVec<Point2<f64>, 16> {
-        self.config
-            .model
-            .body
-            .iter()
-            .take(16)
-            .map(|p| pose * p)
-            .collect()
+        self.body.iter().map(|p| pose * p).collect()
     }
 
     /// Whether the robot is stalled now.
@@ -305,16 +308,17 @@ impl SimRobot {
         let candidate = advance(&self.true_pose, dist, dth);
         let walls_clear = self.surely_clear_of_walls(world.walls(), &candidate);
         let bodies_clear = self.surely_clear_of_bodies(world, &candidate);
-        let body = self.body_at(&candidate);
         let (applied_dist, applied_dth) = if walls_clear && bodies_clear {
             self.stalled = false;
             self.front_bumps = 0;
             self.rear_bumps = 0;
             self.true_pose = candidate;
             (dist, dth)
-        } else if (!walls_clear && world.walls().intersects_polygon(&body))
-            || (!bodies_clear && world.touches_bodies(&body))
-        {
+        } else if {
+            let body = self.body_at(&candidate);
+            (!walls_clear && world.walls().intersects_polygon(&body))
+                || (!bodies_clear && world.touches_bodies(&body))
+        } {
             self.collide(world, &candidate, dist, dth)
         } else {
             // Free, but still pressing against a wall if a millimetre more would touch it:
@@ -538,8 +542,7 @@ impl SimRobot {
             fix_angle_rad(th)
         };
         // Wheel travel from the odometric motion, for ENCODER packets.
-        let tpm = self.config.model.ticks_per_mm;
-        let half_track = self.config.model.track_mm / 2.0;
+        let (tpm, half_track) = self.wheels;
         let _ = (dt, rot_vel_deg);
         self.encoders.0 += (dist - dth_o * half_track) * tpm;
         self.encoders.1 += (dist + dth_o * half_track) * tpm;

@@ -119,6 +119,31 @@ impl Simulator {
     where
         S: AsyncRead + AsyncWrite + Unpin,
     {
+        let (rd, wr) = tokio::io::split(stream);
+        self.serve_halves(rd, wr, robot).await
+    }
+
+    /// [`Simulator::serve`] for a TCP client, on the socket's own halves (no lock shared
+    /// between reading and writing: a thousand clients send ten SIPs a second each).
+    pub async fn serve_tcp(
+        &self,
+        stream: tokio::net::TcpStream,
+        robot: Option<RobotIndex>,
+    ) -> Result<(), ServeError> {
+        let (rd, wr) = stream.into_split();
+        self.serve_halves(rd, wr, robot).await
+    }
+
+    async fn serve_halves<R, W>(
+        &self,
+        rd: R,
+        wr: W,
+        robot: Option<RobotIndex>,
+    ) -> Result<(), ServeError>
+    where
+        R: AsyncRead + Unpin,
+        W: AsyncWrite + Unpin,
+    {
         let (index, generation, waker) = {
             let mut g = self.lock();
             let index = match robot {
@@ -141,7 +166,7 @@ impl Simulator {
             }
             (index, generation, waker)
         };
-        let result = self.pump(stream, index, generation, &waker).await;
+        let result = self.pump(rd, wr, index, generation, &waker).await;
         let mut g = self.lock();
         if g.core.generation(index) == Some(generation) {
             g.wakers.remove(&index);
@@ -150,18 +175,23 @@ impl Simulator {
         result.map_err(ServeError::from)
     }
 
-    async fn pump<S>(
+    async fn pump<R, W>(
         &self,
-        stream: S,
+        mut rd: R,
+        mut wr: W,
         index: RobotIndex,
         generation: u64,
         waker: &Notify,
     ) -> std::io::Result<()>
     where
-        S: AsyncRead + AsyncWrite + Unpin,
+        R: AsyncRead + Unpin,
+        W: AsyncWrite + Unpin,
     {
-        let (mut rd, mut wr) = tokio::io::split(stream);
         let mut buf = vec![0u8; 4096];
+        // Made once: registering with the token on every packet would cost more than the
+        // packet.
+        let cancelled = self.cancel.cancelled();
+        tokio::pin!(cancelled);
         loop {
             let (out, closing, displaced) = {
                 let mut g = self.lock();
@@ -200,7 +230,7 @@ impl Simulator {
                     Err(e) => return Err(e),
                 },
                 _ = waker.notified() => {}
-                _ = self.cancel.cancelled() => return Ok(()),
+                _ = &mut cancelled => return Ok(()),
             }
         }
     }
@@ -341,7 +371,7 @@ async fn accept_loop(sim: Simulator, listener: TcpListener, robot: Option<RobotI
                 tracing::info!(%peer, ?robot, "client connected");
                 let sim = sim.clone();
                 tokio::spawn(async move {
-                    match sim.serve(stream, robot).await {
+                    match sim.serve_tcp(stream, robot).await {
                         Ok(()) => tracing::info!(%peer, "client left"),
                         Err(e) => tracing::info!(%peer, error = %e, "client refused or lost"),
                     }

@@ -15,7 +15,8 @@
 //! Places of robots that left are free again, so they are reused. The lattice is computed once
 //! per world and bounded ([`MAX_CELLS`]); if nothing is free the caller is told.
 
-use std::collections::{HashMap, HashSet, VecDeque};
+use std::collections::{HashSet, VecDeque};
+use std::sync::Mutex;
 
 use nalgebra::{Isometry2, Point2, Vector2};
 
@@ -34,11 +35,26 @@ pub const MARGIN_MM: f64 = 50.0;
 const OPEN_MARGIN_MM: f64 = 10_000.0;
 
 /// The lattice cells reachable from the start, in order of driving distance.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct SpawnArea {
     home: Point2<f64>,
     cells: Vec<(i64, i64)>,
     reachable: HashSet<(i64, i64)>,
+    /// The lowest and highest lattice indices of `cells`.
+    extent: ((i64, i64), (i64, i64)),
+    /// The last call's marks, kept for the next call if it only adds robots (a fleet placed
+    /// one after the other).
+    marks: Mutex<Option<Marks>>,
+}
+
+/// Which cells are too near a robot, for a given list of robots.
+#[derive(Debug)]
+struct Marks {
+    others: Vec<Point2<f64>>,
+    spacing: f64,
+    taken: Vec<bool>,
+    /// Every cell of `cells` before this one is taken.
+    first_free: usize,
 }
 
 impl SpawnArea {
@@ -76,10 +92,17 @@ impl SpawnArea {
         }
         // The start cell is the map's own choice even if a wall is near it; it is not free
         // space for anyone else unless the fill reached it from a free neighbour.
+        let mut extent = ((0i64, 0i64), (0i64, 0i64));
+        for &(i, j) in &cells {
+            extent.0 = (extent.0 .0.min(i), extent.0 .1.min(j));
+            extent.1 = (extent.1 .0.max(i), extent.1 .1.max(j));
+        }
         SpawnArea {
             home,
             cells,
             reachable,
+            extent,
+            marks: Mutex::new(None),
         }
     }
 
@@ -100,42 +123,67 @@ impl SpawnArea {
         radius_mm: f64,
     ) -> Option<Isometry2<f64>> {
         let spacing = 2.0 * radius_mm + 2.0 * MARGIN_MM;
-        // The others filed in cells of `spacing`, so each test looks at 9 cells, not at
-        // every robot (a fleet of a thousand places in well under a second).
-        let key = |p: &Point2<f64>| {
-            (
-                (p.x / spacing).floor() as i64,
-                (p.y / spacing).floor() as i64,
-            )
+        // The lattice cells too near another robot, marked (each robot marks the few
+        // hundred around it) so the search tests a bit per cell; kept for the next call
+        // when it only adds robots, so a fleet of a thousand places in a fraction of a
+        // second.
+        let ((i0, j0), (i1, j1)) = self.extent;
+        let width = usize::try_from(i1 - i0 + 1).unwrap_or(0);
+        let height = usize::try_from(j1 - j0 + 1).unwrap_or(0);
+        let index = |(i, j): (i64, i64)| -> Option<usize> {
+            let (x, y) = (usize::try_from(i - i0).ok()?, usize::try_from(j - j0).ok()?);
+            (x < width && y < height).then_some(y * width + x)
         };
-        let mut filed: HashMap<(i64, i64), Vec<Point2<f64>>> = HashMap::new();
-        for o in others {
-            filed.entry(key(o)).or_default().push(*o);
-        }
-        let untaken = |p: Point2<f64>| {
-            let (i, j) = key(&p);
-            (i - 1..=i + 1).all(|a| {
-                (j - 1..=j + 1).all(|b| {
-                    filed
-                        .get(&(a, b))
-                        .is_none_or(|v| v.iter().all(|o| (o - p).norm() >= spacing))
-                })
-            })
+        let mut guard = self.marks.lock().unwrap_or_else(|e| e.into_inner());
+        let mut marks = match guard.take() {
+            Some(m) if m.spacing == spacing && others.starts_with(&m.others) => m,
+            _ => Marks {
+                others: Vec::new(),
+                spacing,
+                taken: vec![false; width.saturating_mul(height)],
+                first_free: 0,
+            },
         };
-        let at = |p: Point2<f64>| Isometry2::new(p.coords, th_rad);
-        let step = (COLUMN_MM / PITCH_MM).round() as i64;
-        for k in 0..=others.len() as i64 {
-            let cell = (0, -k * step);
-            let p = self.centre(cell);
-            if self.reachable.contains(&cell) && untaken(p) {
-                return Some(at(p));
+        let reach = (spacing / PITCH_MM).ceil() as i64 + 1;
+        for o in others.get(marks.others.len()..).unwrap_or_default() {
+            let ci = ((o.x - self.home.x) / PITCH_MM).round() as i64;
+            let cj = ((o.y - self.home.y) / PITCH_MM).round() as i64;
+            for j in (cj - reach).max(j0)..=(cj + reach).min(j1) {
+                for i in (ci - reach).max(i0)..=(ci + reach).min(i1) {
+                    if (self.centre((i, j)) - o).norm() < spacing {
+                        if let Some(t) = index((i, j)).and_then(|k| marks.taken.get_mut(k)) {
+                            *t = true;
+                        }
+                    }
+                }
             }
         }
-        self.cells
-            .iter()
-            .map(|c| self.centre(*c))
-            .find(|p| untaken(*p))
-            .map(at)
+        marks.others = others.to_vec();
+        let taken = &marks.taken;
+        let untaken = |cell: (i64, i64)| index(cell).and_then(|k| taken.get(k)) == Some(&false);
+        let at = |p: Point2<f64>| Isometry2::new(p.coords, th_rad);
+        let step = (COLUMN_MM / PITCH_MM).round() as i64;
+        let column = (0..=others.len() as i64)
+            .map(|k| (0, -k * step))
+            .find(|cell| self.reachable.contains(cell) && untaken(*cell));
+        let (place, first_free) = match column {
+            Some(cell) => (Some(at(self.centre(cell))), marks.first_free),
+            None => {
+                let found = self
+                    .cells
+                    .iter()
+                    .enumerate()
+                    .skip(marks.first_free)
+                    .find(|(_, c)| untaken(**c));
+                (
+                    found.map(|(_, c)| at(self.centre(*c))),
+                    found.map_or(self.cells.len(), |(k, _)| k),
+                )
+            }
+        };
+        marks.first_free = first_free;
+        *guard = Some(marks);
+        place
     }
 }
 

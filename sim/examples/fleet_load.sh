@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# A fleet at real time under load: `p3d sim --robots N` (one port each) or `--factory` with N
+# clients, driven by the load generator (handshake, motors on, VEL/RVEL every 500 ms, every
+# SIP read) for S seconds after a 5 s warm-up. Reports the simulator's CPU from
+# /proc/PID/stat (utime + stime) over the S seconds, its peak and final RSS, and the SIPs
+# each client received per second. Loopback only.
+# Usage: sim/examples/fleet_load.sh [N=1000] [S=60] [MODE=robots|factory] [MAP=warehouse]
+set -euo pipefail
+N=${1:-1000}
+S=${2:-60}
+MODE=${3:-robots}
+MAP=${4:-warehouse}
+P3D=${P3D:-target/release/p3d}
+LOADGEN=${LOADGEN:-target/release/examples/loadgen}
+# Below the ephemeral range (32768 up), where the clients' own ports are.
+PORT=$((10000 + RANDOM % 20000))
+HZ=$(getconf CLK_TCK)
+ticks() { awk '{print $14 + $15}' "/proc/$1/stat"; }
+case $MODE in
+  robots) "$P3D" sim --robots "$N" --map "$MAP" --port "$PORT" >/dev/null 2>&1 & ;;
+  factory) "$P3D" sim --factory --map "$MAP" --port "$PORT" >/dev/null 2>&1 & ;;
+  *) echo "MODE is robots or factory" >&2; exit 2 ;;
+esac
+pid=$!
+trap 'kill -INT $pid 2>/dev/null || true' EXIT
+# Wait for the last port to listen.
+last=$PORT
+[ "$MODE" = robots ] && last=$((PORT + N - 1))
+for _ in $(seq 1 600); do
+  (exec 3<>/dev/tcp/127.0.0.1/$last) 2>/dev/null && break
+  sleep 0.1
+done
+extra=()
+[ "$MODE" = robots ] && extra=(ports)
+"$LOADGEN" "127.0.0.1:$PORT" "$N" $((S + 5)) "${extra[@]}" >/tmp/fleet_load.$$ &
+lg=$!
+sleep 5
+t0=$(date +%s.%N); c0=$(ticks $pid)
+sleep "$S"
+t1=$(date +%s.%N); c1=$(ticks $pid)
+rss=$(awk '/VmRSS/ {print $2}' /proc/$pid/status)
+hwm=$(awk '/VmHWM/ {print $2}' /proc/$pid/status)
+wait $lg
+awk -v c0="$c0" -v c1="$c1" -v t0="$t0" -v t1="$t1" -v hz="$HZ" -v n="$N" -v m="$MODE" \
+  -v rss="$rss" -v hwm="$hwm" \
+  'BEGIN { p = 100 * (c1 - c0) / hz / (t1 - t0);
+           printf "p3d sim (%s, %d robots): %.1f%% of a core over %.0f s, RSS %.0f MiB (peak %.0f MiB)\n",
+                  m, n, p, t1 - t0, rss / 1024, hwm / 1024 }'
+cat /tmp/fleet_load.$$
+rm -f /tmp/fleet_load.$$
