@@ -314,11 +314,7 @@ impl SimRobot {
             self.rear_bumps = 0;
             self.true_pose = candidate;
             (dist, dth)
-        } else if {
-            let body = self.body_at(&candidate);
-            (!walls_clear && world.walls().intersects_polygon(&body))
-                || (!bodies_clear && world.touches_bodies(&body))
-        } {
+        } else if self.touches_at(world, &candidate, walls_clear, bodies_clear) {
             self.collide(world, &candidate, dist, dth)
         } else {
             // Free, but still pressing against a wall if a millimetre more would touch it:
@@ -347,6 +343,20 @@ impl SimRobot {
             self.sonar
                 .step(self.time, &pose, world, clear, &mut self.rng);
         }
+    }
+
+    /// Whether the body at `pose` touches a wall (unless surely clear of them) or a robot
+    /// (likewise).
+    fn touches_at<O: Obstacles + ?Sized>(
+        &self,
+        world: &O,
+        pose: &Isometry2<f64>,
+        walls_clear: bool,
+        bodies_clear: bool,
+    ) -> bool {
+        let body = self.body_at(pose);
+        (!walls_clear && world.walls().intersects_polygon(&body))
+            || (!bodies_clear && world.touches_bodies(&body))
     }
 
     /// How far from any point of this body the other robots' bodies are at least, from the
