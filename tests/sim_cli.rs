@@ -150,3 +150,67 @@ fn bad_arguments_and_files_are_clear_errors() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("line 3"), "{err}");
 }
+
+#[test]
+fn a_fleet_that_does_not_fit_is_refused_before_listening() {
+    let out = Proc::new(env!("CARGO_BIN_EXE_p3d"))
+        .args(["sim", "--map", "world1", "--robots", "200", "--port", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--robots 200: only") && err.contains("fit in world1"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty(), "nothing listened");
+    let out = Proc::new(env!("CARGO_BIN_EXE_p3d"))
+        .args(["sim", "--robots", "5000"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--robots"));
+}
+
+#[test]
+fn each_start_is_its_robots() {
+    // Two robots, each at its own --start; SIMSTAT tells each client its robot's true pose.
+    let (mut child, first) = spawn(&[
+        "--robots",
+        "2",
+        "--port",
+        "0",
+        "--start",
+        "-2000,1000,90",
+        "--start",
+        "1500,-2000,0",
+    ]);
+    let mut second = String::new();
+    BufReader::new(child.stdout.as_mut().unwrap())
+        .read_line(&mut second)
+        .unwrap();
+    for (line, want) in [(&first, (-2000, 1000, 90)), (&second, (1500, -2000, 0))] {
+        let mut s = TcpStream::connect(addr_of(line)).unwrap();
+        let got = talk(
+            &mut s,
+            &[
+                Command::Pulse,
+                Command::Sync1,
+                Command::Sync2,
+                Command::Open,
+                Command::SimStat(1),
+            ],
+            500,
+        );
+        let stat = got
+            .iter()
+            .find_map(|p| match p {
+                ServerPacket::SimStat(s) => Some((s.true_x_mm, s.true_y_mm, s.true_th_deg)),
+                _ => None,
+            })
+            .expect("SIMSTAT");
+        assert_eq!(stat, want, "{line}");
+    }
+    child.kill().unwrap();
+    let _ = child.wait();
+}

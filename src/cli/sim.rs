@@ -23,7 +23,7 @@ pub struct SimArgs {
     /// generated office world) or an ARIA .map file.
     #[arg(long, short = 'm', default_value = "box10m")]
     pub map: String,
-    /// TCP port of the first robot (MobileSim's default 8101).
+    /// TCP port of the first robot (MobileSim's default 8101); 0: any free port for each.
     #[arg(long, short = 'p', default_value_t = 8101)]
     pub port: u16,
     /// Address to listen on.
@@ -241,6 +241,21 @@ fn parse_view_addr(s: &str) -> Result<SocketAddr, String> {
 /// Most robots of one `p3d sim` (one TCP port each).
 pub(crate) const MAX_ROBOTS: u16 = 2000;
 
+/// A fleet needs two descriptors a robot (its port and its client), more than the 1,024 a
+/// Linux session allows by default: the soft limit goes up to the hard one.
+fn raise_open_files_limit() {
+    use nix::sys::resource::{getrlimit, setrlimit, Resource};
+    match getrlimit(Resource::RLIMIT_NOFILE) {
+        Ok((soft, hard)) if soft < hard => {
+            if let Err(e) = setrlimit(Resource::RLIMIT_NOFILE, hard, hard) {
+                tracing::warn!(soft, hard, error = %e, "could not raise the open-files limit");
+            }
+        }
+        Ok(_) => {}
+        Err(e) => tracing::warn!(error = %e, "could not read the open-files limit"),
+    }
+}
+
 /// Refuses a fleet that does not fit: robots placed on top of each other would be stuck
 /// together (each is an obstacle to the others).
 fn check_fleet_fits(a: &SimArgs, cfg: &SimConfig, world: &World) -> Result<(), CliError> {
@@ -295,6 +310,7 @@ pub(super) fn run(a: SimArgs) -> Result<(), CliError> {
     if !a.factory && a.serial.is_none() {
         check_fleet_fits(&a, &cfg, &world)?;
     }
+    raise_open_files_limit();
     // Zenoh (--ros2) refuses tokio's current-thread scheduler; one worker is the same cost.
     let mut builder = if a.ros2.ros2 {
         let mut b = tokio::runtime::Builder::new_multi_thread();
@@ -418,7 +434,13 @@ async fn bind(a: &SimArgs) -> Result<Listeners, CliError> {
     }
     let mut ls = Vec::new();
     for k in 0..a.robots.max(1) {
-        let port = a.port.checked_add(k).ok_or_else(|| {
+        // --port 0: every robot on a port of the system's choosing (printed below).
+        let port = if a.port == 0 {
+            Some(0)
+        } else {
+            a.port.checked_add(k)
+        };
+        let port = port.ok_or_else(|| {
             CliError::Other(format!("--port {} + {} robots overflows", a.port, a.robots))
         })?;
         let l = bind_one(port).await?;
