@@ -248,14 +248,30 @@ impl SimCore {
         Ok(i)
     }
 
-    /// How many of `n` robots fit in this world from its start (what `--robots n` would
-    /// get before robots start overlapping), found by placing them in a scratch copy.
-    pub fn fleet_fits(cfg: &SimConfig, world: &World, n: usize) -> usize {
+    /// Where `n` robots would start in this world (what `--robots n` gets), found by placing
+    /// them in a scratch copy; `Err(k)` if only `k` fit before robots would overlap. Given
+    /// back as the start poses (`start`, `more_starts`), the fleet is placed without the
+    /// search being done again.
+    pub fn fleet_poses(
+        cfg: &SimConfig,
+        world: &World,
+        n: usize,
+    ) -> Result<Vec<Isometry2<f64>>, usize> {
         let mut scratch = SimCore::new(cfg.clone(), world.clone());
         scratch.quiet = true;
-        (0..n)
-            .take_while(|_| scratch.try_add_robot(SessionKind::MobileSim, false).is_ok())
-            .count()
+        let mut poses = Vec::with_capacity(n);
+        for _ in 0..n {
+            match scratch.try_add_robot(SessionKind::MobileSim, false) {
+                Ok(i) => poses.extend(scratch.robot(i).map(|r| r.true_pose)),
+                Err(_) => return Err(poses.len()),
+            }
+        }
+        Ok(poses)
+    }
+
+    /// How many of `n` robots fit in this world from its start ([`SimCore::fleet_poses`]).
+    pub fn fleet_fits(cfg: &SimConfig, world: &World, n: usize) -> usize {
+        Self::fleet_poses(cfg, world, n).map_or_else(|k| k, |p| p.len())
     }
 
     /// The next robot's own `--start` pose, if it has one and it is free.

@@ -23,7 +23,7 @@
 use arrayvec::ArrayVec;
 use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
 
-use crate::world::{Beam, Contact, Segment, Surface, World};
+use crate::world::{Beam, ConeHit, Contact, Segment, Surface, World};
 
 /// The first radius searched for other robots, mm: a crowd's neighbours are nearer.
 const NEAR_MM: f64 = 1000.0;
@@ -102,20 +102,15 @@ pub trait Obstacles {
     fn body_clock(&self) -> (f64, u64);
 }
 
-fn wall_seen(
-    world: &World,
-    distance: f64,
-    point: Point2<f64>,
-    incidence: f64,
-    index: usize,
-) -> Option<Seen> {
-    let segment = *world.segments().get(index)?;
+/// A wall the world's query met.
+fn wall_seen(world: &World, h: ConeHit) -> Option<Seen> {
+    let segment = *world.segments().get(h.segment_index)?;
     Some(Seen {
-        distance,
-        point,
-        incidence_angle: incidence,
+        distance: h.distance,
+        point: h.point,
+        incidence_angle: h.incidence_angle,
         segment,
-        edge: world.is_edge(index, point),
+        edge: world.is_edge(h.segment_index, h.point),
         robot: None,
     })
 }
@@ -132,14 +127,7 @@ impl Obstacles for World {
         beam: &Beam,
         _clear: f64,
     ) -> Option<Seen> {
-        let h = self.beam_cast(origin, heading, beam)?;
-        wall_seen(
-            self,
-            h.distance,
-            h.point,
-            h.incidence_angle,
-            h.segment_index,
-        )
+        wall_seen(self, self.beam_cast(origin, heading, beam)?)
     }
 
     fn see_ray(
@@ -149,14 +137,7 @@ impl Obstacles for World {
         max: f64,
         _clear: f64,
     ) -> Option<Seen> {
-        let h = self.ray_cast_heading(origin, heading, max)?;
-        wall_seen(
-            self,
-            h.distance,
-            h.point,
-            h.incidence_angle,
-            h.segment_index,
-        )
+        wall_seen(self, self.ray_cast_heading(origin, heading, max)?.into())
     }
 
     fn touches(&self, polygon: &[Point2<f64>]) -> bool {
@@ -430,20 +411,13 @@ impl<'a> Scene<'a> {
     }
 
     /// A hit on robot `k`'s body (shape frame) taken back into the world frame.
-    fn body_seen(
-        &self,
-        k: usize,
-        pose: &Isometry2<f64>,
-        distance: f64,
-        local_point: Point2<f64>,
-        incidence: f64,
-        index: usize,
-    ) -> Option<Seen> {
+    fn body_seen(&self, k: usize, pose: &Isometry2<f64>, h: ConeHit) -> Option<Seen> {
+        let (index, local_point) = (h.segment_index, h.point);
         let s = self.bodies.shape.segments().get(index)?;
         Some(Seen {
-            distance,
+            distance: h.distance,
             point: pose * local_point,
-            incidence_angle: incidence,
+            incidence_angle: h.incidence_angle,
             segment: Segment {
                 a: pose * s.a,
                 b: pose * s.b,
@@ -468,7 +442,7 @@ impl<'a> Scene<'a> {
         query: F,
     ) -> Option<Seen>
     where
-        F: Fn(&World, Point2<f64>, UnitComplex<f64>) -> Option<(f64, Point2<f64>, f64, usize)>,
+        F: Fn(&World, Point2<f64>, UnitComplex<f64>) -> Option<ConeHit>,
     {
         if !self.bodies.others(self.me) {
             return best;
@@ -503,7 +477,7 @@ impl<'a> Scene<'a> {
         query: &F,
     ) -> Option<Seen>
     where
-        F: Fn(&World, Point2<f64>, UnitComplex<f64>) -> Option<(f64, Point2<f64>, f64, usize)>,
+        F: Fn(&World, Point2<f64>, UnitComplex<f64>) -> Option<ConeHit>,
     {
         let Look {
             origin,
@@ -552,9 +526,9 @@ impl<'a> Scene<'a> {
             }
             let o = pose.inverse_transform_point(&origin);
             let h = pose.rotation.inverse() * heading;
-            if let Some((d, p, inc, idx)) = query(&self.bodies.shape, o, h) {
-                if best.is_none_or(|b| d < b.distance) {
-                    best = self.body_seen(k, &pose, d, p, inc, idx).or(best);
+            if let Some(hit) = query(&self.bodies.shape, o, h) {
+                if best.is_none_or(|b| hit.distance < b.distance) {
+                    best = self.body_seen(k, &pose, hit).or(best);
                 }
             }
         }
@@ -618,11 +592,7 @@ impl Obstacles for Scene<'_> {
             heading,
             half_width: half,
         };
-        let query = |shape: &World, o, h| {
-            shape
-                .beam_cast(o, h, beam)
-                .map(|c| (c.distance, c.point, c.incidence_angle, c.segment_index))
-        };
+        let query = |shape: &World, o, h| shape.beam_cast(o, h, beam);
         // The walls within a short radius first (a short walk through the world's grid):
         // then only the bodies nearer than the wall met need a look.
         let first = NEAR_MM.min(max);
@@ -664,9 +634,7 @@ impl Obstacles for Scene<'_> {
             half_width: 0.0,
         };
         self.nearest_body(wall, &look, max, clear, |shape, o, h| {
-            shape
-                .ray_cast_heading(o, h, max)
-                .map(|c| (c.distance, c.point, c.incidence_angle, c.segment_index))
+            shape.ray_cast_heading(o, h, max).map(ConeHit::from)
         })
     }
 
@@ -715,16 +683,7 @@ impl Obstacles for Scene<'_> {
                     let h = pose.rotation.inverse() * heading;
                     if let Some(c) = self.bodies.shape.ray_cast_heading(o, h, limit) {
                         if best.is_none_or(|b| c.distance < b.distance) {
-                            best = self
-                                .body_seen(
-                                    *k,
-                                    pose,
-                                    c.distance,
-                                    c.point,
-                                    c.incidence_angle,
-                                    c.segment_index,
-                                )
-                                .or(best);
+                            best = self.body_seen(*k, pose, c.into()).or(best);
                         }
                     }
                 }

@@ -256,19 +256,23 @@ fn raise_open_files_limit() {
     }
 }
 
-/// Refuses a fleet that does not fit: robots placed on top of each other would be stuck
-/// together (each is an obstacle to the others).
-fn check_fleet_fits(a: &SimArgs, cfg: &SimConfig, world: &World) -> Result<(), CliError> {
+/// Places the fleet, or refuses one that does not fit: robots placed on top of each other
+/// would be stuck together (each is an obstacle to the others). The places found become the
+/// robots' start poses, so the simulator does not search for them again.
+fn place_fleet(a: &SimArgs, cfg: &mut SimConfig, world: &World) -> Result<(), CliError> {
     let n = usize::from(a.robots.max(1));
-    let fits = p3d_sim::SimCore::fleet_fits(cfg, world, n);
-    if fits < n {
-        return Err(CliError::Other(format!(
-            "--robots {n}: only {fits} robots fit in {} without touching a wall or each \
+    match p3d_sim::SimCore::fleet_poses(cfg, world, n) {
+        Ok(poses) => {
+            cfg.start = poses.first().copied();
+            cfg.more_starts = poses.into_iter().skip(1).collect();
+            Ok(())
+        }
+        Err(fits) => Err(CliError::Other(format!(
+            "--robots {n}: only {fits} of {n} robots fit in {} without touching a wall or each \
              other (reachable from the start); use a larger --map or fewer robots",
             a.map
-        )));
+        ))),
     }
-    Ok(())
 }
 
 /// Binds and starts the live view of a simulator (the URL is printed).
@@ -305,10 +309,10 @@ pub(crate) fn load_world(spec: &str) -> Result<World, CliError> {
 
 /// Runs `p3d sim`.
 pub(super) fn run(a: SimArgs) -> Result<(), CliError> {
-    let cfg = a.config()?;
+    let mut cfg = a.config()?;
     let world = load_world(&a.map)?;
     if !a.factory && a.serial.is_none() {
-        check_fleet_fits(&a, &cfg, &world)?;
+        place_fleet(&a, &mut cfg, &world)?;
     }
     raise_open_files_limit();
     // Zenoh (--ros2) refuses tokio's current-thread scheduler; one worker is the same cost.

@@ -109,12 +109,7 @@ impl World {
         if beam.half_width < 1e-9 {
             return self
                 .ray_cast_heading(origin, heading, beam.max_range)
-                .map(|h| ConeHit {
-                    distance: h.distance,
-                    point: h.point,
-                    segment_index: h.segment_index,
-                    incidence_angle: h.incidence_angle,
-                });
+                .map(ConeHit::from);
         }
         let best = if beam.half_width >= FRAC_PI_2 {
             self.cone_split(origin, heading.angle(), beam.half_width, beam.max_range)

@@ -102,6 +102,18 @@ pub struct ConeHit {
     pub incidence_angle: f64,
 }
 
+/// A ray is a sector of zero width: what it hits is what such a sector sees.
+impl From<RayHit> for ConeHit {
+    fn from(h: RayHit) -> ConeHit {
+        ConeHit {
+            distance: h.distance,
+            point: h.point,
+            segment_index: h.segment_index,
+            incidence_angle: h.incidence_angle,
+        }
+    }
+}
+
 /// Where a body polygon overlaps one world segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Contact {
