@@ -3,6 +3,9 @@
 //! connects to it (multicast and gossip scouting off: no packet leaves 127.0.0.1). Real
 //! time: the simulator runs at speed 1, SIPs every 100 ms.
 
+mod ros2_support;
+use ros2_support::{free_port, key, tokens};
+
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Duration;
@@ -26,17 +29,6 @@ const TWIST_HASH: &str = "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2
 
 /// Samples per topic: (payload, attachment).
 type Got = HashMap<String, Vec<(Vec<u8>, Vec<u8>)>>;
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
-}
-
-fn key(topic: &str, ty: &str) -> String {
-    let dds = p3d::ros2::names::dds_type_name(ty).unwrap();
-    let hash = p3d::ros2::type_hash::type_hash(ty).unwrap();
-    format!("0/RosAria/{topic}/{dds}/{hash}")
-}
 
 struct Rig {
     sim: Simulator,
@@ -116,32 +108,13 @@ impl Rig {
     }
 }
 
-/// Waits until the liveliness tokens under `@ros2_lv/0/**` include `n` matching `pred`.
-async fn tokens(peer: &zenoh::Session, want: usize) -> Vec<String> {
-    let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
-    loop {
-        let replies = peer.liveliness().get("@ros2_lv/0/**").await.unwrap();
-        let mut keys = Vec::new();
-        while let Ok(r) = replies.recv_async().await {
-            if let Ok(s) = r.result() {
-                keys.push(s.key_expr().as_str().to_owned());
-            }
-        }
-        if keys.len() >= want || tokio::time::Instant::now() > deadline {
-            keys.sort();
-            return keys;
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_bridge_speaks_rmw_zenoh() {
     let rig = rig().await;
     let zid = rig.bridge.zid();
 
     // Liveliness: the node, 8 publishers, 1 subscription, 2 services, as rmw_zenoh names them.
-    let keys = tokens(&rig.peer, 12).await;
+    let keys = tokens(&rig.peer, 12, Duration::from_secs(10)).await;
     assert_eq!(keys.len(), 12, "{keys:#?}");
     let node = format!("@ros2_lv/0/{zid}/0/0/NN/%/%/RosAria");
     assert!(keys.contains(&node), "{keys:#?}");
@@ -200,7 +173,7 @@ async fn the_bridge_speaks_rmw_zenoh() {
     let mut subs = Vec::new();
     let mut keys_to_topic = HashMap::new();
     for (topic, ty) in topics {
-        keys_to_topic.insert(key(topic, ty), topic.to_owned());
+        keys_to_topic.insert(key("RosAria", topic, ty), topic.to_owned());
     }
     let tf_key = format!(
         "0/tf/tf2_msgs::msg::dds_::TFMessage_/{}",
@@ -321,7 +294,7 @@ async fn the_bridge_speaks_rmw_zenoh() {
     // A Twist drives the robot; when the commands stop, the watchdog stops it.
     let cmd = rig
         .peer
-        .declare_publisher(key("cmd_vel", Twist::TYPE))
+        .declare_publisher(key("RosAria", "cmd_vel", Twist::TYPE))
         .await
         .unwrap();
     let (x0, ..) = rig.sim_pose_vel();
@@ -367,7 +340,7 @@ async fn the_bridge_speaks_rmw_zenoh() {
     );
 
     // disable_motors as a ROS 2 client calls it: a query with rmw_zenoh's attachment.
-    let srv = key("disable_motors", "std_srvs/srv/Empty");
+    let srv = key("RosAria", "disable_motors", "std_srvs/srv/Empty");
     let req = Attachment {
         sequence_number: 42,
         source_timestamp: p3d::ros2::attachment::now_ns(),
@@ -416,7 +389,7 @@ async fn the_bridge_speaks_rmw_zenoh() {
     use zenoh_ext::{AdvancedSubscriberBuilderExt, HistoryConfig};
     let late = rig
         .peer
-        .declare_subscriber(key("map", OccupancyGrid::TYPE))
+        .declare_subscriber(key("RosAria", "map", OccupancyGrid::TYPE))
         .history(HistoryConfig::default().detect_late_publishers())
         .await
         .unwrap();

@@ -6,6 +6,9 @@
 //! was told and nothing else, in the simulator's true state and on its namespace's `pose`.
 //! Real time: the simulator runs at speed 1, SIPs every 100 ms.
 
+mod ros2_support;
+use ros2_support::{free_port, key, tokens};
+
 use std::time::Duration;
 
 use p3d::cli::ros2::Ros2Args;
@@ -50,17 +53,6 @@ const ROUNDS: u64 = 20;
 /// From this round on the robots cruise (the longest ramp, 150 mm/s at 300 mm/s², takes
 /// 0.5 s; the rest is slack for a loaded machine).
 const CRUISING: u64 = 10;
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
-}
-
-fn key(ns: &str, topic: &str, ty: &str) -> String {
-    let dds = p3d::ros2::names::dds_type_name(ty).unwrap();
-    let hash = p3d::ros2::type_hash::type_hash(ty).unwrap();
-    format!("0/{ns}/{topic}/{dds}/{hash}")
-}
 
 fn wrap(a: f64) -> f64 {
     let a = a.rem_euclid(std::f64::consts::TAU);
@@ -225,26 +217,6 @@ impl Fleet {
     }
 }
 
-/// The liveliness tokens under `@ros2_lv/0/**`, once there are at least `want` (or after
-/// 20 s).
-async fn tokens(peer: &zenoh::Session, want: usize) -> Vec<String> {
-    let deadline = Instant::now() + Duration::from_secs(20);
-    loop {
-        let replies = peer.liveliness().get("@ros2_lv/0/**").await.unwrap();
-        let mut keys = Vec::new();
-        while let Ok(r) = replies.recv_async().await {
-            if let Ok(s) = r.result() {
-                keys.push(s.key_expr().as_str().to_owned());
-            }
-        }
-        if keys.len() >= want || Instant::now() > deadline {
-            keys.sort();
-            return keys;
-        }
-        tokio::time::sleep(Duration::from_millis(200)).await;
-    }
-}
-
 /// Each namespace's pose samples, with when they arrived.
 type Poses = Vec<Vec<(Instant, Odometry)>>;
 type PoseRx = mpsc::UnboundedReceiver<(usize, Instant, Vec<u8>)>;
@@ -281,7 +253,7 @@ async fn each_robot_obeys_its_own_namespace() {
     }
 
     // Ten nodes of 12 tokens each (node, 8 publishers, cmd_vel, 2 services), one session.
-    let keys = tokens(&fleet.peer, 12 * N).await;
+    let keys = tokens(&fleet.peer, 12 * N, Duration::from_secs(20)).await;
     assert_eq!(keys.len(), 12 * N, "{keys:#?}");
     let zid = fleet.bridge.zid();
     for n in ns {
