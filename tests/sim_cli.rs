@@ -175,20 +175,18 @@ fn a_fleet_that_does_not_fit_is_refused_before_listening() {
 #[test]
 fn each_start_is_its_robots() {
     // Two robots, each at its own --start; SIMSTAT tells each client its robot's true pose.
-    let (mut child, first) = spawn(&[
-        "--robots",
-        "2",
-        "--port",
-        "0",
-        "--start",
-        "-2000,1000,90",
-        "--start",
-        "1500,-2000,0",
-    ]);
-    let mut second = String::new();
-    BufReader::new(child.stdout.as_mut().unwrap())
-        .read_line(&mut second)
-        .unwrap();
+    let mut child = Proc::new(env!("CARGO_BIN_EXE_p3d"))
+        .args(["sim", "--robots", "2", "--port", "0"])
+        .args(["--start", "-2000,1000,90", "--start", "1500,-2000,0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start p3d sim");
+    // One reader for both lines: a reader dropped after the first may hold the second.
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let (mut first, mut second) = (String::new(), String::new());
+    out.read_line(&mut first).unwrap();
+    out.read_line(&mut second).unwrap();
     for (line, want) in [(&first, (-2000, 1000, 90)), (&second, (1500, -2000, 0))] {
         let mut s = TcpStream::connect(addr_of(line)).unwrap();
         let got = talk(
