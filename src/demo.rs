@@ -58,6 +58,10 @@ pub struct DemoOptions {
     pub rear_sonar: bool,
     /// Show the run in a browser, paced to be watched.
     pub view: Option<DemoView>,
+    /// Explore: with the `fixed` preset, leave a free-standing obstacle after one circuit
+    /// round it (`leave_island`), so the whole room is mapped, not only the first thing the
+    /// follower found.
+    pub explore: bool,
 }
 
 /// A demo watched in the browser (`p3d demo --view`): the robot, its sonar and the map as it
@@ -88,6 +92,7 @@ impl Default for DemoOptions {
             pose: PoseSource::Odometry,
             rear_sonar: true,
             view: None,
+            explore: true,
         }
     }
 }
@@ -225,7 +230,11 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoReport, DemoError> {
         recorder: Some(recorder),
         subscribers: vec![subscriber],
     };
-    let mut cfg = ScenarioConfig::new(&o.world, o.sonar, o.params.clone());
+    let mut params = o.params.clone();
+    if o.explore && params.preset == crate::controller::Preset::Fixed {
+        params.leave_island.enabled = true;
+    }
+    let mut cfg = ScenarioConfig::new(&o.world, o.sonar, params);
     cfg.duration_s = o.minutes * 60.0;
     cfg.seed = o.seed;
     cfg.odometry_error = o.odometry_error;

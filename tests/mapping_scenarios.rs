@@ -127,3 +127,10 @@ fn world3() {
 fn mapping_room() {
     check("mapping-room");
 }
+
+/// A 10 x 10 m box with a free-standing block at the start: the follower circles the block
+/// once, leaves it and follows the box's walls (`leave_island`), so the whole room is mapped.
+#[test]
+fn box10m() {
+    check("box10m");
+}

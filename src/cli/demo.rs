@@ -65,6 +65,11 @@ pub struct DemoArgs {
     /// the final map until Ctrl-C.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "", value_parser = crate::view::parse_arg)]
     pub view: Option<std::net::SocketAddr>,
+    /// Keep circling the first free-standing obstacle found instead of leaving it after one
+    /// circuit to map the rest of the room (exploring is the `fixed` preset's default in the
+    /// demo; the thesis preset never explores).
+    #[arg(long)]
+    pub no_explore: bool,
     /// With --view: simulated seconds per real second (1 = real time).
     #[arg(long, default_value_t = 1.0, value_name = "X")]
     pub speed: f64,
@@ -117,6 +122,7 @@ pub(super) fn run(a: DemoArgs) -> Result<(), CliError> {
         sonar_model: a.sonar_model,
         pose: a.pose,
         rear_sonar: !a.no_rear_sonar,
+        explore: !a.no_explore,
         resolution_mm: a.resolution,
         view: view.as_ref().map(|v| crate::demo::DemoView {
             hub: v.hub.clone(),

@@ -32,6 +32,15 @@
 //!
 //! | `follow.enabled` (and `parallel`, `turn_corner`, `avoid_front` off) | off | on | one follower for walls, corners of any angle and islands of any width ([`FollowParams`]): the thesis's line follower and corner action lose a free-standing block, a pillar or a chamfer before the corner action recognises it (box10m: 4 collisions in 4 seeds, band 9-73%) |
 //!
+//! `leave_island` ([`LeaveIslandParams`]) is off in both presets: wall following stays on the
+//! wall it found. `p3d demo` turns it on for the `fixed` preset (`--no-explore` keeps it off),
+//! and `--param leave_island.enabled=true` does on `p3d connect`: a right-wall follower
+//! circles a free-standing obstacle for ever (box10m's demo mapped the block and glimpses of
+//! the room, log-odds recall 0.797); after one clockwise circuit it turns away and heads for
+//! another wall (recall 0.940). In the generated office worlds of `tests/controller_suite.rs`
+//! it lowers the time in the band (the crossings count as following time away from any
+//! wall: realistic median 85.5% to 83.4%), which is why plain wall following leaves it off.
+//!
 //! Stall recovery and bumpers are ARIA's stock actions with ARIA's defaults in both presets.
 //! Both presets run the safety layer below every behaviour ([`SafetyParams`]: the body keeps
 //! `safety.clearance_mm` from every echo it remembers, [`MemoryParams`]); it is not part of
@@ -47,6 +56,7 @@ use super::behaviours::avoid_side::{AvoidSide, AvoidSideParams};
 use super::behaviours::bumpers::{Bumpers, BumpersParams};
 use super::behaviours::find_wall::{FindWall, FindWallParams};
 use super::behaviours::follow::{Follow, FollowParams};
+use super::behaviours::leave_island::{LeaveIsland, LeaveIslandParams};
 use super::behaviours::parallel::{Measure, Parallel, ParallelParams, Steering};
 use super::behaviours::stall_recover::{StallRecover, StallRecoverParams};
 use super::behaviours::turn_corner::{CornerMode, TurnCorner, TurnCornerParams};
@@ -112,6 +122,8 @@ pub struct Params {
     pub find_wall: FindWallParams,
     /// Following the nearest echo on the right (the `fixed` preset's follower).
     pub follow: FollowParams,
+    /// Leaving a free-standing obstacle after a circuit round it (the `fixed` preset).
+    pub leave_island: LeaveIslandParams,
     /// The safety layer below every behaviour.
     pub safety: SafetyParams,
     /// The echo memory the follower and the safety layer use.
@@ -183,6 +195,7 @@ impl Params {
             parallel: ParallelParams::thesis(),
             find_wall: FindWallParams::thesis(),
             follow: FollowParams::off(),
+            leave_island: LeaveIslandParams::off(),
             safety: SafetyParams::default(),
             memory: MemoryParams::default(),
         }
@@ -205,6 +218,9 @@ impl Params {
         p.find_wall.settle_s = 1.0;
         // One follower for walls, corners of any angle and islands of any width.
         p.follow = FollowParams::default();
+        // Off: wall following stays on the wall it found. Mapping runs (`p3d demo`) and
+        // `--param leave_island.enabled=true` turn it on to explore.
+        p.leave_island = LeaveIslandParams::off();
         p.parallel.enabled = false;
         p.turn_corner.enabled = false;
         p.avoid_front.enabled = false;
@@ -252,6 +268,11 @@ impl Params {
                 p.parallel.priority,
                 p.parallel.enabled,
                 Parallel::new(p.parallel.clone()),
+            ),
+            entry(
+                p.leave_island.priority,
+                p.leave_island.enabled,
+                LeaveIsland::new(p.leave_island.clone()),
             ),
             entry(
                 p.follow.priority,
@@ -442,17 +463,17 @@ mod tests {
         assert_eq!(f.parallel.measure, Measure::Body);
         assert!(!t.avoid_front.signed_wall_angle && f.avoid_front.signed_wall_angle);
         let prio: Vec<i32> = t.behaviours().iter().map(|(p, _, _)| *p).collect();
-        assert_eq!(prio, vec![100, 99, 98, 95, 88, 85, 90, 70]);
-        // The thesis runs its own followers; fixed runs `follow` instead of parallel, turn
-        // corner and avoid front, and both have the safety layer.
+        assert_eq!(prio, vec![100, 99, 98, 95, 88, 85, 92, 90, 70]);
+        // The thesis runs its own followers; fixed runs `follow` (and `leave_island`)
+        // instead of parallel, turn corner and avoid front, and both have the safety layer.
         let on = |p: &Params| -> Vec<bool> { p.behaviours().iter().map(|(_, e, _)| *e).collect() };
         assert_eq!(
             on(&t),
-            vec![true, true, true, true, true, true, false, true]
+            vec![true, true, true, true, true, true, false, false, true]
         );
         assert_eq!(
             on(&f),
-            vec![true, true, false, false, true, false, true, true]
+            vec![true, true, false, false, true, false, false, true, true]
         );
         assert!(t.safety.enabled && f.safety.enabled);
     }

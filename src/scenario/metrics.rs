@@ -19,10 +19,12 @@
 //! * **clearance**: the smallest distance from the body polygon (the simulator's outline of
 //!   the P3-DX) to any wall; **collisions**: rising edges of the simulator's stall or bumper
 //!   flags.
-//! * **circuit**: back within `circuit_radius_mm` (600) of where the last circuit began (the
-//!   first begins where the wall was acquired) after turning at least `circuit_turn_deg` (300°,
-//!   net, either way) and travelling at least the perimeter of the world's bounding box
-//!   inset by the following distance (`2·(w − 2·650) + 2·(h − 2·650)`).
+//! * **circuit**: back within `circuit_radius_mm` (600) of a point passed since the last
+//!   circuit ended (the first lap starts where the wall was acquired), after turning at least
+//!   `circuit_turn_deg` (300°, net, either way) and travelling at least the perimeter of the
+//!   world's bounding box inset by the following distance (`2·(w − 2·650) + 2·(h − 2·650)`)
+//!   since that point: a robot that leaves an island and goes round the room closes its
+//!   circuit where the room's lap began, not where it first found a wall.
 //! * **convex corner passed**: each convex corner of the world (see
 //!   [`super::geometry::convex_corners`]) has a region where it is the nearest wall point; a
 //!   robot going round the corner crosses that region and the direction from the corner to the
@@ -342,19 +344,31 @@ fn circuits(samples: &[Sample], world: &World, cfg: &MetricsConfig) -> Vec<f64> 
     let Some(first) = samples.first() else {
         return out;
     };
-    let mut origin = (first.pose[0], first.pose[1]);
+    // The lap so far, thinned to points 100 mm apart: (x, y, travelled, turned) at each.
+    let mut lap: Vec<(f64, f64, f64, f64)> = vec![(first.pose[0], first.pose[1], 0.0, 0.0)];
     let mut turned = 0.0;
     let mut travelled = 0.0;
     for w in samples.windows(2) {
         let [a, b] = w else { continue };
         travelled += step_mm(a, b);
         turned += fix_angle_deg(b.pose[2] - a.pose[2]);
-        let home = (b.pose[0] - origin.0).hypot(b.pose[1] - origin.1) <= cfg.circuit_radius_mm;
-        if home && turned.abs() >= cfg.circuit_turn_deg && travelled >= min_travel {
+        let (x, y) = (b.pose[0], b.pose[1]);
+        let closed = lap.iter().any(|&(px, py, pt, pr)| {
+            travelled - pt >= min_travel
+                && (turned - pr).abs() >= cfg.circuit_turn_deg
+                && (x - px).hypot(y - py) <= cfg.circuit_radius_mm
+        });
+        if closed {
             out.push(b.t);
-            origin = (b.pose[0], b.pose[1]);
+            lap.clear();
+            lap.push((x, y, 0.0, 0.0));
             turned = 0.0;
             travelled = 0.0;
+        } else if lap
+            .last()
+            .is_none_or(|&(px, py, _, _)| (x - px).hypot(y - py) >= 100.0)
+        {
+            lap.push((x, y, travelled, turned));
         }
     }
     out

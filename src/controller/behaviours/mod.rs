@@ -8,6 +8,7 @@ pub mod avoid_side;
 pub mod bumpers;
 pub mod find_wall;
 pub mod follow;
+pub mod leave_island;
 pub mod parallel;
 pub mod stall_recover;
 pub mod turn_corner;
