@@ -134,3 +134,21 @@ fn mapping_room() {
 fn box10m() {
     check("box10m");
 }
+
+/// The 40 x 30 m warehouse (racks and pillars, no room walls near the start): the follower
+/// explores from rack to pillar to the outer wall. Log-odds and Bayes hold the demo's bounds;
+/// HIMM does not here (printed: on the realistic sonar the racks' smooth faces give too few
+/// echoes per cell in one pass for its +3/-1 counts).
+#[test]
+fn warehouse_log_odds_and_bayes() {
+    for sonar in [SonarChoice::Realistic, SonarChoice::MobileSim] {
+        let r = run("warehouse", sonar, false);
+        table(&r);
+        assert_eq!(r.collisions, 0, "warehouse: collisions");
+        for m in [Method::LogOdds, Method::Bayes] {
+            let (p, rc) = score(&r, m);
+            assert!(p >= 0.9, "warehouse {sonar:?} {m}: precision {p:.3}");
+            assert!(rc >= 0.8, "warehouse {sonar:?} {m}: recall {rc:.3}");
+        }
+    }
+}

@@ -39,7 +39,12 @@
 //! the room, log-odds recall 0.797); after one clockwise circuit it turns away and heads for
 //! another wall (recall 0.940). In the generated office worlds of `tests/controller_suite.rs`
 //! it lowers the time in the band (the crossings count as following time away from any
-//! wall: realistic median 85.5% to 83.4%), which is why plain wall following leaves it off.
+//! wall: realistic median 85.0% to 83.4%), which is why plain wall following leaves it off.
+//! On office worlds it was never looked at while it was written (the demo in random:20-39,
+//! both sonar models) it left the maps as good as before (log-odds recall better in 5 worlds,
+//! worse in 5, mean 0.781 against 0.785 on the realistic sonar) and brought the closest
+//! approach down (44 mm against 145 mm at the least with MobileSim's sonar; no collision):
+//! it pays where a room has free-standing obstacles in open floor, as box10m and warehouse.
 //!
 //! Stall recovery and bumpers are ARIA's stock actions with ARIA's defaults in both presets.
 //! Both presets run the safety layer below every behaviour ([`SafetyParams`]: the body keeps
