@@ -70,16 +70,26 @@ fn main() {
     let pulse = Command::Pulse.to_bytes().unwrap();
     let t = std::time::Instant::now();
     let mut bytes = 0;
-    for s in 0..seconds * 100 {
-        core.step();
-        for &r in &robots {
-            if s % 10 == 9 {
-                bytes += core.take_output(r).len();
-            }
-            if s % 50 == 0 {
-                core.feed(r, &pulse);
+    let mut run = || {
+        for s in 0..seconds * 100 {
+            core.step();
+            for &r in &robots {
+                if s % 10 == 9 {
+                    bytes += core.take_output(r).len();
+                }
+                if s % 50 == 0 {
+                    core.feed(r, &pulse);
+                }
             }
         }
+    };
+    if std::env::var_os("INSTALL").is_some() {
+        rayon::ThreadPoolBuilder::new()
+            .build()
+            .unwrap()
+            .install(run);
+    } else {
+        run();
     }
     let e = t.elapsed().as_secs_f64();
     let collisions: u64 = robots

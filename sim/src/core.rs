@@ -11,6 +11,7 @@ use bytes::{Bytes, BytesMut};
 use nalgebra::{Isometry2, Point2};
 use p3d_protocol::packet::{ServerPacket, SimMapChanged};
 use p3d_protocol::{DecoderStats, FrameDecoder};
+use rayon::prelude::*;
 
 use crate::config::SimConfig;
 use crate::fleet::{Bodies, Obstacles, Scene};
@@ -28,6 +29,12 @@ pub type RobotIndex = usize;
 pub const FLOOD_FRAMES_PER_SECOND: u32 = 2000;
 /// Output a client may leave unread before it is dropped, bytes.
 pub const MAX_OUTBOX: usize = 256 * 1024;
+
+/// From this many robots on, a step's sensing and sessions run on every core.
+const PARALLEL_MIN_ROBOTS: usize = 16;
+
+/// The fewest robots a thread takes at a time in that case.
+const PARALLEL_BLOCK: usize = 8;
 
 /// One session's cycle after its robot's step (SIPs and the rest, into its client's outbox);
 /// the actions it asks of the core.
@@ -623,32 +630,57 @@ impl SimCore {
                 }
             }
         }
-        // MobileSim's order within an update: move the robots, read the clients, then send
-        // the SIPs. Otherwise each robot's session runs right after the robot, while its
-        // state is in the cache (a fleet of a thousand is memory-bound).
+        // Every robot moves, one after the other, among the others where they are now (those
+        // before it in the order have moved already), as two robots must not both move into
+        // the same gap. Then every robot senses, and its session runs, among the others
+        // where this step left them: a robot's sonar, laser and SIP depend on nothing but
+        // itself and the poses, so they run on every core for a crowd (the same result on
+        // any number of threads: each robot draws its own random numbers, in its own order).
+        // MobileSim's order within an update instead: move the robots, read the clients,
+        // then send the SIPs.
         let one_pass = !self.cfg.mobilesim_timing;
         let mut deferred = Vec::new();
-        let mut all_actions = Vec::new();
-        // Each robot moves and senses among the others where they are now (those before it
-        // in the order have made this step already): one after the other, as two robots
-        // must not both move into the same gap.
         for (i, slot) in self.slots.iter_mut().enumerate() {
             let Some(slot) = slot.as_mut() else { continue };
             slot.robot
-                .step(dt, &Scene::new(&world, &self.bodies, Some(i)));
+                .move_step(dt, &Scene::new(&world, &self.bodies, Some(i)));
             self.bodies.moved(i, slot.robot.true_pose);
-            if one_pass {
-                let scene = Scene::new(&world, &self.bodies, Some(i));
-                if let Some(actions) = session_cycle(now, i, slot, &scene) {
-                    all_actions.push((i, actions));
-                }
-            } else if let Some(conn) = slot.conn.as_mut() {
-                if !conn.deferred.is_empty() {
-                    deferred.push((i, std::mem::take(&mut conn.deferred)));
+            if !one_pass {
+                if let Some(conn) = slot.conn.as_mut() {
+                    if !conn.deferred.is_empty() {
+                        deferred.push((i, std::mem::take(&mut conn.deferred)));
+                    }
                 }
             }
         }
         self.bodies.end_step();
+        let bodies = &self.bodies;
+        let sense = |i: usize, slot: &mut Option<Slot>| -> Option<(usize, Vec<Action>)> {
+            let slot = slot.as_mut()?;
+            let scene = Scene::new(&world, bodies, Some(i));
+            slot.robot.sense(&scene);
+            if one_pass {
+                session_cycle(now, i, slot, &scene).map(|a| (i, a))
+            } else {
+                None
+            }
+        };
+        let threads = rayon::current_num_threads();
+        let mut all_actions: Vec<(usize, Vec<Action>)> =
+            if self.slots.len() >= PARALLEL_MIN_ROBOTS && threads > 1 {
+                self.slots
+                    .par_iter_mut()
+                    .enumerate()
+                    .with_min_len(PARALLEL_BLOCK)
+                    .filter_map(|(i, slot)| sense(i, slot))
+                    .collect()
+            } else {
+                self.slots
+                    .iter_mut()
+                    .enumerate()
+                    .filter_map(|(i, slot)| sense(i, slot))
+                    .collect()
+            };
         if !one_pass {
             for (i, bytes) in deferred {
                 self.process(i, &bytes);

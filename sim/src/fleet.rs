@@ -348,16 +348,18 @@ impl Bodies {
 
 /// The bounding box of the sector with apex `o`, axis `heading`, half-width `half` and radius
 /// `r`: the apex, the arc's ends and each axis direction the arc crosses.
+/// (`sin_cos` is that of `half`.)
 fn sector_box(
     o: Point2<f64>,
     heading: UnitComplex<f64>,
     half: f64,
+    sin_cos: (f64, f64),
     r: f64,
 ) -> (Point2<f64>, Point2<f64>) {
     if half >= std::f64::consts::FRAC_PI_2 {
         return (Point2::new(o.x - r, o.y - r), Point2::new(o.x + r, o.y + r));
     }
-    let (sin_h, cos_h) = half.sin_cos();
+    let (sin_h, cos_h) = sin_cos;
     let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
     let (mut lo, mut hi) = (o, o);
     let mut add = |d: Vector2<f64>| {
@@ -388,12 +390,13 @@ fn sector_box(
     (lo, hi)
 }
 
-/// A sector looked along: apex, axis, half-width (0 for a ray).
+/// A sector looked along: apex, axis, half-width (0 for a ray) and its sine and cosine.
 #[derive(Debug, Clone, Copy)]
 struct Look {
     origin: Point2<f64>,
     heading: UnitComplex<f64>,
     half_width: f64,
+    sin_cos: (f64, f64),
 }
 
 /// The walls and the other robots, as robot `me` meets them.
@@ -483,12 +486,13 @@ impl<'a> Scene<'a> {
             origin,
             heading,
             half_width,
+            sin_cos,
         } = *look;
         let radius = self.bodies.radius;
         let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
-        let (sin_hw, cos_hw) = half_width.min(std::f64::consts::PI).sin_cos();
+        let (sin_hw, cos_hw) = sin_cos;
         let wide = half_width >= std::f64::consts::FRAC_PI_2;
-        let (lo, hi) = sector_box(origin, heading, half_width, r);
+        let (lo, hi) = sector_box(origin, heading, half_width, sin_cos, r);
         let mut candidates: ArrayVec<(f64, usize, Isometry2<f64>), 32> = ArrayVec::new();
         let mut overflow = Vec::new();
         for (k, pose) in self.bodies.near(lo, hi, self.me) {
@@ -591,6 +595,7 @@ impl Obstacles for Scene<'_> {
             origin,
             heading,
             half_width: half,
+            sin_cos: beam.half_sin_cos(),
         };
         let query = |shape: &World, o, h| shape.beam_cast(o, h, beam);
         // The walls within a short radius first (a short walk through the world's grid):
@@ -632,6 +637,7 @@ impl Obstacles for Scene<'_> {
             origin,
             heading,
             half_width: 0.0,
+            sin_cos: (0.0, 1.0),
         };
         self.nearest_body(wall, &look, max, clear, |shape, o, h| {
             shape.ray_cast_heading(o, h, max).map(ConeHit::from)

@@ -380,3 +380,62 @@ fn a_turn_blocked_by_a_neighbour_stalls_and_counts() {
     let r = c.robot(a).unwrap();
     assert_eq!((r.collisions, r.robot_contacts), (1, 0));
 }
+
+/// A crowd run on one thread and on four gives the same bytes to every client and the same
+/// true poses: each robot senses and runs its session on whichever thread, from the poses the
+/// step left, drawing its own random numbers in its own order.
+#[test]
+fn a_crowd_runs_the_same_on_any_number_of_threads() {
+    let crowd = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut c = SimCore::new(
+                SimConfig {
+                    odometry_error: OdometryErrorMode::RandomEachUpdate,
+                    ..SimConfig::default()
+                },
+                box10m(),
+            );
+            // 24 robots side by side (more than the step's threshold for going parallel),
+            // driving in circles into each other: contacts, stalls, robots in each other's
+            // sonar.
+            let robots: Vec<usize> = (0..24)
+                .map(|_| c.add_robot(SessionKind::MobileSim, false))
+                .collect();
+            let mut out = vec![Vec::new(); robots.len()];
+            for (k, &r) in robots.iter().enumerate() {
+                c.attach(r).unwrap();
+                send(&mut c, r, &[Command::Pulse, Command::Sync1, Command::Sync2]);
+                send(&mut c, r, &[Command::Open, Command::Enable(true)]);
+                let turn = if k % 2 == 0 { 40 } else { -30 };
+                send(&mut c, r, &[Command::Vel(300), Command::RVel(turn)]);
+            }
+            for step in 0..1500 {
+                if step % 10 == 0 {
+                    for &r in &robots {
+                        c.feed(r, &Command::Pulse.to_bytes().unwrap());
+                    }
+                }
+                c.step();
+                for (k, &r) in robots.iter().enumerate() {
+                    out[k].extend_from_slice(&c.take_output(r));
+                }
+            }
+            let poses: Vec<_> = robots
+                .iter()
+                .map(|&r| c.robot(r).unwrap().true_pose)
+                .collect();
+            let contacts: u64 = robots.iter().map(|&r| c.robot(r).unwrap().collisions).sum();
+            (out, poses, contacts)
+        })
+    };
+    let one = crowd(1);
+    let four = crowd(4);
+    assert!(one.2 > 0, "the crowd touched: {} collisions", one.2);
+    assert!(one.0.iter().all(|o| o.len() > 5_000), "SIPs flowed");
+    assert_eq!(one.1, four.1, "true poses");
+    assert_eq!(one.0, four.0, "every client's bytes");
+}

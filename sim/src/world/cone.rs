@@ -47,6 +47,11 @@ impl Beam {
         self.half_width
     }
 
+    /// The sine and cosine of [`Beam::half_width`].
+    pub fn half_sin_cos(&self) -> (f64, f64) {
+        self.sin_cos
+    }
+
     /// Radius of the sector, mm; non-negative, may be infinite.
     pub fn max_range(&self) -> f64 {
         self.max_range
