@@ -70,12 +70,18 @@ fn main() {
     let pulse = Command::Pulse.to_bytes().unwrap();
     let t = std::time::Instant::now();
     let mut bytes = 0;
+    // FNV-1a of every byte sent, to compare two builds' output.
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
     let mut run = || {
         for s in 0..seconds * 100 {
             core.step();
             for &r in &robots {
                 if s % 10 == 9 {
-                    bytes += core.take_output(r).len();
+                    let out = core.take_output(r);
+                    bytes += out.len();
+                    for &b in out.iter() {
+                        hash = (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+                    }
                 }
                 if s % 50 == 0 {
                     core.feed(r, &pulse);
@@ -102,7 +108,7 @@ fn main() {
         .count();
     println!("{fleet} robots: {stalled} stalled now, {collisions} collisions");
     println!(
-        "{seconds} simulated s in {e:.3} s: {:.0}x real time, {bytes} bytes",
+        "{seconds} simulated s in {e:.3} s: {:.0}x real time, {bytes} bytes, output hash {hash:016x}",
         seconds as f64 / e
     );
 }

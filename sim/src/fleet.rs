@@ -339,6 +339,35 @@ impl Bodies {
             .filter_map(|k| self.pose(k).map(|p| (k, p)))
     }
 
+    /// [`Bodies::near`] as a loop: `f` for each robot (other than `me`) whose body may reach
+    /// into the box `lo..hi`.
+    fn for_each_near(
+        &self,
+        lo: Point2<f64>,
+        hi: Point2<f64>,
+        me: Option<usize>,
+        mut f: impl FnMut(usize, &Isometry2<f64>),
+    ) {
+        let r = self.radius;
+        let (x0, y0) = self.cell_xy(Point2::new(lo.x - r, lo.y - r));
+        let (x1, y1) = self.cell_xy(Point2::new(hi.x + r, hi.y + r));
+        for y in y0..=y1 {
+            let row = y * self.nx;
+            let Some(cells) = self.cells.get(row + x0..=row + x1) else {
+                continue;
+            };
+            for &k in cells.iter().flatten() {
+                let k = k as usize;
+                if Some(k) == me {
+                    continue;
+                }
+                if let Some(Some(pose)) = self.poses.get(k) {
+                    f(k, pose);
+                }
+            }
+        }
+    }
+
     /// Whether any body other than `me` is here at all.
     fn others(&self, me: Option<usize>) -> bool {
         let mine = me.is_some_and(|i| self.pose(i).is_some());
@@ -495,11 +524,17 @@ impl<'a> Scene<'a> {
         let (lo, hi) = sector_box(origin, heading, half_width, sin_cos, r);
         let mut candidates: ArrayVec<(f64, usize, Isometry2<f64>), 32> = ArrayVec::new();
         let mut overflow = Vec::new();
-        for (k, pose) in self.bodies.near(lo, hi, self.me) {
+        let reach2 = (r + radius) * (r + radius);
+        self.bodies.for_each_near(lo, hi, self.me, |k, pose| {
             let v = Point2::<f64>::from(pose.translation.vector) - origin;
-            let d = v.norm();
+            // Farther than `r` from every point of the body: no square root needed.
+            let d2 = v.norm_squared();
+            if d2 > reach2 {
+                return;
+            }
+            let d = d2.sqrt();
             if d - radius > r {
-                continue;
+                return;
             }
             // Outside the circle, the circle spans s = asin(radius / d) either side of its
             // centre: it meets the sector if the angle to its centre is within half-width + s,
@@ -508,14 +543,14 @@ impl<'a> Scene<'a> {
                 let rho = radius / d;
                 let cos_limit = cos_hw * (1.0 - rho * rho).sqrt() - sin_hw * rho;
                 if u.dot(&v) < cos_limit * d - 1e-9 {
-                    continue;
+                    return;
                 }
             }
-            let c = ((d - radius).max(0.0), k, pose);
+            let c = ((d - radius).max(0.0), k, *pose);
             if let Err(e) = candidates.try_push(c) {
                 overflow.push(e.element());
             }
-        }
+        });
         let mut all: Vec<(f64, usize, Isometry2<f64>)>;
         let list: &mut [(f64, usize, Isometry2<f64>)] = if overflow.is_empty() {
             candidates.as_mut_slice()

@@ -91,6 +91,9 @@ pub struct SimRobot {
     pub home: Isometry2<f64>,
     /// Odometric pose.
     pub odo: OdoPose,
+    /// The last move's distance, turn, step and rotational velocity, until
+    /// [`SimRobot::finish_move`] has integrated them.
+    unfinished: Option<(f64, f64, f64, f64)>,
     /// Motion controller.
     pub drive: Drive,
     sonar: SonarRing,
@@ -185,6 +188,7 @@ impl SimRobot {
             true_pose: pose,
             home: pose,
             odo: OdoPose::default(),
+            unfinished: None,
             stalled: false,
             front_bumps: 0,
             rear_bumps: 0,
@@ -302,6 +306,7 @@ impl SimRobot {
     /// Moves the robot by `dt` seconds of its drive, against what is in `world` (stall and
     /// bumpers), and integrates its odometry.
     pub fn move_step<O: Obstacles + ?Sized>(&mut self, dt: f64, world: &O) {
+        self.finish_move();
         let out = self.drive.step(dt, self.odo.th.to_degrees());
         let dth = out.rot_vel.to_radians() * dt;
         let dist = out.vel * dt;
@@ -330,13 +335,24 @@ impl SimRobot {
             self.true_pose = candidate;
             (dist, dth)
         };
-        self.drive.settle_heading(self.odo.th.to_degrees());
-        self.integrate_odometry(applied_dist, applied_dth, dt, out.rot_vel);
-        self.time += dt;
+        self.unfinished = Some((applied_dist, applied_dth, dt, out.rot_vel));
+    }
+
+    /// What finishes a [`SimRobot::move_step`] and concerns nobody but this robot: the drive's
+    /// heading goal, the odometry and the clock. [`SimRobot::sense`] and the next
+    /// `move_step` do it first if it is not done, so a fleet can move its robots one after
+    /// the other and leave this to the part of the step that runs on every core.
+    pub fn finish_move(&mut self) {
+        if let Some((dist, dth, dt, rot_vel)) = self.unfinished.take() {
+            self.drive.settle_heading(self.odo.th.to_degrees());
+            self.integrate_odometry(dist, dth, dt, rot_vel);
+            self.time += dt;
+        }
     }
 
     /// Fires the sonar transducers due by now, from where the robot is.
     pub fn sense<O: Obstacles + ?Sized>(&mut self, world: &O) {
+        self.finish_move();
         if self.sonar_on {
             let pose = self.true_pose;
             let clear = self.bodies_clear(world);
