@@ -3,7 +3,8 @@
 //! `cargo bench -p p3d-sim --bench sim`. Each iteration advances the simulation by one
 //! simulated second (100 physics steps of 10 ms, 10 SIP cycles) with clients attached and
 //! driving: every robot's session produces and encodes its SIPs and the output is drained,
-//! as the server would send it. × real time = 1 s ÷ the time per iteration.
+//! as the server would send it. × real time = 1 s ÷ the time per iteration. The 100-robot
+//! fleets run twice: their steps called from the bench's thread, and from a rayon pool's.
 
 use std::hint::black_box;
 
@@ -28,6 +29,8 @@ fn setup_placed(world: World, n: usize, vel: i16, rvel: i16, spawn: bool) -> (Si
     let mut core = SimCore::new(
         SimConfig {
             step: 0.010,
+            // Flat out: a fleet's sensing on every core.
+            speed: 0.0,
             ..SimConfig::default()
         },
         world,
@@ -141,6 +144,15 @@ fn bench(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| black_box(one_second(&mut core, &robots, &pulse)))
         });
+        // A fleet's step shares its sensing out over the cores (rayon). Called from a thread
+        // of the pool, the caller takes its share without a hand-over to another thread at
+        // every step: what a program that runs a simulation flat out in a rayon pool gets.
+        if n >= 100 {
+            let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+            g.bench_function(format!("{name}, in a rayon pool"), |b| {
+                b.iter(|| pool.install(|| black_box(one_second(&mut core, &robots, &pulse))))
+            });
+        }
     }
     g.finish();
 }

@@ -32,7 +32,18 @@ fn main() {
     } else {
         World::from_map(&MapFile::parse(bundled(&name).unwrap()).unwrap())
     };
-    let mut core = SimCore::new(SimConfig::default(), w);
+    // Flat out (a fleet's sensing on every core); SPEED=1: as at real time, on one.
+    let speed = std::env::var("SPEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.0);
+    let mut core = SimCore::new(
+        SimConfig {
+            speed,
+            ..SimConfig::default()
+        },
+        w,
+    );
     let (vel, rvel) = if maze || fleet > 1 {
         (100, 45)
     } else {

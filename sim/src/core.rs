@@ -30,7 +30,8 @@ pub const FLOOD_FRAMES_PER_SECOND: u32 = 2000;
 /// Output a client may leave unread before it is dropped, bytes.
 pub const MAX_OUTBOX: usize = 256 * 1024;
 
-/// From this many robots on, a step's sensing and sessions run on every core.
+/// From this many robots on, a step's sensing and sessions run on every core, when the
+/// simulation runs faster than real time.
 const PARALLEL_MIN_ROBOTS: usize = 16;
 
 /// The fewest robots a thread takes at a time in that case.
@@ -634,8 +635,9 @@ impl SimCore {
         // before it in the order have moved already), as two robots must not both move into
         // the same gap. Then every robot senses, and its session runs, among the others
         // where this step left them: a robot's sonar, laser and SIP depend on nothing but
-        // itself and the poses, so they run on every core for a crowd (the same result on
-        // any number of threads: each robot draws its own random numbers, in its own order).
+        // itself and the poses, so they run on every core for a crowd in a hurry (the same
+        // result on any number of threads: each robot draws its own random numbers, in its
+        // own order).
         // MobileSim's order within an update instead: move the robots, read the clients,
         // then send the SIPs.
         let one_pass = !self.cfg.mobilesim_timing;
@@ -665,9 +667,12 @@ impl SimCore {
                 None
             }
         };
+        // On every core only faster than real time (or flat out): at real time a step has
+        // its 10 ms to spare, and handing the work to other threads only costs CPU.
+        let hurried = self.cfg.speed <= 0.0 || self.cfg.speed > 1.0;
         let threads = rayon::current_num_threads();
         let mut all_actions: Vec<(usize, Vec<Action>)> =
-            if self.slots.len() >= PARALLEL_MIN_ROBOTS && threads > 1 {
+            if hurried && self.slots.len() >= PARALLEL_MIN_ROBOTS && threads > 1 {
                 self.slots
                     .par_iter_mut()
                     .enumerate()

@@ -395,6 +395,8 @@ fn a_crowd_runs_the_same_on_any_number_of_threads() {
             let mut c = SimCore::new(
                 SimConfig {
                     odometry_error: OdometryErrorMode::RandomEachUpdate,
+                    // Flat out: the sensing runs on the pool's threads.
+                    speed: 0.0,
                     ..SimConfig::default()
                 },
                 box10m(),
