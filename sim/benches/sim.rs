@@ -4,7 +4,8 @@
 //! simulated second (100 physics steps of 10 ms, 10 SIP cycles) with clients attached and
 //! driving: every robot's session produces and encodes its SIPs and the output is drained,
 //! as the server would send it. × real time = 1 s ÷ the time per iteration. The 100-robot
-//! fleets run twice: their steps called from the bench's thread, and from a rayon pool's.
+//! fleets run twice: their steps called from the bench's thread (one core), and from a rayon
+//! pool's (the sensing on every core).
 
 use std::hint::black_box;
 
@@ -144,9 +145,8 @@ fn bench(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| black_box(one_second(&mut core, &robots, &pulse)))
         });
-        // A fleet's step shares its sensing out over the cores (rayon). Called from a thread
-        // of the pool, the caller takes its share without a hand-over to another thread at
-        // every step: what a program that runs a simulation flat out in a rayon pool gets.
+        // A fleet's step shares its sensing out over the cores (rayon) when it is called from
+        // a thread of a rayon pool, as a program that runs a simulation flat out in one does.
         if n >= 100 {
             let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
             g.bench_function(format!("{name}, in a rayon pool"), |b| {

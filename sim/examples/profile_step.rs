@@ -4,7 +4,9 @@
 //! `ROBOTS=N` drives a fleet of N placed as `p3d sim --robots N` places them (in `warehouse`
 //! unless `WORLD` names another world); `MAZE=1` one robot in a 10k-segment maze; else one
 //! robot in world3. `GRID=1` puts the fleet on a 1.5 m grid instead (the `sim` bench's maze
-//! layout, with `MAZE=1`).
+//! layout, with `MAZE=1`). The simulation runs flat out; `INSTALL=1` runs the steps on a rayon
+//! pool's thread (a fleet's sensing then goes on every core), `SPEED=1` as at real time (one
+//! core). It prints a hash of every byte the clients were sent, to compare two builds.
 use p3d_protocol::Command;
 use p3d_sim::session::SessionKind;
 use p3d_sim::world::{bundled, MapFile, World};

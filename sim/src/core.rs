@@ -31,7 +31,8 @@ pub const FLOOD_FRAMES_PER_SECOND: u32 = 2000;
 pub const MAX_OUTBOX: usize = 256 * 1024;
 
 /// From this many robots on, a step's sensing and sessions run on every core, when the
-/// simulation runs faster than real time.
+/// simulation runs faster than real time and the step is called from a rayon pool's thread
+/// (`ThreadPool::install` round the loop of steps).
 const PARALLEL_MIN_ROBOTS: usize = 16;
 
 /// The fewest robots a thread takes at a time in that case.
@@ -668,11 +669,15 @@ impl SimCore {
             }
         };
         // On every core only faster than real time (or flat out): at real time a step has
-        // its 10 ms to spare, and handing the work to other threads only costs CPU.
+        // its 10 ms to spare, and handing the work to other threads only costs CPU. And only
+        // from a thread of a rayon pool, which takes its own share and lets the others steal
+        // theirs: from any other thread each step hands all of it over and waits, which on
+        // this project's 2-core machine was slower than one thread doing it all.
         let hurried = self.cfg.speed <= 0.0 || self.cfg.speed > 1.0;
         let threads = rayon::current_num_threads();
+        let pooled = rayon::current_thread_index().is_some();
         let mut all_actions: Vec<(usize, Vec<Action>)> =
-            if hurried && self.slots.len() >= PARALLEL_MIN_ROBOTS && threads > 1 {
+            if hurried && pooled && self.slots.len() >= PARALLEL_MIN_ROBOTS && threads > 1 {
                 self.slots
                     .par_iter_mut()
                     .enumerate()
