@@ -29,6 +29,10 @@ use super::Behaviour;
 use crate::controller::desired::Desired;
 use crate::controller::perception::Perception;
 
+/// A heading change between two cycles larger than this is a jump of the odometry, not a
+/// turn (a P3-DX turns at most 300°/s: 30° in a 100 ms SIP cycle).
+const MAX_TURN_PER_CYCLE_DEG: f64 = 90.0;
+
 /// Parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -183,6 +187,12 @@ impl Behaviour for LeaveIsland {
         }
         let dth = self.last_th.map_or(0.0, |last| fix_angle_deg(th - last));
         self.last_th = Some(th);
+        // More than a robot turns between two SIPs: the odometry was set (SETO, a reset), so
+        // what was counted is about another frame.
+        if dth.abs() > MAX_TURN_PER_CYCLE_DEG {
+            self.restart();
+            return d;
+        }
         let contact = input.stall_left
             || input.stall_right
             || input.bumpers.front_bumped()
@@ -292,6 +302,19 @@ mod tests {
             assert!(b.fire(&p, &Desired::new(), 0.0).is_empty());
         }
         assert_eq!(b.islands_left(), 0);
+    }
+
+    #[test]
+    fn a_jump_of_the_odometry_starts_the_count_again() {
+        let mut b = LeaveIsland::new(LeaveIslandParams::default());
+        // 300° clockwise, then the odometry is set back by 120° (SETO): not a circuit.
+        run(&mut b, circuit(0.0, -1.0, 300.0));
+        run(&mut b, [180.0]);
+        assert!(run(&mut b, circuit(180.0, -1.0, 100.0)).is_empty());
+        assert_eq!(b.islands_left(), 0);
+        // A whole clockwise circuit after the jump does count.
+        run(&mut b, circuit(80.0, -1.0, 270.0));
+        assert_eq!(b.islands_left(), 1);
     }
 
     #[test]
