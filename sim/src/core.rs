@@ -643,11 +643,18 @@ impl SimCore {
         // then send the SIPs.
         let one_pass = !self.cfg.mobilesim_timing;
         let mut deferred = Vec::new();
+        // A robot that drives into another presses that one's bumper too (its wheels are
+        // free): pressed after every robot has moved, so whichever moved first.
+        let mut strikes = Vec::new();
         for (i, slot) in self.slots.iter_mut().enumerate() {
             let Some(slot) = slot.as_mut() else { continue };
+            slot.robot.unstrike();
             slot.robot
                 .move_step(dt, &Scene::new(&world, &self.bodies, Some(i)));
             self.bodies.moved(i, slot.robot.true_pose);
+            if let Some(body) = slot.robot.take_pressed() {
+                strikes.extend(Scene::new(&world, &self.bodies, Some(i)).pressed_into(&body));
+            }
             if !one_pass {
                 if let Some(conn) = slot.conn.as_mut() {
                     if !conn.deferred.is_empty() {
@@ -657,6 +664,11 @@ impl SimCore {
             }
         }
         self.bodies.end_step();
+        for (k, point) in strikes {
+            if let Some(Some(slot)) = self.slots.get_mut(k) {
+                slot.robot.struck_at(point);
+            }
+        }
         let bodies = &self.bodies;
         let sense = |i: usize, slot: &mut Option<Slot>| -> Option<(usize, Vec<Action>)> {
             let slot = slot.as_mut()?;

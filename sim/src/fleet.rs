@@ -574,6 +574,18 @@ impl<'a> Scene<'a> {
         best
     }
 
+    /// The robots the convex polygon presses into, each with a contact point in that robot's
+    /// frame (where its bumper is pressed).
+    pub fn pressed_into(&self, polygon: &[Point2<f64>]) -> Vec<(usize, Point2<f64>)> {
+        let mut out = Vec::new();
+        for (k, pose) in self.touching_bodies(polygon) {
+            for c in self.bodies.shape.contacts(&Self::local(&pose, polygon)) {
+                out.push((k, c.point));
+            }
+        }
+        out
+    }
+
     /// Other bodies whose bounding circle may touch the polygon.
     fn touching_bodies<'p>(
         &'p self,

@@ -106,6 +106,11 @@ pub struct SimRobot {
     stalled: bool,
     front_bumps: u8,
     rear_bumps: u8,
+    /// Bumper segments (front, rear) another robot pressed this step (see
+    /// [`SimRobot::struck_at`]).
+    struck: (u8, u8),
+    /// Where this step's move would have put the body when that touched another robot.
+    pressed: Option<Isometry2<f64>>,
     /// Battery, decivolts.
     pub battery_dv: u16,
     /// Fault flags (bit 1: temperature warning).
@@ -192,6 +197,8 @@ impl SimRobot {
             stalled: false,
             front_bumps: 0,
             rear_bumps: 0,
+            struck: (0, 0),
+            pressed: None,
             fault_flags: 0,
             temperature_c: -127,
             dig_out: 0xFF,
@@ -230,7 +237,7 @@ impl SimRobot {
             y_mm: self.true_pose.translation.y,
             th_rad: self.true_pose.rotation.angle(),
             stalled: self.stalled,
-            bumped: self.front_bumps != 0 || self.rear_bumps != 0,
+            bumped: self.bumpers() != (0, 0),
         };
         if let Some(t) = self.trajectory.as_mut() {
             t.push(point);
@@ -254,7 +261,30 @@ impl SimRobot {
 
     /// (front, rear) bumper segments pressed now, bit i = segment i.
     pub fn bumpers(&self) -> (u8, u8) {
-        (self.front_bumps, self.rear_bumps)
+        (
+            self.front_bumps | self.struck.0,
+            self.rear_bumps | self.struck.1,
+        )
+    }
+
+    /// Another robot's body pressed into this one at `point` (this robot's frame, mm): the
+    /// bumper segment there is pressed until the step ends. The wheels are not stalled.
+    pub fn struck_at(&mut self, point: Point2<f64>) {
+        let (front, rear) = bump_of(point);
+        self.struck.0 |= front;
+        self.struck.1 |= rear;
+    }
+
+    /// A new step: no other robot presses on this one yet.
+    pub fn unstrike(&mut self) {
+        self.struck = (0, 0);
+    }
+
+    /// Where the last move would have put the body, if it pressed into another robot there
+    /// (the simulation then presses that robot's bumpers).
+    pub fn take_pressed(&mut self) -> Option<Vec<Point2<f64>>> {
+        let p = self.pressed.take()?;
+        Some(self.body_at(&p).to_vec())
     }
 
     /// Switches sonar on or off (SONAR command, session start).
@@ -307,6 +337,7 @@ impl SimRobot {
     /// bumpers), and integrates its odometry.
     pub fn move_step<O: Obstacles + ?Sized>(&mut self, dt: f64, world: &O) {
         self.finish_move();
+        self.pressed = None;
         let out = self.drive.step(dt, self.odo.th.to_degrees());
         let dth = out.rot_vel.to_radians() * dt;
         let dist = out.vel * dt;
@@ -505,8 +536,11 @@ impl SimRobot {
             }
         }
         let blocked = dist != 0.0 || moved.1 != dth;
-        if blocked && !self.stalled && world.touches_bodies(&self.body_at(candidate)) {
-            self.robot_contacts += 1;
+        if blocked && world.touches_bodies(&self.body_at(candidate)) {
+            self.pressed = Some(*candidate);
+            if !self.stalled {
+                self.robot_contacts += 1;
+            }
         }
         self.mark_stall(dist != 0.0, moved.1 != dth, bumps);
         moved
@@ -540,14 +574,9 @@ impl SimRobot {
         let mut front = 0u8;
         let mut rear = 0u8;
         for c in world.contacts_with(&self.body_at(pose)) {
-            let local = pose.inverse_transform_point(&c.point);
-            let bearing = local.y.atan2(local.x).to_degrees();
-            let seg = |b: f64| ((67.5 - b) / 27.0).floor().clamp(0.0, 4.0) as u8;
-            if local.x >= 0.0 {
-                front |= 1 << seg(bearing);
-            } else {
-                rear |= 1 << seg(fix_angle_deg(bearing - 180.0));
-            }
+            let (f, r) = bump_of(pose.inverse_transform_point(&c.point));
+            front |= f;
+            rear |= r;
         }
         (front, rear)
     }
@@ -585,10 +614,10 @@ impl SimRobot {
             stall |= stall_bits::LEFT_STALL | stall_bits::RIGHT_STALL;
         }
         for i in 0..5u8 {
-            if self.front_bumps & (1 << i) != 0 {
+            if (self.front_bumps | self.struck.0) & (1 << i) != 0 {
                 stall |= stall_bits::front_segment(i);
             }
-            if self.rear_bumps & (1 << i) != 0 {
+            if (self.rear_bumps | self.struck.1) & (1 << i) != 0 {
                 stall |= stall_bits::rear_segment(i);
             }
         }
@@ -712,6 +741,18 @@ impl SimRobot {
 
 /// The pose after moving `dist` along the heading while turning `dth` (exact arc), with
 /// rotation algebra only: one `sin_cos` of the small turn, no `atan2`.
+/// The bumper segment (front bits, rear bits) at a contact point in the robot frame: five
+/// segments a ring, 27° each from 67.5° left of the axis.
+fn bump_of(local: Point2<f64>) -> (u8, u8) {
+    let bearing = local.y.atan2(local.x).to_degrees();
+    let seg = |b: f64| ((67.5 - b) / 27.0).floor().clamp(0.0, 4.0) as u8;
+    if local.x >= 0.0 {
+        (1 << seg(bearing), 0)
+    } else {
+        (0, 1 << seg(fix_angle_deg(bearing - 180.0)))
+    }
+}
+
 fn advance(pose: &Isometry2<f64>, dist: f64, dth: f64) -> Isometry2<f64> {
     let (c, s) = (pose.rotation.cos_angle(), pose.rotation.sin_angle());
     // A step's turn is small: its sine and cosine by their series (to x^7, below 1e-15 for

@@ -163,6 +163,31 @@ fn a_robot_driving_into_a_standing_one_stops_without_pushing_it() {
         "front at {reach}, flank at {}",
         1200.0 - half_width
     );
+    // The standing robot feels it: a bumper pressed at its left flank (the end segments of
+    // its rings there), its wheels not stalled, in its own SIPs as in the mover's.
+    let (front_bumps, rear_bumps) = standing.bumpers();
+    assert!(
+        front_bumps & 0b00001 != 0 || rear_bumps & 0b10000 != 0,
+        "struck robot's bumpers {front_bumps:05b} {rear_bumps:05b}"
+    );
+    let last = sips(&mut c, b).pop().expect("SIPs");
+    let flank = stall_bits::front_segment(0) | stall_bits::rear_segment(4);
+    assert_ne!(last.stall_bumpers & flank, 0, "{:016b}", last.stall_bumpers);
+    assert_eq!(
+        last.stall_bumpers & (stall_bits::LEFT_STALL | stall_bits::RIGHT_STALL),
+        0
+    );
+    assert_eq!(
+        c.robot(b).unwrap().collisions,
+        0,
+        "the struck one did not drive into it"
+    );
+    // The mover backs off: nothing presses on the standing one any more.
+    send(&mut c, a, &[Command::Vel(-200)]);
+    run(&mut c, 1.0);
+    assert_eq!(c.robot(b).unwrap().bumpers(), (0, 0));
+    let last = sips(&mut c, b).pop().expect("SIPs");
+    assert_eq!(last.stall_bumpers & flank, 0);
 }
 
 /// The readings of transducer `n` in the SIPs.
