@@ -686,23 +686,27 @@ impl SimCore {
         // theirs: from any other thread each step hands all of it over and waits, which on
         // this project's 2-core machine was slower than one thread doing it all.
         let hurried = self.cfg.speed <= 0.0 || self.cfg.speed > 1.0;
-        let threads = rayon::current_num_threads();
-        let pooled = rayon::current_thread_index().is_some();
-        let mut all_actions: Vec<(usize, Vec<Action>)> =
-            if hurried && pooled && self.slots.len() >= PARALLEL_MIN_ROBOTS && threads > 1 {
-                self.slots
-                    .par_iter_mut()
-                    .enumerate()
-                    .with_min_len(PARALLEL_BLOCK)
-                    .filter_map(|(i, slot)| sense(i, slot))
-                    .collect()
-            } else {
-                self.slots
-                    .iter_mut()
-                    .enumerate()
-                    .filter_map(|(i, slot)| sense(i, slot))
-                    .collect()
-            };
+        // The cheap tests first: asking rayon costs a lone robot's step more than it saves.
+        let parallel = hurried
+            && self.slots.len() >= PARALLEL_MIN_ROBOTS
+            && rayon::current_thread_index().is_some()
+            && rayon::current_num_threads() > 1;
+        let mut all_actions: Vec<(usize, Vec<Action>)> = Vec::new();
+        if parallel {
+            all_actions = self
+                .slots
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(PARALLEL_BLOCK)
+                .filter_map(|(i, slot)| sense(i, slot))
+                .collect();
+        } else {
+            for (i, slot) in self.slots.iter_mut().enumerate() {
+                if let Some(a) = sense(i, slot) {
+                    all_actions.push(a);
+                }
+            }
+        }
         if !one_pass {
             for (i, bytes) in deferred {
                 self.process(i, &bytes);

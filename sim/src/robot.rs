@@ -276,12 +276,14 @@ impl SimRobot {
     }
 
     /// A new step: no other robot presses on this one yet.
+    #[inline]
     pub fn unstrike(&mut self) {
         self.struck = (0, 0);
     }
 
     /// Where the last move would have put the body, if it pressed into another robot there
     /// (the simulation then presses that robot's bumpers).
+    #[inline]
     pub fn take_pressed(&mut self) -> Option<Vec<Point2<f64>>> {
         let p = self.pressed.take()?;
         Some(self.body_at(&p).to_vec())
@@ -373,6 +375,7 @@ impl SimRobot {
     /// heading goal, the odometry and the clock. [`SimRobot::sense`] and the next
     /// `move_step` do it first if it is not done, so a fleet can move its robots one after
     /// the other and leave this to the part of the step that runs on every core.
+    #[inline]
     pub fn finish_move(&mut self) {
         if let Some((dist, dth, dt, rot_vel)) = self.unfinished.take() {
             self.drive.settle_heading(self.odo.th.to_degrees());
