@@ -85,6 +85,18 @@ impl Perception {
         self
     }
 
+    /// How far the nearest remembered echo (at most `max_age_s` old) in the path ahead is
+    /// from the front edge, mm: the path is the body's width plus `margin_mm` either side.
+    pub fn path_clearance(&self, max_age_s: f64, margin_mm: f64) -> f64 {
+        let b = &self.body;
+        let half = b.half_width_mm + margin_mm;
+        self.recent
+            .iter()
+            .filter(|e| e.age_s <= max_age_s && e.x_mm > 0.0 && e.y_mm.abs() <= half)
+            .map(|e| e.x_mm - b.front_mm)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// ARIA `currentReadingPolar(start, end)`: distance from the robot centre, mm.
     pub fn polar(&self, start_deg: f64, end_deg: f64) -> Closest {
         self.current.closest_polar(&self.pose, start_deg, end_deg)

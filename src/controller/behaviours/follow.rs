@@ -186,18 +186,6 @@ impl Follow {
         }
         best
     }
-
-    /// How far the nearest echo in the path ahead is from the front edge, mm.
-    fn path_clearance(&self, input: &Perception) -> f64 {
-        let b = &input.body;
-        let half = b.half_width_mm + self.p.path_margin_mm;
-        input
-            .recent
-            .iter()
-            .filter(|e| e.age_s <= self.p.max_age_s && e.x_mm > 0.0 && e.y_mm.abs() <= half)
-            .map(|e| e.x_mm - b.front_mm)
-            .fold(f64::INFINITY, f64::min)
-    }
 }
 
 impl Behaviour for Follow {
@@ -224,7 +212,7 @@ impl Behaviour for Follow {
         }
         self.following = true;
         let lim = p.max_correction_deg.abs();
-        let ahead = self.path_clearance(input);
+        let ahead = input.path_clearance(self.p.max_age_s, self.p.path_margin_mm);
         let room = if p.slow_mm > 0.0 {
             ((ahead - p.stop_mm) / p.slow_mm).clamp(0.0, 1.0)
         } else if ahead > p.stop_mm {

@@ -149,18 +149,6 @@ impl LeaveIsland {
         self.turned = 0.0;
         self.peak = 0.0;
     }
-
-    /// How far the nearest echo in the path ahead is from the front edge, mm.
-    fn path_clearance(&self, input: &Perception) -> f64 {
-        let b = &input.body;
-        let half = b.half_width_mm + self.p.path_margin_mm;
-        input
-            .recent
-            .iter()
-            .filter(|e| e.age_s <= self.p.max_age_s && e.x_mm > 0.0 && e.y_mm.abs() <= half)
-            .map(|e| e.x_mm - b.front_mm)
-            .fold(f64::INFINITY, f64::min)
-    }
 }
 
 impl Behaviour for LeaveIsland {
@@ -227,7 +215,9 @@ impl Behaviour for LeaveIsland {
         }
         if let Phase::Leave { heading_deg, from } = self.phase {
             let gone = (input.pose.x_mm - from.0).hypot(input.pose.y_mm - from.1);
-            if self.path_clearance(input) <= self.p.stop_mm || gone >= self.p.max_leave_mm {
+            if input.path_clearance(self.p.max_age_s, self.p.path_margin_mm) <= self.p.stop_mm
+                || gone >= self.p.max_leave_mm
+            {
                 self.restart();
                 return d;
             }
