@@ -657,15 +657,28 @@ impl Obstacles for Scene<'_> {
             }
             return self.nearest_body_within(Some(w), &look, w.distance, &query);
         }
-        // No wall that near. In a crowd another robot may be: then it is the answer.
-        if clear < first {
-            let near = self.nearest_body_within(None, &look, first, &query);
-            if near.is_some() {
-                return near;
-            }
+        // No wall that near. In a crowd another robot may be: then it is the answer, if met
+        // that near too (a body whose bounding circle comes within `first` may be met
+        // farther on, behind a wall or another body).
+        let near = if clear < first {
+            self.nearest_body_within(None, &look, first, &query)
+        } else {
+            None
+        };
+        if near.is_some_and(|b| b.distance <= first) {
+            return near;
         }
-        let wall = self.world.see_beam(origin, heading, beam, 0.0);
-        self.nearest_body(wall, &look, max, first.max(clear), query)
+        // Walls only as far as that body, if one was met.
+        let reach = near.map_or(*beam, |b| beam.with_range(b.distance));
+        let wall = self.world.see_beam(origin, heading, &reach, 0.0);
+        // A wall as near as the body wins (a body replaces what was met only when strictly
+        // nearer).
+        let met = match (wall, near) {
+            (Some(w), Some(b)) if b.distance < w.distance => Some(b),
+            (None, b) => b,
+            (w, _) => w,
+        };
+        self.nearest_body(met, &look, max, first.max(clear), query)
     }
 
     fn see_ray(

@@ -181,6 +181,53 @@ fn a_robot_does_not_see_its_own_body() {
     assert!(Scene::new(&w, &b, Some(1)).touches(&poly));
 }
 
+/// A robot just behind a wall, its bounding circle reaching in front of it, within the first
+/// radius the beam looks for bodies in: the wall is what the beam meets (it once answered the
+/// robot behind, when no wall was within that first radius).
+#[test]
+fn a_robot_behind_a_wall_is_not_seen_through_it() {
+    let wall_x = 1030.0;
+    let w = World::from_segments(
+        vec![Segment {
+            a: Point2::new(wall_x, -800.0),
+            b: Point2::new(wall_x, 800.0),
+            surface: Surface::Smooth,
+        }],
+        Isometry2::identity(),
+    );
+    // Side on, 10 mm behind the wall.
+    let half_w = body().iter().map(|p| p.y).fold(f64::MIN, f64::max);
+    let other = Isometry2::new(
+        Vector2::new(wall_x + half_w + 10.0, 0.0),
+        std::f64::consts::FRAC_PI_2,
+    );
+    let b = bodies(&w, &[other]);
+    assert!(
+        other.translation.x - b.radius() < NEAR_MM && wall_x > NEAR_MM,
+        "the case this test is for"
+    );
+    let scene = Scene::new(&w, &b, Some(1));
+    let heading = UnitComplex::new(0.0);
+    for half in [0.0, 0.2] {
+        let seen = scene
+            .see_beam(Point2::origin(), heading, &Beam::new(half, 5000.0), 0.0)
+            .expect("the wall");
+        assert_eq!(seen.robot, None, "half-width {half}");
+        assert!((seen.distance - wall_x).abs() < 1e-9, "{}", seen.distance);
+    }
+    let ray = scene
+        .see_ray(Point2::origin(), heading, 5000.0, 0.0)
+        .expect("the wall");
+    assert_eq!(ray.robot, None);
+    // Without the wall the robot is what the beam meets.
+    let open = World::empty();
+    let b = bodies(&open, &[other]);
+    let seen = Scene::new(&open, &b, Some(1))
+        .see_beam(Point2::origin(), heading, &Beam::new(0.2, 5000.0), 0.0)
+        .expect("the robot");
+    assert_eq!(seen.robot, Some(0));
+}
+
 #[test]
 fn moving_refiles_and_removing_forgets() {
     let w = walls();
