@@ -6,7 +6,7 @@
 //! robot in world3. `GRID=1` puts the fleet on a 1.5 m grid instead (the `sim` bench's maze
 //! layout, with `MAZE=1`). The simulation runs flat out; `INSTALL=1` runs the steps on a rayon
 //! pool's thread (a fleet's sensing then goes on every core), `SPEED=1` as at real time (one
-//! core). It prints a hash of every byte the clients were sent, to compare two builds.
+//! core); `COMPAT=mobilesim` as `p3d sim --compat mobilesim`. It prints a hash of every byte the clients were sent, to compare two builds.
 use p3d_protocol::Command;
 use p3d_sim::session::SessionKind;
 use p3d_sim::world::{bundled, MapFile, World};
@@ -39,13 +39,15 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(0.0);
-    let mut core = SimCore::new(
-        SimConfig {
-            speed,
-            ..SimConfig::default()
-        },
-        w,
-    );
+    // COMPAT=mobilesim: as `p3d sim --compat mobilesim` (MobileSim's one-ray sonar and
+    // 100 ms updates).
+    let base = if std::env::var("COMPAT").is_ok_and(|c| c == "mobilesim") {
+        SimConfig::mobilesim()
+    } else {
+        SimConfig::default()
+    };
+    let steps_per_s = (1.0 / base.step).round().max(1.0) as usize;
+    let mut core = SimCore::new(SimConfig { speed, ..base }, w);
     let (vel, rvel) = if maze || fleet > 1 {
         (100, 45)
     } else {
@@ -86,17 +88,19 @@ fn main() {
     // FNV-1a of every byte sent, to compare two builds' output.
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
     let mut run = || {
-        for s in 0..seconds * 100 {
+        // Output taken every 100 ms, a pulse every 500 ms.
+        let (sip, pulse_every) = ((steps_per_s / 10).max(1), (steps_per_s / 2).max(1));
+        for s in 0..seconds * steps_per_s {
             core.step();
             for &r in &robots {
-                if s % 10 == 9 {
+                if s % sip == sip - 1 {
                     let out = core.take_output(r);
                     bytes += out.len();
                     for &b in out.iter() {
                         hash = (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
                     }
                 }
-                if s % 50 == 0 {
+                if s % pulse_every == 0 {
                     core.feed(r, &pulse);
                 }
             }

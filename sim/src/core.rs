@@ -67,6 +67,11 @@ fn session_cycle(
     (!actions.is_empty()).then_some(actions)
 }
 
+/// Whether at least [`PARALLEL_MIN_ROBOTS`] robots have costly work (`of`) this step.
+fn busy(slots: &[Option<Slot>], of: impl Fn(&Slot) -> bool) -> bool {
+    slots.iter().flatten().filter(|s| of(s)).count() >= PARALLEL_MIN_ROBOTS
+}
+
 /// A client attached to a robot.
 #[derive(Debug)]
 struct Conn {
@@ -685,12 +690,20 @@ impl SimCore {
         // from a thread of a rayon pool, which takes its own share and lets the others steal
         // theirs: from any other thread each step hands all of it over and waits, which on
         // this project's 2-core machine was slower than one thread doing it all.
+        // And only in a step with enough costly work to share (sonar firing, SIPs going out):
+        // the others cost less than handing them out (most steps, as a fleet started
+        // together fires and reports together).
         let hurried = self.cfg.speed <= 0.0 || self.cfg.speed > 1.0;
         // The cheap tests first: asking rayon costs a lone robot's step more than it saves.
-        let parallel = hurried
+        let on_every_core = hurried
             && self.slots.len() >= PARALLEL_MIN_ROBOTS
             && rayon::current_thread_index().is_some()
             && rayon::current_num_threads() > 1;
+        let sip_due = |s: &Slot| s.conn.as_ref().is_some_and(|c| c.session.sip_due(now));
+        let parallel = on_every_core
+            && busy(&self.slots, |s| {
+                s.robot.sonar_fires_by(now) || (one_pass && sip_due(s))
+            });
         let mut all_actions: Vec<(usize, Vec<Action>)> = Vec::new();
         if parallel {
             all_actions = self
@@ -711,11 +724,23 @@ impl SimCore {
             for (i, bytes) in deferred {
                 self.process(i, &bytes);
             }
-            for (i, slot) in self.slots.iter_mut().enumerate() {
-                let Some(slot) = slot.as_mut() else { continue };
-                let scene = Scene::new(&world, &self.bodies, Some(i));
-                if let Some(actions) = session_cycle(now, i, slot, &scene) {
-                    all_actions.push((i, actions));
+            let bodies = &self.bodies;
+            let cycle = |i: usize, slot: &mut Option<Slot>| {
+                let slot = slot.as_mut()?;
+                let scene = Scene::new(&world, bodies, Some(i));
+                session_cycle(now, i, slot, &scene).map(|a| (i, a))
+            };
+            if on_every_core && busy(&self.slots, sip_due) {
+                all_actions.par_extend(
+                    self.slots
+                        .par_iter_mut()
+                        .enumerate()
+                        .with_min_len(PARALLEL_BLOCK)
+                        .filter_map(|(i, slot)| cycle(i, slot)),
+                );
+            } else {
+                for (i, slot) in self.slots.iter_mut().enumerate() {
+                    all_actions.extend(cycle(i, slot));
                 }
             }
         }

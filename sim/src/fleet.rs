@@ -7,7 +7,7 @@
 //! against that shape, with the origin and direction taken into the other robot's frame and
 //! the answer taken back: distances and incidence angles do not change under a rigid motion,
 //! so the sonar's beam model, the laser's rays and the collision test treat a robot exactly
-//! as they treat a wall of the same outline (flat, hard panels: [`Surface::Smooth`]; its
+//! as they treat a wall of the same outline (flat, hard panels: [`Surface::Smooth`](crate::world::Surface::Smooth); its
 //! corners are edges that scatter, as a wall's are).
 //!
 //! The index is a uniform grid of [`CELL_MM`] cells over the world's bounds (robots outside
@@ -23,7 +23,7 @@
 use arrayvec::ArrayVec;
 use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
 
-use crate::world::{Beam, ConeHit, Contact, Segment, Surface, World};
+use crate::world::{Beam, ConeHit, Contact, Segment, World};
 
 /// The first radius searched for other robots, mm: a crowd's neighbours are nearer.
 const NEAR_MM: f64 = 1000.0;
@@ -184,16 +184,7 @@ pub struct Bodies {
 impl Bodies {
     /// An empty fleet of robots with body outline `body` (robot frame, mm) in `world`.
     pub fn new(body: &[Point2<f64>], world: &World) -> Bodies {
-        let segments = body
-            .iter()
-            .zip(body.iter().cycle().skip(1))
-            .map(|(&a, &b)| Segment {
-                a,
-                b,
-                surface: Surface::Smooth,
-            })
-            .collect();
-        let shape = World::from_segments(segments, Isometry2::identity());
+        let shape = World::convex_outline(body);
         let radius = body.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
         let b = world.bounds();
         let lo = Point2::new(b.min.x - INDEX_MARGIN_MM, b.min.y - INDEX_MARGIN_MM);

@@ -395,6 +395,11 @@ impl SimRobot {
         }
     }
 
+    /// Whether [`SimRobot::sense`] at time `now` fires sonar (the costly part of sensing).
+    pub fn sonar_fires_by(&self, now: f64) -> bool {
+        self.sonar_on && self.sonar.fires_by(now)
+    }
+
     /// Whether the body at `pose` touches a wall (unless surely clear of them) or a robot
     /// (likewise).
     fn touches_at<O: Obstacles + ?Sized>(

@@ -477,6 +477,13 @@ impl Session {
         }
     }
 
+    /// Whether [`Session::on_step`] at time `now` sends a SIP (the costly part of a cycle).
+    pub fn sip_due(&self, now: f64) -> bool {
+        // Half a physics step of tolerance absorbs floating-point drift of the clock.
+        let tolerance = f64::from(self.cfg.step_ms) / 2000.0;
+        self.sending && now + tolerance >= self.next_sip
+    }
+
     /// Called after every physics step: handshake timeout, watchdog, and the SIP cycle.
     pub fn on_step<O: Obstacles + ?Sized>(
         &mut self,
@@ -505,9 +512,7 @@ impl Session {
                 "no packet from the client within the watchdog time: stopping the robot"
             );
         }
-        // Half a physics step of tolerance absorbs floating-point drift of the clock.
-        let tolerance = f64::from(self.cfg.step_ms) / 2000.0;
-        if !self.sending || now + tolerance < self.next_sip {
+        if !self.sip_due(now) {
             return;
         }
         self.next_sip = now + self.cfg.sip_cycle;

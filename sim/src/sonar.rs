@@ -189,6 +189,11 @@ impl SonarRing {
         self.pending.clear();
     }
 
+    /// Whether a transducer fires between SIPs by time `t` ([`SonarRing::step`] has work).
+    pub fn fires_by(&self, t: f64) -> bool {
+        matches!(self.model, SonarModel::Realistic(_)) && self.next_fire <= t + 1e-9
+    }
+
     /// Fires the transducers due in `(t0, t1]` from the robot's true pose at `t1` (the step
     /// is short against the firing period). Only the realistic model fires between SIPs.
     pub fn step<R: Rng, O: Obstacles + ?Sized>(

@@ -159,7 +159,7 @@ impl World {
             return self.cone_grid(wedge);
         }
         let mut best = ConeBest::new(wedge.max);
-        for (index, seg) in self.prepared.iter().enumerate() {
+        for (index, seg) in self.facing(wedge.o) {
             best.offer(wedge, index, seg);
         }
         best.best

@@ -40,6 +40,13 @@ fn cross(u: Vector2<f64>, v: Vector2<f64>) -> f64 {
     u.x * v.y - u.y * v.x
 }
 
+/// Whether `o` is on the outer side of (or on the line of) edge `seg` of a counter-clockwise
+/// polygon: to its right.
+#[inline]
+pub(super) fn faces(seg: &Prepared, o: Point2<f64>) -> bool {
+    cross(seg.d, o - seg.a) <= 0.0
+}
+
 /// Distance along the unit ray `o + s u` to the segment, if `0 <= s <= max`. A ray exactly parallel
 /// to the segment (including running along it) does not hit: it grazes a surface of zero width.
 #[inline]

@@ -141,6 +141,10 @@ pub struct World {
     /// Per segment, whether each end (a, b) is an edge or corner rather than the joint of
     /// two collinear pieces of one wall.
     ends: Vec<[bool; 2]>,
+    /// The segments are the edges of one convex polygon, counter-clockwise (a robot's body:
+    /// [`World::convex_outline`]): from outside, only the edges facing a point can be the
+    /// nearest it sees.
+    convex: bool,
 }
 
 /// Ends closer than this are one point, mm.
@@ -241,7 +245,52 @@ impl World {
             origin: None,
             bounds,
             ends,
+            convex: false,
         }
+    }
+
+    /// The outline of a convex body, `vertices` counter-clockwise (a robot seen by another):
+    /// the same world as [`World::from_segments`] of its edges, whose queries from outside it
+    /// look only at the edges that face the query's origin. The nearest point a ray or a beam
+    /// meets on a convex body is on such an edge: the way to a point of a far edge crosses a
+    /// near one first. Vertices that do not make a convex counter-clockwise polygon give the
+    /// plain world.
+    pub fn convex_outline(vertices: &[Point2<f64>]) -> World {
+        let n = vertices.len();
+        let edges: Vec<Segment> = (0..n)
+            .filter_map(|k| {
+                Some(Segment {
+                    a: *vertices.get(k)?,
+                    b: *vertices.get((k + 1) % n)?,
+                    surface: Surface::Smooth,
+                })
+            })
+            .collect();
+        let convex = n >= 3
+            && (0..n).all(|k| {
+                let (a, b, c) = (vertices[k], vertices[(k + 1) % n], vertices[(k + 2) % n]);
+                let (u, v) = (b - a, c - b);
+                u.x * v.y - u.y * v.x > 0.0
+            });
+        let mut world = World::from_segments(edges, Isometry2::identity());
+        // Every edge kept (none degenerate), so the segments are the polygon's.
+        world.convex = convex && world.segments.len() == n;
+        world
+    }
+
+    /// The segments a query from `o` need look at, with their indices: all of them, but on a
+    /// convex outline only the edges facing `o` (all of them again if none does: `o` is
+    /// inside). See [`World::convex_outline`].
+    pub(super) fn facing(
+        &self,
+        o: Point2<f64>,
+    ) -> impl Iterator<Item = (usize, &geom::Prepared)> + '_ {
+        let inside = self.convex && !self.prepared.iter().any(|s| geom::faces(s, o));
+        let cull = self.convex && !inside;
+        self.prepared
+            .iter()
+            .enumerate()
+            .filter(move |(_, s)| !cull || geom::faces(s, o))
     }
 
     /// A world without obstacles (MobileSim's `--nomap`), robot at the origin.

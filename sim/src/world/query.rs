@@ -62,7 +62,7 @@ impl World {
         let max = max_range.max(0.0);
         let best = if self.prepared.len() <= LINEAR_MAX {
             let mut best = None;
-            for (index, seg) in self.prepared.iter().enumerate() {
+            for (index, seg) in self.facing(origin) {
                 self.offer_ray(&mut best, origin, u, max, index, seg);
             }
             best

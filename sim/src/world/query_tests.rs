@@ -409,3 +409,56 @@ fn large_generated_world_matches_brute_force() {
         }
     }
 }
+
+/// A convex outline answers rays and beams as the plain world of its edges does, from
+/// outside and from inside (where it looks at every edge); vertices that are not a convex
+/// counter-clockwise polygon give the plain world.
+#[test]
+fn a_convex_outline_answers_as_its_edges() {
+    let octagon: Vec<Point2<f64>> = (0..8)
+        .map(|k| {
+            let a = PI / 8.0 + k as f64 * PI / 4.0;
+            Point2::new(300.0 * a.cos(), 200.0 * a.sin())
+        })
+        .collect();
+    let edges = |v: &[Point2<f64>]| {
+        let n = v.len();
+        (0..n)
+            .map(|k| seg(v[k].x, v[k].y, v[(k + 1) % n].x, v[(k + 1) % n].y))
+            .collect::<Vec<_>>()
+    };
+    let clockwise: Vec<Point2<f64>> = octagon.iter().rev().copied().collect();
+    let dent = {
+        let mut v = octagon.clone();
+        v[2] = Point2::new(0.0, 50.0);
+        v
+    };
+    assert!(World::convex_outline(&octagon).convex);
+    assert!(!World::convex_outline(&clockwise).convex);
+    assert!(!World::convex_outline(&dent).convex);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    for v in [&octagon, &clockwise, &dent] {
+        let outline = World::convex_outline(v);
+        let plain = World::from_segments(edges(v), Isometry2::identity());
+        for _ in 0..2000 {
+            let far = if rng.random_bool(0.2) { 150.0 } else { 1500.0 };
+            let o = Point2::new(rng.random_range(-far..far), rng.random_range(-far..far));
+            let heading = UnitComplex::new(rng.random_range(-PI..PI));
+            let beam = Beam::new(rng.random_range(0.0..0.5), 3000.0);
+            let (a, b) = (
+                outline.beam_cast(o, heading, &beam),
+                plain.beam_cast(o, heading, &beam),
+            );
+            assert_eq!(
+                a.map(|h| h.distance),
+                b.map(|h| h.distance),
+                "beam from {o}"
+            );
+            let (a, b) = (
+                outline.ray_cast_heading(o, heading, 3000.0),
+                plain.ray_cast_heading(o, heading, 3000.0),
+            );
+            assert_eq!(a.map(|h| h.distance), b.map(|h| h.distance), "ray from {o}");
+        }
+    }
+}
