@@ -294,7 +294,11 @@ impl SonarRing {
         rng: &mut R,
     ) -> Vec<SonarReading> {
         match self.model {
-            SonarModel::Realistic(_) => std::mem::take(&mut self.pending),
+            // Room for a reading of every transducer, so firing until the next SIP does not
+            // grow the list one reading at a time.
+            SonarModel::Realistic(_) => {
+                std::mem::replace(&mut self.pending, Vec::with_capacity(self.units.len()))
+            }
             SonarModel::MobileSim => self
                 .units
                 .iter()
