@@ -170,7 +170,8 @@ pub struct Bodies {
     filed: Vec<Option<usize>>,
     cells: Vec<Vec<u32>>,
     lo: Point2<f64>,
-    cell: f64,
+    /// Cells per mm (one over the side of a cell).
+    per_mm: f64,
     nx: usize,
     ny: usize,
     travel: f64,
@@ -199,7 +200,7 @@ impl Bodies {
             filed: Vec::new(),
             cells: vec![Vec::new(); nx * ny],
             lo,
-            cell,
+            per_mm: 1.0 / cell,
             nx,
             ny,
             travel: 0.0,
@@ -238,7 +239,7 @@ impl Bodies {
     fn cell_xy(&self, p: Point2<f64>) -> (usize, usize) {
         // Truncation is the floor for the non-negative values kept; `as` sends NaN to 0 and
         // saturates the rest.
-        let f = |v: f64, lo: f64, n: usize| (((v - lo) / self.cell).max(0.0) as usize).min(n - 1);
+        let f = |v: f64, lo: f64, n: usize| (((v - lo) * self.per_mm).max(0.0) as usize).min(n - 1);
         (f(p.x, self.lo.x, self.nx), f(p.y, self.lo.y, self.ny))
     }
 
