@@ -2,8 +2,10 @@
 # A fleet at real time under load: `p3d sim --robots N` (one port each) or `--factory` with N
 # clients, driven by the load generator (handshake, motors on, VEL/RVEL every 500 ms, every
 # SIP read) for S seconds after a 5 s warm-up. Reports the simulator's CPU from
-# /proc/PID/stat (utime + stime) over the S seconds, its peak and final RSS, and the SIPs
-# each client received per second. Loopback only.
+# /proc/PID/stat (utime + stime, and each: on loopback the kernel's side of TCP, the
+# receiving end's included, runs in the sender's system time) over the S seconds, its peak
+# and final RSS, and the SIPs each client received per second. Exits non-zero if no client
+# got any SIP (a run that measured nothing). Loopback only.
 # Usage: sim/examples/fleet_load.sh [N=1000] [S=60] [MODE=robots|factory] [MAP=warehouse]
 set -euo pipefail
 N=${1:-1000}
@@ -15,7 +17,7 @@ LOADGEN=${LOADGEN:-target/release/examples/loadgen}
 # Below the ephemeral range (32768 up), where the clients' own ports are.
 PORT=$((10000 + RANDOM % 20000))
 HZ=$(getconf CLK_TCK)
-ticks() { awk '{print $14 + $15}' "/proc/$1/stat"; }
+ticks() { awk '{print $14, $15}' "/proc/$1/stat"; }
 case $MODE in
   robots) "$P3D" sim --robots "$N" --map "$MAP" --port "$PORT" >/dev/null 2>&1 & ;;
   factory) "$P3D" sim --factory --map "$MAP" --port "$PORT" >/dev/null 2>&1 & ;;
@@ -35,16 +37,21 @@ extra=()
 "$LOADGEN" "127.0.0.1:$PORT" "$N" $((S + 5)) "${extra[@]}" >/tmp/fleet_load.$$ &
 lg=$!
 sleep 5
-t0=$(date +%s.%N); c0=$(ticks $pid)
+t0=$(date +%s.%N); read -r u0 s0 < <(ticks $pid)
 sleep "$S"
-t1=$(date +%s.%N); c1=$(ticks $pid)
+t1=$(date +%s.%N); read -r u1 s1 < <(ticks $pid)
 rss=$(awk '/VmRSS/ {print $2}' /proc/$pid/status)
 hwm=$(awk '/VmHWM/ {print $2}' /proc/$pid/status)
 wait $lg
-awk -v c0="$c0" -v c1="$c1" -v t0="$t0" -v t1="$t1" -v hz="$HZ" -v n="$N" -v m="$MODE" \
-  -v rss="$rss" -v hwm="$hwm" \
-  'BEGIN { p = 100 * (c1 - c0) / hz / (t1 - t0);
-           printf "p3d sim (%s, %d robots): %.1f%% of a core over %.0f s, RSS %.0f MiB (peak %.0f MiB)\n",
-                  m, n, p, t1 - t0, rss / 1024, hwm / 1024 }'
+awk -v u0="$u0" -v u1="$u1" -v s0="$s0" -v s1="$s1" -v t0="$t0" -v t1="$t1" -v hz="$HZ" \
+  -v n="$N" -v m="$MODE" -v rss="$rss" -v hwm="$hwm" \
+  'BEGIN { f = 100 / hz / (t1 - t0); u = (u1 - u0) * f; s = (s1 - s0) * f;
+           printf "p3d sim (%s, %d robots): %.1f%% of a core over %.0f s (user %.1f%%, system %.1f%%), RSS %.0f MiB (peak %.0f MiB)\n",
+                  m, n, u + s, t1 - t0, u, s, rss / 1024, hwm / 1024 }'
 cat /tmp/fleet_load.$$
+got=$(grep -c " 0.00 SIPs per client" /tmp/fleet_load.$$ || true)
 rm -f /tmp/fleet_load.$$
+if [ "$got" != 0 ]; then
+  echo "no client got a SIP: this run measured nothing" >&2
+  exit 1
+fi

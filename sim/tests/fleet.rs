@@ -408,9 +408,17 @@ fn a_turn_blocked_by_a_neighbour_stalls_and_counts() {
 
 /// A crowd run on one thread and on four gives the same bytes to every client and the same
 /// true poses: each robot senses and runs its session on whichever thread, from the poses the
-/// step left, drawing its own random numbers in its own order.
+/// step left, drawing its own random numbers in its own order. With this simulator's timing
+/// and with MobileSim's (`--compat mobilesim`: its sonar, its sessions run after the
+/// clients' commands are read).
 #[test]
 fn a_crowd_runs_the_same_on_any_number_of_threads() {
+    for base in [SimConfig::default(), SimConfig::mobilesim()] {
+        crowd_on_one_and_four_threads(base);
+    }
+}
+
+fn crowd_on_one_and_four_threads(base: SimConfig) {
     let crowd = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -422,7 +430,7 @@ fn a_crowd_runs_the_same_on_any_number_of_threads() {
                     odometry_error: OdometryErrorMode::RandomEachUpdate,
                     // Flat out: the sensing runs on the pool's threads.
                     speed: 0.0,
-                    ..SimConfig::default()
+                    ..base.clone()
                 },
                 box10m(),
             );
