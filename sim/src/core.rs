@@ -11,7 +11,6 @@ use bytes::{Bytes, BytesMut};
 use nalgebra::{Isometry2, Point2};
 use p3d_protocol::packet::{ServerPacket, SimMapChanged};
 use p3d_protocol::{DecoderStats, FrameDecoder};
-use rayon::prelude::*;
 
 use crate::config::SimConfig;
 use crate::fleet::{Bodies, Obstacles, Scene};
@@ -22,6 +21,8 @@ use crate::session::{Action, Session, SessionConfig, SessionKind};
 use crate::spawn::SpawnArea;
 use crate::world::World;
 
+mod step;
+
 /// Index of a robot in the simulation.
 pub type RobotIndex = usize;
 
@@ -29,48 +30,6 @@ pub type RobotIndex = usize;
 pub const FLOOD_FRAMES_PER_SECOND: u32 = 2000;
 /// Output a client may leave unread before it is dropped, bytes.
 pub const MAX_OUTBOX: usize = 256 * 1024;
-
-/// From this many robots on, a step's sensing and sessions run on every core, when the
-/// simulation runs faster than real time and the step is called from a rayon pool's thread
-/// (`ThreadPool::install` round the loop of steps).
-const PARALLEL_MIN_ROBOTS: usize = 16;
-
-/// The fewest robots a thread takes at a time in that case.
-const PARALLEL_BLOCK: usize = 8;
-
-/// One session's cycle after its robot's step (SIPs and the rest, into its client's outbox);
-/// the actions it asks of the core.
-fn session_cycle(
-    now: f64,
-    i: RobotIndex,
-    slot: &mut Slot,
-    scene: &Scene<'_>,
-) -> Option<Vec<Action>> {
-    let conn = slot.conn.as_mut()?;
-    if conn.closing.is_some() {
-        return None;
-    }
-    let mut actions = Vec::new();
-    conn.session
-        .on_step(now, &mut slot.robot, scene, &mut conn.outbox, &mut actions);
-    if conn.outbox.len() > MAX_OUTBOX {
-        conn.outbox.clear();
-        match slot.kind {
-            // A serial line sends into the void when nobody listens.
-            SessionKind::Firmware => {}
-            SessionKind::MobileSim => {
-                tracing::warn!(robot = i, "client does not read its packets; dropping it");
-                conn.closing = Some("client stopped reading");
-            }
-        }
-    }
-    (!actions.is_empty()).then_some(actions)
-}
-
-/// Whether at least [`PARALLEL_MIN_ROBOTS`] robots have costly work (`of`) this step.
-fn busy(slots: &[Option<Slot>], of: impl Fn(&Slot) -> bool) -> bool {
-    slots.iter().flatten().filter(|s| of(s)).count() >= PARALLEL_MIN_ROBOTS
-}
 
 /// A client attached to a robot.
 #[derive(Debug)]
@@ -619,165 +578,6 @@ impl SimCore {
         self.slot(i)
             .and_then(|s| s.conn.as_ref())
             .map(|c| c.session.stats)
-    }
-
-    /// Advances every robot by one physics step and runs every session's cycle.
-    pub fn step(&mut self) {
-        let dt = self.cfg.step;
-        self.steps += 1;
-        // From the step count, so the clock does not drift by accumulated rounding.
-        self.time = self.steps as f64 * dt;
-        let now = self.time;
-        let world = Arc::clone(&self.world);
-        // A robot moved from outside (a test, a map load) has jumped.
-        if std::mem::take(&mut self.bodies_dirty) {
-            for (i, slot) in self.slots.iter().enumerate() {
-                if let Some(slot) = slot {
-                    self.bodies.sync(i, slot.robot.true_pose);
-                }
-            }
-        }
-        // Every robot moves, one after the other, among the others where they are now (those
-        // before it in the order have moved already), as two robots must not both move into
-        // the same gap. Then every robot senses, and its session runs, among the others
-        // where this step left them: a robot's sonar, laser and SIP depend on nothing but
-        // itself and the poses, so they run on every core for a crowd in a hurry (the same
-        // result on any number of threads: each robot draws its own random numbers, in its
-        // own order).
-        // MobileSim's order within an update instead: move the robots, read the clients,
-        // then send the SIPs.
-        let one_pass = !self.cfg.mobilesim_timing;
-        let mut deferred = Vec::new();
-        // A robot that drives into another presses that one's bumper too (its wheels are
-        // free): pressed after every robot has moved, so whichever moved first.
-        let mut strikes = Vec::new();
-        for (i, slot) in self.slots.iter_mut().enumerate() {
-            let Some(slot) = slot.as_mut() else { continue };
-            slot.robot.unstrike();
-            slot.robot
-                .move_step(dt, &Scene::new(&world, &self.bodies, Some(i)));
-            self.bodies.moved(i, slot.robot.true_pose);
-            if let Some(body) = slot.robot.take_pressed() {
-                strikes.extend(Scene::new(&world, &self.bodies, Some(i)).pressed_into(&body));
-            }
-            if !one_pass {
-                if let Some(conn) = slot.conn.as_mut() {
-                    if !conn.deferred.is_empty() {
-                        deferred.push((i, std::mem::take(&mut conn.deferred)));
-                    }
-                }
-            }
-        }
-        self.bodies.end_step();
-        for (k, point) in strikes {
-            if let Some(Some(slot)) = self.slots.get_mut(k) {
-                slot.robot.struck_at(point);
-            }
-        }
-        let bodies = &self.bodies;
-        let sense = |i: usize, slot: &mut Option<Slot>| -> Option<(usize, Vec<Action>)> {
-            let slot = slot.as_mut()?;
-            let scene = Scene::new(&world, bodies, Some(i));
-            slot.robot.sense(&scene);
-            if one_pass {
-                session_cycle(now, i, slot, &scene).map(|a| (i, a))
-            } else {
-                None
-            }
-        };
-        // On every core only faster than real time (or flat out): at real time a step has
-        // its 10 ms to spare, and handing the work to other threads only costs CPU. And only
-        // from a thread of a rayon pool, which takes its own share and lets the others steal
-        // theirs: from any other thread each step hands all of it over and waits, which on
-        // this project's 2-core machine was slower than one thread doing it all.
-        // And only in a step with enough costly work to share (sonar firing, SIPs going out):
-        // the others cost less than handing them out (most steps, as a fleet started
-        // together fires and reports together).
-        let hurried = self.cfg.speed <= 0.0 || self.cfg.speed > 1.0;
-        // The cheap tests first: asking rayon costs a lone robot's step more than it saves.
-        let on_every_core = hurried
-            && self.slots.len() >= PARALLEL_MIN_ROBOTS
-            && rayon::current_thread_index().is_some()
-            && rayon::current_num_threads() > 1;
-        let sip_due = |s: &Slot| s.conn.as_ref().is_some_and(|c| c.session.sip_due(now));
-        let parallel = on_every_core
-            && busy(&self.slots, |s| {
-                s.robot.sonar_fires_by(now) || (one_pass && sip_due(s))
-            });
-        let mut all_actions: Vec<(usize, Vec<Action>)> = Vec::new();
-        if parallel {
-            all_actions = self
-                .slots
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(PARALLEL_BLOCK)
-                .filter_map(|(i, slot)| sense(i, slot))
-                .collect();
-        } else {
-            for (i, slot) in self.slots.iter_mut().enumerate() {
-                if let Some(a) = sense(i, slot) {
-                    all_actions.push(a);
-                }
-            }
-        }
-        if !one_pass {
-            for (i, bytes) in deferred {
-                self.process(i, &bytes);
-            }
-            let bodies = &self.bodies;
-            let cycle = |i: usize, slot: &mut Option<Slot>| {
-                let slot = slot.as_mut()?;
-                let scene = Scene::new(&world, bodies, Some(i));
-                session_cycle(now, i, slot, &scene).map(|a| (i, a))
-            };
-            if on_every_core && busy(&self.slots, sip_due) {
-                all_actions.par_extend(
-                    self.slots
-                        .par_iter_mut()
-                        .enumerate()
-                        .with_min_len(PARALLEL_BLOCK)
-                        .filter_map(|(i, slot)| cycle(i, slot)),
-                );
-            } else {
-                for (i, slot) in self.slots.iter_mut().enumerate() {
-                    all_actions.extend(cycle(i, slot));
-                }
-            }
-        }
-        for (i, actions) in all_actions {
-            self.apply(i, actions);
-        }
-    }
-
-    fn apply(&mut self, i: RobotIndex, actions: Vec<Action>) {
-        for a in actions {
-            match a {
-                Action::Close(why) => {
-                    tracing::info!(robot = i, why, "closing the connection");
-                    if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
-                        c.closing = Some(why);
-                    }
-                }
-                Action::Exit(code) => {
-                    tracing::warn!(
-                        robot = i,
-                        code,
-                        "a client sent SIM_EXIT: the simulator exits"
-                    );
-                    self.exit = Some(code);
-                    self.exit_by = Some(i);
-                }
-                Action::SetBaud(b) => {
-                    if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
-                        c.pending_baud = Some(b);
-                    }
-                }
-                Action::ClearMasterMap => self.master_map = false,
-                // Taken in `process`, where the frame was read.
-                Action::SetPose(_) | Action::Reset => {}
-                Action::LoadMap { path, master } => self.request_map(i, path, master),
-            }
-        }
     }
 
     /// SIM_CTRL map loading, first half: the request waits for the server, which reads the
