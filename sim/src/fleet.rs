@@ -7,8 +7,9 @@
 //! against that shape, with the origin and direction taken into the other robot's frame and
 //! the answer taken back: distances and incidence angles do not change under a rigid motion,
 //! so the sonar's beam model, the laser's rays and the collision test treat a robot exactly
-//! as they treat a wall of the same outline (flat, hard panels: [`Surface::Smooth`](crate::world::Surface::Smooth); its
-//! corners are edges that scatter, as a wall's are).
+//! as they treat a wall of the same outline (flat, hard panels:
+//! [`Surface::Smooth`](crate::world::Surface::Smooth); its corners are edges that scatter, as
+//! a wall's are).
 //!
 //! The index is a uniform grid of [`CELL_MM`] cells over the world's bounds (robots outside
 //! them are kept in the border cells, so nothing is lost, only searched more). Each robot is
