@@ -621,11 +621,12 @@ impl SimRobot {
         if self.stalled {
             stall |= stall_bits::LEFT_STALL | stall_bits::RIGHT_STALL;
         }
+        let (front, rear) = self.bumpers();
         for i in 0..5u8 {
-            if (self.front_bumps | self.struck.0) & (1 << i) != 0 {
+            if front & (1 << i) != 0 {
                 stall |= stall_bits::front_segment(i);
             }
-            if (self.rear_bumps | self.struck.1) & (1 << i) != 0 {
+            if rear & (1 << i) != 0 {
                 stall |= stall_bits::rear_segment(i);
             }
         }
@@ -747,8 +748,6 @@ impl SimRobot {
     }
 }
 
-/// The pose after moving `dist` along the heading while turning `dth` (exact arc), with
-/// rotation algebra only: one `sin_cos` of the small turn, no `atan2`.
 /// The bumper segment (front bits, rear bits) at a contact point in the robot frame: five
 /// segments a ring, 27° each from 67.5° left of the axis.
 fn bump_of(local: Point2<f64>) -> (u8, u8) {
@@ -761,6 +760,8 @@ fn bump_of(local: Point2<f64>) -> (u8, u8) {
     }
 }
 
+/// The pose after moving `dist` along the heading while turning `dth` (exact arc), with
+/// rotation algebra only: one `sin_cos` of the small turn, no `atan2`.
 fn advance(pose: &Isometry2<f64>, dist: f64, dth: f64) -> Isometry2<f64> {
     let (c, s) = (pose.rotation.cos_angle(), pose.rotation.sin_angle());
     // A step's turn is small: its sine and cosine by their series (to x^7, below 1e-15 for

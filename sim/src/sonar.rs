@@ -207,7 +207,7 @@ impl SonarRing {
         let SonarModel::Realistic(p) = self.model else {
             return;
         };
-        while self.next_fire <= t1 + 1e-9 {
+        while self.fires_by(t1) {
             for bank in 0..2 {
                 let Some(list) = self.banks.get(bank) else {
                     continue;

@@ -36,7 +36,8 @@ impl Prepared {
     }
 }
 
-fn cross(u: Vector2<f64>, v: Vector2<f64>) -> f64 {
+/// The z component of `u x v`: positive when `v` turns left of `u`.
+pub(super) fn cross(u: Vector2<f64>, v: Vector2<f64>) -> f64 {
     u.x * v.y - u.y * v.x
 }
 

@@ -269,8 +269,7 @@ impl World {
         let convex = n >= 3
             && (0..n).all(|k| {
                 let (a, b, c) = (vertices[k], vertices[(k + 1) % n], vertices[(k + 2) % n]);
-                let (u, v) = (b - a, c - b);
-                u.x * v.y - u.y * v.x > 0.0
+                geom::cross(b - a, c - b) > 0.0
             });
         let mut world = World::from_segments(edges, Isometry2::identity());
         // Every edge kept (none degenerate), so the segments are the polygon's.
