@@ -12,6 +12,8 @@ N=${1:-1000}
 S=${2:-60}
 MODE=${3:-robots}
 MAP=${4:-warehouse}
+case $N in ''|*[!0-9]*|0) echo "N (robots) is a whole number from 1, not '$N'" >&2; exit 2 ;; esac
+case $S in ''|*[!0-9]*|0) echo "S (seconds) is a whole number from 1, not '$S'" >&2; exit 2 ;; esac
 P3D=${P3D:-target/release/p3d}
 LOADGEN=${LOADGEN:-target/release/examples/loadgen}
 # Below the ephemeral range (32768 up), where the clients' own ports are.

@@ -17,10 +17,12 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(2000);
-    let fleet: usize = std::env::var("ROBOTS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(1);
+    let fleet: usize = match std::env::var("ROBOTS") {
+        Ok(s) => s
+            .parse()
+            .unwrap_or_else(|_| refuse(&format!("ROBOTS={s}: not a count"))),
+        Err(_) => 1,
+    };
     let maze = std::env::var_os("MAZE").is_some();
     let name = std::env::var("WORLD").unwrap_or_else(|_| {
         if fleet > 1 {
@@ -32,19 +34,25 @@ fn main() {
     let w = if maze {
         World::from_map(&p3d_sim::world::generate::maze(1, 100, 100, 1500.0))
     } else {
-        World::from_map(&MapFile::parse(bundled(&name).unwrap()).unwrap())
+        let text = bundled(&name)
+            .unwrap_or_else(|| refuse(&format!("WORLD={name}: no such bundled world")));
+        World::from_map(
+            &MapFile::parse(text).unwrap_or_else(|e| refuse(&format!("WORLD={name}: {e}"))),
+        )
     };
     // Flat out (a fleet's sensing on every core); SPEED=1: as at real time, on one.
-    let speed = std::env::var("SPEED")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0.0);
+    let speed: f64 = match std::env::var("SPEED") {
+        Ok(s) => s
+            .parse()
+            .unwrap_or_else(|_| refuse(&format!("SPEED={s}: not a number"))),
+        Err(_) => 0.0,
+    };
     // COMPAT=mobilesim: as `p3d sim --compat mobilesim` (MobileSim's one-ray sonar and
     // 100 ms updates).
-    let base = if std::env::var("COMPAT").is_ok_and(|c| c == "mobilesim") {
-        SimConfig::mobilesim()
-    } else {
-        SimConfig::default()
+    let base = match std::env::var("COMPAT").as_deref() {
+        Ok("mobilesim") => SimConfig::mobilesim(),
+        Ok("") | Err(_) => SimConfig::default(),
+        Ok(other) => refuse(&format!("COMPAT={other}: the only one is mobilesim")),
     };
     let steps_per_s = (1.0 / base.step).round().max(1.0) as usize;
     let mut core = SimCore::new(SimConfig { speed, ..base }, w);
@@ -128,4 +136,10 @@ fn main() {
         "{seconds} simulated s in {e:.3} s: {:.0}x real time, {bytes} bytes, output hash {hash:016x}",
         seconds as f64 / e
     );
+}
+
+/// A clear message and exit status 2 for an environment variable it cannot use.
+fn refuse(why: &str) -> ! {
+    eprintln!("profile_step: {why}");
+    std::process::exit(2)
 }
