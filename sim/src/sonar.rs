@@ -46,6 +46,8 @@ use crate::world::{Beam, Segment, Surface};
 use p3d_protocol::packet::SonarReading;
 use p3d_protocol::params::SonarUnit;
 
+/// A firing this close after the step's end is due in that step (the clock's rounding).
+const DUE_SLACK_S: f64 = 1e-9;
 /// Parameters of the realistic model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RealisticSonar {
@@ -191,7 +193,7 @@ impl SonarRing {
 
     /// Whether a transducer fires between SIPs by time `t` ([`SonarRing::step`] has work).
     pub fn fires_by(&self, t: f64) -> bool {
-        matches!(self.model, SonarModel::Realistic(_)) && self.next_fire <= t + 1e-9
+        matches!(self.model, SonarModel::Realistic(_)) && self.next_fire <= t + DUE_SLACK_S
     }
 
     /// Fires the transducers due in `(t0, t1]` from the robot's true pose at `t1` (the step
@@ -207,7 +209,7 @@ impl SonarRing {
         let SonarModel::Realistic(p) = self.model else {
             return;
         };
-        while self.fires_by(t1) {
+        while self.next_fire <= t1 + DUE_SLACK_S {
             for bank in 0..2 {
                 let Some(list) = self.banks.get(bank) else {
                     continue;

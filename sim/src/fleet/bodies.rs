@@ -184,6 +184,7 @@ impl Bodies {
 
     /// [`Bodies::near`] as a loop: `f` for each robot (other than `me`) whose body may reach
     /// into the box `lo..hi`.
+    #[inline]
     pub(super) fn for_each_near(
         &self,
         lo: Point2<f64>,
