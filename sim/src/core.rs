@@ -291,7 +291,7 @@ impl SimCore {
         rc.seed = self.cfg.seed.wrapping_add(self.placed as u64 * 7919);
         rc.motors_at_start = kind == SessionKind::MobileSim;
         let mut robot = SimRobot::new(rc, pose);
-        robot.time = self.time;
+        robot.start_clock(self.time);
         if self.cfg.keep_trajectory {
             robot.keep_trajectory();
         }

@@ -289,6 +289,14 @@ impl SimRobot {
         Some(self.body_at(&p).to_vec())
     }
 
+    /// Starts the robot's clock at `t` (a robot added to a running simulation): its sonar
+    /// ring fires from `t` on, not from 0 (which would fire every period since 0 at its
+    /// first step, thousands of beams in one step for a robot added after a minute).
+    pub fn start_clock(&mut self, t: f64) {
+        self.time = t;
+        self.sonar.reset(t);
+    }
+
     /// Switches sonar on or off (SONAR command, session start).
     pub fn set_sonar(&mut self, on: bool) {
         if on && !self.sonar_on {

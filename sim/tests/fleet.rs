@@ -474,3 +474,28 @@ fn crowd_on_one_and_four_threads(base: SimConfig) {
     assert_eq!(one.1, four.1, "true poses");
     assert_eq!(one.0, four.0, "every client's bytes");
 }
+
+#[test]
+fn a_robot_added_to_a_running_simulation_fires_from_when_it_came() {
+    let mut c = SimCore::new(
+        cfg(SonarModel::Realistic(RealisticSonar::default())),
+        box10m(),
+    );
+    let first = robot_at(&mut c, pose(-2000.0, 0.0, 0.0));
+    run(&mut c, 60.0);
+    let _ = sips(&mut c, first);
+    let late = robot_at(&mut c, pose(2000.0, 0.0, 0.0));
+    run(&mut c, 0.3);
+    // Two or three rounds of both banks between SIPs (fewer before the first), as for the
+    // robot there from the start: not a reading of every transducer, as if the ring had
+    // fired all along since 0.
+    for r in [first, late] {
+        let counts: Vec<usize> = sips(&mut c, r).iter().map(|s| s.sonar.len()).collect();
+        assert!(
+            counts.len() >= 2
+                && counts.iter().all(|&n| n <= 6)
+                && counts.iter().skip(1).all(|n| (4..=6).contains(n)),
+            "robot {r}: {counts:?}"
+        );
+    }
+}

@@ -206,6 +206,24 @@ fn realistic_sips_carry_about_five_readings() {
 }
 
 #[test]
+fn a_robot_started_late_fires_from_its_start() {
+    let w = box_world();
+    let mut r = SimRobot::new(
+        config(
+            SonarModel::Realistic(RealisticSonar::default()),
+            OdometryErrorMode::None,
+        ),
+        w.start_pose(),
+    );
+    r.start_clock(60.0);
+    run(&mut r, &w, 0.1);
+    // 0.1 s of firing: two or three rounds of both banks, not every transducer (as if it had
+    // fired since 0).
+    let n = r.sip(&w).sonar.len();
+    assert!((4..=6).contains(&n), "{n} readings");
+}
+
+#[test]
 fn simstat_reports_truth() {
     let w = box_world();
     let mut r = SimRobot::new(
