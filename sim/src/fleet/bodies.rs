@@ -94,15 +94,19 @@ impl Bodies {
         (f(p.x, self.lo.x, self.nx), f(p.y, self.lo.y, self.ny))
     }
 
+    /// The index cell a body at `pose` is filed in.
+    #[inline]
+    fn cell_of(&self, pose: &Isometry2<f64>) -> usize {
+        let (x, y) = self.cell_xy(pose.translation.vector.into());
+        y * self.nx + x
+    }
+
     fn file(&mut self, i: usize, pose: Option<Isometry2<f64>>) {
         if self.poses.len() <= i {
             self.poses.resize(i + 1, None);
             self.filed.resize(i + 1, None);
         }
-        let cell = pose.map(|p| {
-            let (x, y) = self.cell_xy(p.translation.vector.into());
-            y * self.nx + x
-        });
+        let cell = pose.map(|p| self.cell_of(&p));
         let was = self.pose(i).is_some();
         match (was, pose.is_some()) {
             (false, true) => self.present += 1,
@@ -140,6 +144,16 @@ impl Bodies {
 
     /// Robot `i` moved to `pose` in the current step (by driving: see [`Bodies::end_step`]).
     pub fn moved(&mut self, i: usize, pose: Isometry2<f64>) {
+        // Most steps a body stays in its cell: only its pose changes.
+        let cell = self.cell_of(&pose);
+        if let (Some(Some(old)), Some(&Some(filed))) = (self.poses.get_mut(i), self.filed.get(i)) {
+            if filed == cell {
+                let d2 = (pose.translation.vector - old.translation.vector).norm_squared();
+                self.step_max2 = self.step_max2.max(d2);
+                *old = pose;
+                return;
+            }
+        }
         let Some(old) = self.pose(i) else {
             self.place(i, pose);
             return;
