@@ -2,6 +2,7 @@ use super::*;
 use crate::compass::CompassModel;
 use crate::sonar::RealisticSonar;
 use crate::world::{MapFile, Segment, Surface, World};
+use nalgebra::Vector2;
 use p3d_protocol::odometry::Odometry;
 
 fn config(sonar: SonarModel, odo: OdometryErrorMode) -> RobotConfig {
