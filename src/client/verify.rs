@@ -18,12 +18,9 @@
 //!   refresh test runs once per SIP, so whether a PULSE or refresh goes out on the fifth or
 //!   the sixth SIP after the last one is decided by sub-millisecond jitter.
 //!
-//! Why one file: the replay of a capture through the client's state machines and the diff of
-//! what was sent share the replayed session's state and its report types; the file is mostly
-//! the report and the diff rules. Tests are at the end.
+//! The report's types are in `report`; here the replay and the diff rules.
 
 use std::collections::VecDeque;
-use std::fmt;
 use std::time::{Duration, Instant};
 
 use p3d_protocol::capture::{Capture, DataRecord, Direction, Record};
@@ -32,6 +29,9 @@ use p3d_protocol::Command;
 use super::config::ClientConfig;
 use super::session::{Output, Request, Session};
 use super::state::RobotState;
+
+mod report;
+pub use report::{ConnectionReport, Difference, Section, VerifyReport};
 
 /// Tolerances.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,137 +54,6 @@ impl Default for VerifyOptions {
             tolerance: Duration::from_millis(110),
             reaction: None,
         }
-    }
-}
-
-/// Where in a session a command belongs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub enum Section {
-    /// SYNC, OPEN, CONFIG, BATTERYINFO, dislodge OPENs, CLOSEs of a robot left open.
-    Handshake,
-    /// Limits, PULSE and motion refresh.
-    KeepAlive,
-    /// Injected from the recorded application.
-    Application,
-    /// The clean close.
-    Disconnect,
-}
-
-/// One difference between the client and the recording.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Difference {
-    /// Seconds since the connection started.
-    pub t_s: f64,
-    /// "missing" (recorded, not sent by the client) or "extra" (sent, not recorded), or
-    /// "end" (the session ended at a different time).
-    pub kind: &'static str,
-    /// The command, as text.
-    pub command: String,
-    /// Section.
-    pub section: Section,
-    /// A deliberate p3d behaviour, not a defect.
-    pub intended: Option<&'static str>,
-}
-
-/// The result for one connection of the capture.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct ConnectionReport {
-    /// Connection number.
-    pub conn: u32,
-    /// Recorded client commands.
-    pub recorded: usize,
-    /// Commands the client sent in the replay.
-    pub sent: usize,
-    /// Recorded commands matched by the client's.
-    pub matched: usize,
-    /// The handshake commands are identical, byte for byte and in order.
-    pub handshake_identical: bool,
-    /// Handshake commands compared.
-    pub handshake_commands: usize,
-    /// Largest time offset of a matched handshake command, ms.
-    pub handshake_max_offset_ms: f64,
-    /// Largest time offset of a matched later command, ms.
-    pub max_offset_ms: f64,
-    /// Keep-alive commands sent one SIP earlier or later than recorded (matched within the
-    /// tolerance; ARIA's 500 ms test on a SIP boundary is decided by jitter).
-    pub shifted: usize,
-    /// How the replayed session ended.
-    pub outcome: String,
-    /// The differences.
-    pub differences: Vec<Difference>,
-}
-
-impl ConnectionReport {
-    /// Differences that are not deliberate.
-    pub fn unexpected(&self) -> impl Iterator<Item = &Difference> {
-        self.differences.iter().filter(|d| d.intended.is_none())
-    }
-}
-
-/// The result for a capture.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct VerifyReport {
-    /// Per connection.
-    pub connections: Vec<ConnectionReport>,
-}
-
-impl VerifyReport {
-    /// True when every handshake is identical and no difference is unexpected.
-    pub fn passed(&self) -> bool {
-        self.connections
-            .iter()
-            .all(|c| c.handshake_identical && c.unexpected().next().is_none())
-    }
-}
-
-impl fmt::Display for VerifyReport {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for c in &self.connections {
-            writeln!(f, "connection {}: {}", c.conn, c.outcome)?;
-            writeln!(
-                f,
-                "  handshake: {} ({} commands, max offset {:.1} ms)",
-                if c.handshake_identical {
-                    "identical byte for byte"
-                } else {
-                    "DIFFERS"
-                },
-                c.handshake_commands,
-                c.handshake_max_offset_ms
-            )?;
-            writeln!(
-                f,
-                "  matched {} of {} recorded commands ({} sent), max offset after the handshake {:.1} ms",
-                c.matched, c.recorded, c.sent, c.max_offset_ms
-            )?;
-            if c.shifted > 0 {
-                writeln!(
-                    f,
-                    "  {} keep-alive command(s) one SIP off the recorded one (within the {} ms tolerance)",
-                    c.shifted, 110
-                )?;
-            }
-            for d in &c.differences {
-                write!(
-                    f,
-                    "  {:>9.3} s  {:7}  {:<28} {:?}",
-                    d.t_s, d.kind, d.command, d.section
-                )?;
-                match d.intended {
-                    Some(why) => writeln!(f, "  (intended: {why})")?,
-                    None => writeln!(f)?,
-                }
-            }
-        }
-        write!(
-            f,
-            "verify: {}",
-            if self.passed() {
-                "PASS"
-            } else {
-                "differences found"
-            }
-        )
     }
 }
 
@@ -757,74 +626,4 @@ fn replay(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn commands_are_shown_by_name_and_argument() {
-        assert_eq!(text(&Command::Vel(-200)), "VEL -200");
-        assert_eq!(text(&Command::Pulse), "PULSE");
-        assert_eq!(text(&Command::Enable(true)), "ENABLE true");
-        // Struct arguments are shown whole (the Debug-based text dropped them).
-        let t = text(&Command::SetOTo {
-            x: 1,
-            y: -2,
-            th: 90,
-        });
-        assert!(t.starts_with("SETO {") && t.contains("\"th\":90"), "{t}");
-    }
-
-    fn check(name: &str, text: &str) -> VerifyReport {
-        let r = verify(&Capture::parse_jsonl(text), VerifyOptions::default());
-        assert!(
-            r.connections.iter().all(|c| c.handshake_identical),
-            "{name}:\n{r}"
-        );
-        assert!(r.passed(), "{name}:\n{r}");
-        for c in &r.connections {
-            // Every recorded command is matched; the only extras are p3d's intended stop
-            // before ENABLE 0 / CLOSE.
-            assert_eq!(c.matched, c.recorded, "{name}:\n{r}");
-            assert!(
-                c.shifted * 8 <= c.recorded,
-                "{name}: too many shifted:\n{r}"
-            );
-        }
-        r
-    }
-
-    #[test]
-    fn aria_handshakes_match_in_all_captures() {
-        for (name, text) in [
-            (
-                "a",
-                include_str!("../../tests/fixtures/amrisim_a_simpleConnect.jsonl"),
-            ),
-            (
-                "b",
-                include_str!("../../tests/fixtures/amrisim_b_driveSonar.jsonl"),
-            ),
-            (
-                "b3",
-                include_str!("../../tests/fixtures/amrisim_b3_simpleMotionCommands.jsonl"),
-            ),
-            (
-                "c",
-                include_str!("../../tests/fixtures/amrisim_c_configEncoder.jsonl"),
-            ),
-            (
-                "d",
-                include_str!(
-                    "../../tests/fixtures/amrisim_d_testMobileSim_simstat_setpose_config.jsonl"
-                ),
-            ),
-            (
-                "e",
-                include_str!("../../tests/fixtures/nosrv_e_silentListener_simpleConnect.jsonl"),
-            ),
-        ] {
-            let r = check(name, text);
-            println!("{name}:\n{r}");
-        }
-    }
-}
+mod tests;
