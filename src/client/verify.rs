@@ -18,7 +18,8 @@
 //!   refresh test runs once per SIP, so whether a PULSE or refresh goes out on the fifth or
 //!   the sixth SIP after the last one is decided by sub-millisecond jitter.
 //!
-//! The report's types are in `report`; here the replay and the diff rules.
+//! The report's types are in `verify_report.rs`; here the replay and the diff rules. Its
+//! tests are in `verify_tests.rs`.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -30,6 +31,7 @@ use super::config::ClientConfig;
 use super::session::{Output, Request, Session};
 use super::state::RobotState;
 
+#[path = "verify_report.rs"]
 mod report;
 pub use report::{ConnectionReport, Difference, Section, VerifyReport};
 
@@ -626,4 +628,5 @@ fn replay(
 }
 
 #[cfg(test)]
+#[path = "verify_tests.rs"]
 mod tests;

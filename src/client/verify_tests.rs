@@ -38,29 +38,29 @@ fn aria_handshakes_match_in_all_captures() {
     for (name, text) in [
         (
             "a",
-            include_str!("../../../tests/fixtures/amrisim_a_simpleConnect.jsonl"),
+            include_str!("../../tests/fixtures/amrisim_a_simpleConnect.jsonl"),
         ),
         (
             "b",
-            include_str!("../../../tests/fixtures/amrisim_b_driveSonar.jsonl"),
+            include_str!("../../tests/fixtures/amrisim_b_driveSonar.jsonl"),
         ),
         (
             "b3",
-            include_str!("../../../tests/fixtures/amrisim_b3_simpleMotionCommands.jsonl"),
+            include_str!("../../tests/fixtures/amrisim_b3_simpleMotionCommands.jsonl"),
         ),
         (
             "c",
-            include_str!("../../../tests/fixtures/amrisim_c_configEncoder.jsonl"),
+            include_str!("../../tests/fixtures/amrisim_c_configEncoder.jsonl"),
         ),
         (
             "d",
             include_str!(
-                "../../../tests/fixtures/amrisim_d_testMobileSim_simstat_setpose_config.jsonl"
+                "../../tests/fixtures/amrisim_d_testMobileSim_simstat_setpose_config.jsonl"
             ),
         ),
         (
             "e",
-            include_str!("../../../tests/fixtures/nosrv_e_silentListener_simpleConnect.jsonl"),
+            include_str!("../../tests/fixtures/nosrv_e_silentListener_simpleConnect.jsonl"),
         ),
     ] {
         let r = check(name, text);
