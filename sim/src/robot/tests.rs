@@ -183,16 +183,21 @@ fn same_seed_same_run() {
     assert_ne!(go(5), go(6));
 }
 
-#[test]
-fn realistic_sips_carry_about_five_readings() {
-    let w = box_world();
-    let mut r = SimRobot::new(
+/// A robot with the realistic sonar and exact odometry at `w`'s start.
+fn realistic_robot(w: &World) -> SimRobot {
+    SimRobot::new(
         config(
             SonarModel::Realistic(RealisticSonar::default()),
             OdometryErrorMode::None,
         ),
         w.start_pose(),
-    );
+    )
+}
+
+#[test]
+fn realistic_sips_carry_about_five_readings() {
+    let w = box_world();
+    let mut r = realistic_robot(&w);
     r.set_sonar(true);
     let mut counts = Vec::new();
     for _ in 0..20 {
@@ -209,13 +214,7 @@ fn realistic_sips_carry_about_five_readings() {
 #[test]
 fn a_robot_started_late_fires_from_its_start() {
     let w = box_world();
-    let mut r = SimRobot::new(
-        config(
-            SonarModel::Realistic(RealisticSonar::default()),
-            OdometryErrorMode::None,
-        ),
-        w.start_pose(),
-    );
+    let mut r = realistic_robot(&w);
     r.start_clock(60.0);
     run(&mut r, &w, 0.1);
     // 0.1 s of firing: two or three rounds of both banks, not every transducer (as if it had
