@@ -48,6 +48,7 @@ use p3d_protocol::params::SonarUnit;
 
 /// A firing this close after the step's end is due in that step (the clock's rounding).
 const DUE_SLACK_S: f64 = 1e-9;
+
 /// Parameters of the realistic model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RealisticSonar {

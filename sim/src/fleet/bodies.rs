@@ -144,16 +144,6 @@ impl Bodies {
 
     /// Robot `i` moved to `pose` in the current step (by driving: see [`Bodies::end_step`]).
     pub fn moved(&mut self, i: usize, pose: Isometry2<f64>) {
-        // Most steps a body stays in its cell: only its pose changes.
-        let cell = self.cell_of(&pose);
-        if let (Some(Some(old)), Some(&Some(filed))) = (self.poses.get_mut(i), self.filed.get(i)) {
-            if filed == cell {
-                let d2 = (pose.translation.vector - old.translation.vector).norm_squared();
-                self.step_max2 = self.step_max2.max(d2);
-                *old = pose;
-                return;
-            }
-        }
         let Some(old) = self.pose(i) else {
             self.place(i, pose);
             return;
@@ -161,7 +151,14 @@ impl Bodies {
         // Squared here, one square root per step in `travel`.
         let d2 = (pose.translation.vector - old.translation.vector).norm_squared();
         self.step_max2 = self.step_max2.max(d2);
-        self.file(i, Some(pose));
+        // Most steps a body stays in its cell: then only its pose changes.
+        if self.filed.get(i) == Some(&Some(self.cell_of(&pose))) {
+            if let Some(p) = self.poses.get_mut(i) {
+                *p = Some(pose);
+            }
+        } else {
+            self.file(i, Some(pose));
+        }
     }
 
     /// Robot `i` is wherever `pose` says: a no-op if it is already there, else a jump.
