@@ -429,32 +429,31 @@ impl Obstacles for Scene<'_> {
             sin_cos: beam.half_sin_cos(),
         };
         let query = |shape: &World, o, h| shape.beam_cast(o, h, beam);
-        // The walls within a short radius first (a short walk through the world's grid):
-        // then only the bodies nearer than the wall met need a look.
         let first = NEAR_MM.min(max);
-        if let Some(w) = self
-            .world
-            .see_beam(origin, heading, &beam.with_range(first), 0.0)
-        {
-            if w.distance <= clear {
-                return Some(w);
-            }
-            return self.nearest_body_within(Some(w), &look, w.distance, &query);
-        }
-        // No wall that near. In a crowd another robot may be: then it is the answer, if met
-        // that near too (a body whose bounding circle comes within `first` may be met
-        // farther on, behind a wall or another body).
+        // Another robot may be within a short radius (in a crowd one nearly always is): the
+        // bodies there first. The nearest of them met that near is the nearest body, and only
+        // a wall as near as it (a wall wins a tie) can beat it: the walls need a walk through
+        // the world's grid only as far as that body.
         let near = if clear < first {
             self.nearest_body_within(None, &look, first, &query)
         } else {
             None
         };
-        if near.is_some_and(|b| b.distance <= first) {
-            return near;
+        if let Some(b) = near.filter(|b| b.distance <= first) {
+            return self
+                .world
+                .see_beam(origin, heading, &beam.with_range(b.distance), 0.0)
+                .or(Some(b));
         }
-        // Walls only as far as that body, if one was met.
+        // None that near (a body whose bounding circle comes within `first` may be met
+        // farther on, behind a wall or another body). The walls, as far as that body if one
+        // was met.
         let reach = near.map_or(*beam, |b| beam.with_range(b.distance));
         let wall = self.world.see_beam(origin, heading, &reach, 0.0);
+        if wall.is_some_and(|w| w.distance <= clear.max(first)) {
+            // Nearer than any body: none within `clear`, and none met within `first`.
+            return wall;
+        }
         // A wall as near as the body wins (a body replaces what was met only when strictly
         // nearer).
         let met = match (wall, near) {
