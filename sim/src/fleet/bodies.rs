@@ -90,7 +90,15 @@ impl Bodies {
     fn cell_xy(&self, p: Point2<f64>) -> (usize, usize) {
         // Truncation is the floor for the non-negative values kept; `as` sends NaN to 0 and
         // saturates the rest.
-        let f = |v: f64, lo: f64, n: usize| (((v - lo) * self.per_mm).max(0.0) as usize).min(n - 1);
+        let f = |v: f64, lo: f64, n: usize| {
+            let c = (v - lo) * self.per_mm;
+            // Not `f64::max`: NaN-aware, and this is on every query's path.
+            if c > 0.0 {
+                (c as usize).min(n - 1)
+            } else {
+                0
+            }
+        };
         (f(p.x, self.lo.x, self.nx), f(p.y, self.lo.y, self.ny))
     }
 
@@ -206,18 +214,22 @@ impl Bodies {
         let r = self.radius;
         let (x0, y0) = self.cell_xy(Point2::new(lo.x - r, lo.y - r));
         let (x1, y1) = self.cell_xy(Point2::new(hi.x + r, hi.y + r));
+        // No robot has this index.
+        let me = me.unwrap_or(usize::MAX);
         for y in y0..=y1 {
             let row = y * self.nx;
             let Some(cells) = self.cells.get(row + x0..=row + x1) else {
                 continue;
             };
-            for &k in cells.iter().flatten() {
-                let k = k as usize;
-                if Some(k) == me {
-                    continue;
-                }
-                if let Some(Some(pose)) = self.poses.get(k) {
-                    f(k, pose);
+            for cell in cells {
+                for &k in cell {
+                    let k = k as usize;
+                    if k == me {
+                        continue;
+                    }
+                    if let Some(Some(pose)) = self.poses.get(k) {
+                        f(k, pose);
+                    }
                 }
             }
         }
