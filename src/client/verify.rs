@@ -450,6 +450,7 @@ fn verify_connection(
         handshake_max_offset_ms: hs_max,
         max_offset_ms: max,
         shifted,
+        tolerance_ms: opts.tolerance.as_secs_f64() * 1e3,
         outcome,
         differences: diffs,
     };

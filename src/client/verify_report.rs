@@ -53,6 +53,9 @@ pub struct ConnectionReport {
     /// Keep-alive commands sent one SIP earlier or later than recorded (matched within the
     /// tolerance; ARIA's 500 ms test on a SIP boundary is decided by jitter).
     pub shifted: usize,
+    /// The tolerance after the handshake the commands were matched within
+    /// ([`VerifyOptions::tolerance`](super::VerifyOptions::tolerance)), ms.
+    pub tolerance_ms: f64,
     /// How the replayed session ended.
     pub outcome: String,
     /// The differences.
@@ -106,7 +109,7 @@ impl fmt::Display for VerifyReport {
                 writeln!(
                     f,
                     "  {} keep-alive command(s) one SIP off the recorded one (within the {} ms tolerance)",
-                    c.shifted, 110
+                    c.shifted, c.tolerance_ms
                 )?;
             }
             for d in &c.differences {

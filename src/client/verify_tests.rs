@@ -34,6 +34,31 @@ fn check(name: &str, text: &str) -> VerifyReport {
 }
 
 #[test]
+fn the_report_names_the_tolerance_it_was_made_with() {
+    let cap = Capture::parse_jsonl(include_str!(
+        "../../tests/fixtures/amrisim_b_driveSonar.jsonl"
+    ));
+    let with = |ms| {
+        verify(
+            &cap,
+            VerifyOptions {
+                tolerance: Duration::from_millis(ms),
+                ..VerifyOptions::default()
+            },
+        )
+    };
+    let (default, wide) = (with(110), with(250));
+    let shifted = |r: &VerifyReport| r.connections.iter().map(|c| c.shifted).sum::<usize>();
+    // The capture has commands one SIP off the recorded ones, so the line is written.
+    assert!(shifted(&default) > 0, "{default}");
+    assert!(wide.connections.iter().all(|c| c.tolerance_ms == 250.0));
+    let text = wide.to_string();
+    assert!(text.contains("within the 250 ms tolerance"), "{text}");
+    assert!(!text.contains("110 ms"), "{text}");
+    assert!(default.to_string().contains("within the 110 ms tolerance"));
+}
+
+#[test]
 fn aria_handshakes_match_in_all_captures() {
     for (name, text) in [
         (
