@@ -130,6 +130,9 @@ impl SimCore {
             && self.slots.len() >= PARALLEL_MIN_ROBOTS
             && rayon::current_thread_index().is_some()
             && rayon::current_num_threads() > 1;
+        if on_every_core {
+            self.keep_awake.step();
+        }
         let sip_due = |s: &Slot| s.conn.as_ref().is_some_and(|c| c.session.sip_due(now));
         let parallel = on_every_core
             && busy(&self.slots, |s| {
