@@ -21,6 +21,7 @@ use crate::session::{Action, Session, SessionConfig, SessionKind};
 use crate::spawn::SpawnArea;
 use crate::world::World;
 
+mod keep_awake;
 mod step;
 
 /// Index of a robot in the simulation.
@@ -98,6 +99,8 @@ pub struct SimCore {
     quiet: bool,
     /// A robot was handed out for changes ([`SimCore::robot_mut`]).
     bodies_dirty: bool,
+    /// The rayon pool's other threads, kept awake while the fleet steps on every core.
+    keep_awake: keep_awake::KeepAwake,
 }
 
 impl SimCore {
@@ -108,6 +111,7 @@ impl SimCore {
             bodies,
             quiet: false,
             bodies_dirty: false,
+            keep_awake: keep_awake::KeepAwake::default(),
             cfg,
             world: Arc::new(world),
             master_map: false,

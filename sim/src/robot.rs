@@ -89,6 +89,8 @@ pub struct SimRobot {
     pub home: Isometry2<f64>,
     /// Odometric pose.
     pub odo: OdoPose,
+    /// The odometric heading's sine and cosine, kept from step to step.
+    odo_trig: motion::OdoTrig,
     /// The last move's distance, turn, step and rotational velocity, until
     /// [`SimRobot::finish_move`] has integrated them.
     unfinished: Option<(f64, f64, f64, f64)>,
@@ -191,6 +193,7 @@ impl SimRobot {
             true_pose: pose,
             home: pose,
             odo: OdoPose::default(),
+            odo_trig: motion::OdoTrig::default(),
             unfinished: None,
             stalled: false,
             front_bumps: 0,

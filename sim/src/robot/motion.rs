@@ -254,7 +254,7 @@ impl SimRobot {
         let e = self.odom_error.next(&mut self.rng);
         let dth_o = dth * (1.0 + e.th);
         if dist != 0.0 {
-            let (sin, cos) = (self.odo.th + dth_o / 2.0).sin_cos();
+            let (sin, cos) = self.odo_trig.sin_cos(self.odo.th + dth_o / 2.0);
             self.odo.x += dist * (1.0 + e.x) * cos;
             self.odo.y += dist * (1.0 + e.y) * sin;
         }
@@ -285,21 +285,60 @@ pub(super) fn bump_of(local: Point2<f64>) -> (u8, u8) {
     }
 }
 
+/// A step's turn is small: its sine and cosine by their series (to x^7, below 1e-15 for
+/// the 0.1 rad of the fastest turn in a 10 ms step); `None` for a larger angle.
+#[inline]
+fn small_sin_cos(x: f64) -> Option<(f64, f64)> {
+    (x.abs() < 0.1).then(|| {
+        let x2 = x * x;
+        (
+            x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0))),
+            1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0)),
+        )
+    })
+}
+
+/// The sine and cosine of an angle that moves a little at a time (the odometric heading,
+/// every step): the last ones turned by the small difference, so a step costs no library
+/// `sin_cos`; taken from the library again after a jump or [`OdoTrig::FRESH_EVERY`] steps,
+/// so rounding cannot build up.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct OdoTrig {
+    /// The angle, its sine and cosine, and the steps since the library gave them.
+    last: Option<(f64, f64, f64, u32)>,
+}
+
+impl OdoTrig {
+    const FRESH_EVERY: u32 = 1024;
+
+    pub(super) fn sin_cos(&mut self, a: f64) -> (f64, f64) {
+        let turned = self.last.and_then(|(a0, s0, c0, n)| {
+            if n >= Self::FRESH_EVERY {
+                return None;
+            }
+            let d = a - a0;
+            // Small enough that the series is exact to the last bit (its first term left
+            // out is below 1e-18), so only rounding adds up.
+            if d.abs() >= 0.02 {
+                return None;
+            }
+            let (ds, dc) = small_sin_cos(d)?;
+            Some((s0 * dc + c0 * ds, c0 * dc - s0 * ds, n + 1))
+        });
+        let (s, c, n) = turned.unwrap_or_else(|| {
+            let (s, c) = a.sin_cos();
+            (s, c, 0)
+        });
+        self.last = Some((a, s, c, n));
+        (s, c)
+    }
+}
+
 /// The pose after moving `dist` along the heading while turning `dth` (exact arc), with
 /// rotation algebra only: one `sin_cos` of the small turn, no `atan2`.
 pub(super) fn advance(pose: &Isometry2<f64>, dist: f64, dth: f64) -> Isometry2<f64> {
     let (c, s) = (pose.rotation.cos_angle(), pose.rotation.sin_angle());
-    // A step's turn is small: its sine and cosine by their series (to x^7, below 1e-15 for
-    // the 0.1 rad of the fastest turn in a 10 ms step), else the library's.
-    let (ds, dc) = if dth.abs() < 0.1 {
-        let x2 = dth * dth;
-        (
-            dth * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0))),
-            1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0)),
-        )
-    } else {
-        dth.sin_cos()
-    };
+    let (ds, dc) = small_sin_cos(dth).unwrap_or_else(|| dth.sin_cos());
     let turn = UnitComplex::from_cos_sin_unchecked(dc, ds);
     // Displacement in the robot frame along the arc, then rotated into the world.
     let (fx, fy) = if dth.abs() < 1e-9 {

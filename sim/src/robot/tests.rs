@@ -238,3 +238,25 @@ fn simstat_reports_truth() {
     assert_eq!((s.true_x_mm, s.true_y_mm, s.true_th_deg), (1000, -500, 45));
     assert!(r.laser.moved);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// The odometric heading's kept sine and cosine stay the library's, to far below a
+    /// millimetre's worth over a kilometre, through small turns, jumps and the wrap at pi.
+    #[test]
+    fn the_kept_sine_and_cosine_are_the_librarys(
+        start in -3.2..3.2f64,
+        turns in proptest::collection::vec((-0.03..0.03f64, proptest::bool::weighted(0.01)), 1..5000),
+    ) {
+        let mut kept = motion::OdoTrig::default();
+        let mut a = start;
+        for (turn, jump) in turns {
+            a = if jump { -a * 0.7 } else { p3d_protocol::units::fix_angle_rad(a + turn) };
+            let (s, c) = kept.sin_cos(a);
+            let (ws, wc) = a.sin_cos();
+            proptest::prop_assert!((s - ws).abs() < 1e-13 && (c - wc).abs() < 1e-13,
+                "{a}: ({s}, {c}) against ({ws}, {wc})");
+        }
+    }
+}
