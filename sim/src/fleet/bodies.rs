@@ -88,8 +88,8 @@ impl Bodies {
     }
 
     fn cell_xy(&self, p: Point2<f64>) -> (usize, usize) {
-        // Truncation is the floor for the non-negative values kept; `as` sends NaN to 0 and
-        // saturates the rest.
+        // Truncation is the floor for the non-negative values kept; NaN fails `c > 0.0`, so
+        // it goes to 0, and `as` saturates the rest.
         let f = |v: f64, lo: f64, n: usize| {
             let c = (v - lo) * self.per_mm;
             // Not `f64::max`: NaN-aware, and this is on every query's path.

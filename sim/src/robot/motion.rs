@@ -285,8 +285,9 @@ pub(super) fn bump_of(local: Point2<f64>) -> (u8, u8) {
     }
 }
 
-/// A step's turn is small: its sine and cosine by their series (to x^7, below 1e-15 for
-/// the 0.1 rad of the fastest turn in a 10 ms step); `None` for a larger angle.
+/// A step's turn is small: its sine and cosine by their series (the sine to x^7, the
+/// cosine to x^6: what they leave out is below 3e-13 at the 0.1 rad of the fastest turn in
+/// a 10 ms step); `None` for a larger angle.
 #[inline]
 fn small_sin_cos(x: f64) -> Option<(f64, f64)> {
     (x.abs() < 0.1).then(|| {
