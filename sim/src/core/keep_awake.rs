@@ -95,12 +95,16 @@ mod tests {
         false
     }
 
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a pool")
+    }
+
     #[test]
     fn a_keeper_spins_on_the_other_thread_while_steps_come() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .expect("a pool");
+        let pool = pool(2);
         let keep = KeepAwake::default();
         let shared = Arc::clone(&keep.shared);
         let running = || shared.running.load(Ordering::Relaxed);
@@ -128,10 +132,7 @@ mod tests {
 
     #[test]
     fn a_keeper_ends_when_the_steps_stop() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .expect("a pool");
+        let pool = pool(2);
         let keep = KeepAwake::default();
         pool.install(|| {
             assert!(eventually(|| {
@@ -148,10 +149,7 @@ mod tests {
         let keep = KeepAwake::default();
         keep.step();
         assert_eq!(keep.shared.live.load(Ordering::Relaxed), 0);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .expect("a pool");
+        let pool = pool(1);
         pool.install(|| keep.step());
         assert_eq!(keep.shared.live.load(Ordering::Relaxed), 0);
     }
