@@ -573,12 +573,13 @@ impl Obstacles for Scene<'_> {
     fn body_gap(&self, centre: Point2<f64>, reach: f64) -> f64 {
         let lo = Point2::new(centre.x - reach, centre.y - reach);
         let hi = Point2::new(centre.x + reach, centre.y + reach);
-        self.bodies
-            .near(lo, hi, self.me)
-            .map(|(_, p)| {
-                (Point2::<f64>::from(p.translation.vector) - centre).norm() - self.bodies.radius
-            })
-            .fold(reach, f64::min)
+        let mut gap = reach;
+        self.bodies.for_each_near(lo, hi, self.me, |_, p| {
+            gap = gap.min(
+                (Point2::<f64>::from(p.translation.vector) - centre).norm() - self.bodies.radius,
+            );
+        });
+        gap
     }
 
     fn body_clock(&self) -> (f64, u64) {
