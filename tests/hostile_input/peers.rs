@@ -158,7 +158,7 @@ fn sighup_stops_the_robot_closes_the_recording_and_writes_the_map() {
 /// Connects to a simulator and completes the handshake (blocking reads; the read timeout is
 /// only a guard against a hang, nothing waits on it).
 fn handshake(addr: &str) -> std::net::TcpStream {
-    use std::io::{Read, Write};
+    use std::io::Write;
     let mut s = std::net::TcpStream::connect(addr).unwrap();
     s.set_read_timeout(Some(std::time::Duration::from_secs(30)))
         .unwrap();
@@ -169,18 +169,27 @@ fn handshake(addr: &str) -> std::net::TcpStream {
     ] {
         s.write_all(&c.to_bytes().unwrap()).unwrap();
     }
+    read_until(&mut s, |p| {
+        matches!(p, p3d_protocol::ServerPacket::RobotId(_)).then_some(())
+    });
+    s
+}
+
+/// Reads the simulator's packets (blocking) until `want` takes one.
+fn read_until<T>(
+    s: &mut std::net::TcpStream,
+    want: impl Fn(p3d_protocol::ServerPacket) -> Option<T>,
+) -> T {
+    use std::io::Read;
     let mut d = p3d_protocol::FrameDecoder::new();
-    let mut buf = [0u8; 1024];
+    let mut buf = [0u8; 4096];
     loop {
         let n = s.read(&mut buf).unwrap();
         assert!(n > 0, "the simulator closed the connection");
         d.push(&buf[..n]);
         while let Some(f) = d.next_frame() {
-            if matches!(
-                p3d_protocol::ServerPacket::parse(f),
-                Ok(p3d_protocol::ServerPacket::RobotId(_))
-            ) {
-                return s;
+            if let Some(t) = p3d_protocol::ServerPacket::parse(f).ok().and_then(&want) {
+                return t;
             }
         }
     }
@@ -215,23 +224,13 @@ fn sim_exit_from_a_factory_client_is_logged() {
 
 /// Sends SIM_CTRL load map and returns SIM_MAP_CHANGED's `loaded`.
 fn load_map(s: &mut std::net::TcpStream, path: &str) -> i8 {
-    use std::io::{Read, Write};
+    use std::io::Write;
     let c = p3d_protocol::Command::SimCtrl(p3d_protocol::SimCtrl::LoadMap { path: path.into() });
     s.write_all(&c.to_bytes().unwrap()).unwrap();
-    let mut d = p3d_protocol::FrameDecoder::new();
-    let mut buf = [0u8; 4096];
-    loop {
-        let n = s.read(&mut buf).unwrap();
-        assert!(n > 0, "closed");
-        d.push(&buf[..n]);
-        while let Some(f) = d.next_frame() {
-            if let Ok(p3d_protocol::ServerPacket::SimMapChanged(m)) =
-                p3d_protocol::ServerPacket::parse(f)
-            {
-                return m.loaded;
-            }
-        }
-    }
+    read_until(s, |p| match p {
+        p3d_protocol::ServerPacket::SimMapChanged(m) => Some(m.loaded),
+        _ => None,
+    })
 }
 
 #[test]
