@@ -8,6 +8,21 @@ use super::*;
 
 struct Child(std::process::Child);
 
+impl Child {
+    /// Everything the process wrote to stderr (read to its end: call after it exited).
+    fn stderr_text(&mut self) -> String {
+        use std::io::Read;
+        let mut err = String::new();
+        self.0
+            .stderr
+            .take()
+            .expect("stderr piped")
+            .read_to_string(&mut err)
+            .unwrap();
+        err
+    }
+}
+
 impl Drop for Child {
     fn drop(&mut self) {
         let _ = self.0.kill();
@@ -70,7 +85,7 @@ fn sent(capture: &Path) -> Vec<p3d_protocol::Command> {
 
 #[test]
 fn sighup_stops_the_robot_closes_the_recording_and_writes_the_map() {
-    use std::io::{BufRead, Read};
+    use std::io::BufRead;
     let d = TempDir::new("sighup");
     let traj = d.path("truth.jsonl");
     let (sim, addr) = sim(&["--trajectory", s(&traj)]);
@@ -113,14 +128,7 @@ fn sighup_stops_the_robot_closes_the_recording_and_writes_the_map() {
     }
     hangup(child.0.id());
     let status = child.0.wait().unwrap();
-    let mut err = String::new();
-    child
-        .0
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let err = child.stderr_text();
     assert_eq!(status.code(), Some(0), "{err}");
     assert!(err.contains("robot stopped, motors disabled"), "{err}");
     assert!(
@@ -197,7 +205,7 @@ fn read_until<T>(
 
 #[test]
 fn sim_exit_from_a_factory_client_is_logged() {
-    use std::io::{Read, Write};
+    use std::io::Write;
     let (mut sim, addr) = sim(&["--factory"]);
     let _bystander = handshake(&addr);
     let mut s = handshake(&addr);
@@ -205,13 +213,7 @@ fn sim_exit_from_a_factory_client_is_logged() {
         .unwrap();
     let status = sim.0.wait().unwrap();
     assert_eq!(status.code(), Some(3));
-    let mut err = String::new();
-    sim.0
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let err = sim.stderr_text();
     assert!(
         err.contains("sent SIM_EXIT 3; exiting with code 3"),
         "{err}"
@@ -235,7 +237,6 @@ fn load_map(s: &mut std::net::TcpStream, path: &str) -> i8 {
 
 #[test]
 fn sim_ctrl_loads_only_from_the_starting_maps_folder() {
-    use std::io::Read;
     let d = TempDir::new("map-dir");
     let maps = d.path("maps");
     std::fs::create_dir_all(&maps).unwrap();
@@ -255,13 +256,7 @@ fn sim_ctrl_loads_only_from_the_starting_maps_folder() {
     drop(c);
     hangup(sim.0.id());
     sim.0.wait().unwrap();
-    let mut err = String::new();
-    sim.0
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let err = sim.stderr_text();
     assert!(err.contains("map load refused"), "{err}");
     assert!(
         !err.contains("TOPSECRET"),
