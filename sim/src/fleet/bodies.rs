@@ -2,6 +2,7 @@
 //! (see the parent module for what a query may skip and why).
 
 use nalgebra::{Isometry2, Point2};
+use smallvec::SmallVec;
 
 use crate::world::World;
 
@@ -12,6 +13,12 @@ const MAX_CELLS_PER_SIDE: usize = 512;
 /// How far past the walls' bounding box the index reaches before it clamps, mm.
 const INDEX_MARGIN_MM: f64 = 10_000.0;
 
+/// The robots filed in one index cell: up to six (more than fit on a square metre) in the
+/// cell itself, 32 bytes, so a query reads a row of cells without a pointer to follow per
+/// cell (a thousand robots' queries were waiting on memory); a crowd beyond spills to the
+/// heap.
+type Cell = SmallVec<[u32; 6]>;
+
 /// The bodies of every robot in a simulation, indexed by where they are.
 #[derive(Debug, Clone)]
 pub struct Bodies {
@@ -19,7 +26,7 @@ pub struct Bodies {
     pub(super) radius: f64,
     pub(super) poses: Vec<Option<Isometry2<f64>>>,
     filed: Vec<Option<usize>>,
-    cells: Vec<Vec<u32>>,
+    cells: Vec<Cell>,
     lo: Point2<f64>,
     /// Cells per mm (one over the side of a cell).
     per_mm: f64,
@@ -49,7 +56,7 @@ impl Bodies {
             radius,
             poses: Vec::new(),
             filed: Vec::new(),
-            cells: vec![Vec::new(); nx * ny],
+            cells: vec![Cell::new(); nx * ny],
             lo,
             per_mm: 1.0 / cell,
             nx,
@@ -124,7 +131,7 @@ impl Bodies {
         let old = self.filed.get(i).copied().flatten();
         if old != cell {
             if let Some(list) = old.and_then(|c| self.cells.get_mut(c)) {
-                list.retain(|&k| k as usize != i);
+                list.retain(|k| *k as usize != i);
             }
             if let Some(list) = cell.and_then(|c| self.cells.get_mut(c)) {
                 list.push(i as u32);

@@ -283,3 +283,50 @@ fn robots_far_outside_the_index_are_still_found() {
         .expect("the body outside the walls");
     assert_eq!(s.robot, Some(0));
 }
+
+#[test]
+fn a_crowd_packed_into_one_cell_is_all_found_as_it_comes_and_goes() {
+    // Twelve centres in one index cell (1 m, [0, 1000) on both axes here), more than a cell
+    // holds in itself: the rest spill over, and every query still finds each of them.
+    let w = walls();
+    let poses: Vec<Isometry2<f64>> = (0..12)
+        .map(|k| {
+            let k = f64::from(k);
+            Isometry2::new(Vector2::new(100.0 + 60.0 * k, 300.0 + 40.0 * k), 0.0)
+        })
+        .collect();
+    let mut b = bodies(&w, &poses);
+    let found = |b: &Bodies| {
+        let mut v = Vec::new();
+        b.for_each_near(
+            Point2::new(0.0, 0.0),
+            Point2::new(999.0, 999.0),
+            Some(3),
+            |k, p| v.push((k, *p)),
+        );
+        v.sort_by_key(|(k, _)| *k);
+        v
+    };
+    let expect = |ks: &[usize]| -> Vec<(usize, Isometry2<f64>)> {
+        ks.iter().map(|&k| (k, poses[k])).collect()
+    };
+    assert_eq!(found(&b), expect(&[0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 11]));
+    // The first filed and the last (spilled) leave, one drives out and back.
+    b.remove(0);
+    b.remove(11);
+    let out = Isometry2::new(Vector2::new(3500.0, 3500.0), 0.0);
+    b.moved(5, out);
+    b.end_step();
+    assert_eq!(found(&b), expect(&[1, 2, 4, 6, 7, 8, 9, 10]));
+    b.moved(5, poses[5]);
+    b.end_step();
+    assert_eq!(found(&b), expect(&[1, 2, 4, 5, 6, 7, 8, 9, 10]));
+    // The gap from a point is to the nearest of those left, as a search of them all finds it.
+    let at = Point2::new(-400.0, 250.0);
+    let nearest = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+        .iter()
+        .map(|&k| (Point2::from(poses[k].translation.vector) - at).norm() - b.radius())
+        .fold(f64::INFINITY, f64::min);
+    let gap = Scene::new(&w, &b, None).body_gap(at, 3000.0);
+    assert!((gap - nearest).abs() < 1e-9, "{gap} against {nearest}");
+}
