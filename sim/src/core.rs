@@ -18,6 +18,7 @@ use crate::maps::{MapLoadError, MapRequest};
 use crate::model::RobotModel;
 use crate::robot::{SimRobot, TrajectoryPoint};
 use crate::session::{Action, Session, SessionConfig, SessionKind};
+use crate::sonar::SonarLayout;
 use crate::spawn::SpawnArea;
 use crate::world::World;
 
@@ -101,6 +102,8 @@ pub struct SimCore {
     bodies_dirty: bool,
     /// The rayon pool's other threads, kept awake while the fleet steps on every core.
     keep_awake: keep_awake::KeepAwake,
+    /// The sonar layouts the robots share (one per model in use).
+    sonar_layouts: Vec<Arc<SonarLayout>>,
 }
 
 impl SimCore {
@@ -112,6 +115,7 @@ impl SimCore {
             quiet: false,
             bodies_dirty: false,
             keep_awake: keep_awake::KeepAwake::default(),
+            sonar_layouts: Vec::new(),
             cfg,
             world: Arc::new(world),
             master_map: false,
@@ -295,6 +299,7 @@ impl SimCore {
         rc.seed = self.cfg.seed.wrapping_add(self.placed as u64 * 7919);
         rc.motors_at_start = kind == SessionKind::MobileSim;
         let mut robot = SimRobot::new(rc, pose);
+        robot.share_sonar_layout(&mut self.sonar_layouts);
         robot.start_clock(self.time);
         if self.cfg.keep_trajectory {
             robot.keep_trajectory();

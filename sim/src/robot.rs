@@ -9,6 +9,8 @@
 //! `motion`, the packets it reports in `packets`, and the sensor models in their own modules
 //! ([`crate::sonar`], [`crate::laser`], [`crate::compass`]).
 
+use std::sync::Arc;
+
 use arrayvec::ArrayVec;
 use nalgebra::{Isometry2, Point2};
 use p3d_protocol::units::fix_angle_rad;
@@ -21,7 +23,7 @@ use crate::fleet::Obstacles;
 use crate::laser::Laser;
 use crate::model::RobotModel;
 use crate::odometry_error::{OdometryError, OdometryErrorMode};
-use crate::sonar::{SonarModel, SonarRing};
+use crate::sonar::{SonarLayout, SonarModel, SonarRing};
 
 /// How a robot is configured.
 #[derive(Debug, Clone)]
@@ -296,6 +298,11 @@ impl SimRobot {
     pub fn start_clock(&mut self, t: f64) {
         self.time = t;
         self.sonar.reset(t);
+    }
+
+    /// Uses the fleet's copy of this robot's sonar layout ([`SonarRing::share_layout`]).
+    pub fn share_sonar_layout(&mut self, shared: &mut Vec<Arc<SonarLayout>>) {
+        self.sonar.share_layout(shared);
     }
 
     /// Switches sonar on or off (SONAR command, session start).

@@ -37,7 +37,11 @@
 //! Which arrays fire comes from the robot model: with the front array only (REAR_SONAR 0,
 //! `p3d sim --no-rear-sonar`) one transducer fires every 40 ms, as on such a robot.
 
+use std::sync::Arc;
+
+use arrayvec::ArrayVec;
 use nalgebra::{Isometry2, Point2, UnitComplex};
+use p3d_protocol::packet::sip::MAX_SONAR_PER_SIP;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
@@ -129,22 +133,32 @@ const MS_MIN: f64 = 100.0;
 const MS_NOISE: f64 = 0.5;
 
 /// One transducer, with its mounting precomputed.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Transducer {
     number: u8,
     offset: Point2<f64>,
     axis: UnitComplex<f64>,
 }
 
+/// The transducers of a ring and the order each bank fires them in. The same for every
+/// robot of a model: a fleet shares one ([`SonarRing::share_layout`]), so a thousand rings
+/// firing read the same few cache lines, not a thousand scattered ones.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SonarLayout {
+    units: Vec<Transducer>,
+    banks: [Vec<usize>; 2],
+}
+
 /// The sonar ring of one robot.
 #[derive(Debug, Clone)]
 pub struct SonarRing {
     model: SonarModel,
-    units: Vec<Transducer>,
-    banks: [Vec<usize>; 2],
+    layout: Arc<SonarLayout>,
     next_in_bank: [usize; 2],
     next_fire: f64,
-    pending: Vec<SonarReading>,
+    /// The newest unsent reading of each transducer, in the ring itself (no allocation per
+    /// SIP); as many as one SIP carries, the rest dropped as the SIP would drop them.
+    pending: ArrayVec<SonarReading, MAX_SONAR_PER_SIP>,
     beam: Beam,
 }
 
@@ -170,12 +184,19 @@ impl SonarRing {
         };
         Self {
             model,
-            units,
-            banks,
+            layout: Arc::new(SonarLayout { units, banks }),
             next_in_bank: [0, 0],
             next_fire: 0.0,
-            pending: Vec::new(),
+            pending: ArrayVec::new(),
             beam,
+        }
+    }
+
+    /// Uses an equal layout from `shared` if there is one, else adds this ring's to it.
+    pub fn share_layout(&mut self, shared: &mut Vec<Arc<SonarLayout>>) {
+        match shared.iter().find(|l| ***l == *self.layout) {
+            Some(l) => self.layout = Arc::clone(l),
+            None => shared.push(Arc::clone(&self.layout)),
         }
     }
 
@@ -212,7 +233,7 @@ impl SonarRing {
         };
         while self.next_fire <= t1 + DUE_SLACK_S {
             for bank in 0..2 {
-                let Some(list) = self.banks.get(bank) else {
+                let Some(list) = self.layout.banks.get(bank) else {
                     continue;
                 };
                 if list.is_empty() {
@@ -220,7 +241,7 @@ impl SonarRing {
                 }
                 let k = self.next_in_bank[bank] % list.len();
                 self.next_in_bank[bank] = (k + 1) % list.len();
-                if let Some(u) = list.get(k).and_then(|&i| self.units.get(i)).copied() {
+                if let Some(u) = list.get(k).and_then(|&i| self.layout.units.get(i)).copied() {
                     let range = self.realistic_reading(&p, &u, pose, world, clear, rng);
                     let reading = SonarReading {
                         number: u.number,
@@ -231,7 +252,11 @@ impl SonarRing {
                     // ones are overwritten, so a SIP never carries more than one per disc.
                     match self.pending.iter_mut().find(|r| r.number == u.number) {
                         Some(old) => *old = reading,
-                        None => self.pending.push(reading),
+                        // Full: more transducers than a SIP has room for; the SIP would
+                        // leave this one out.
+                        None => {
+                            let _ = self.pending.try_push(reading);
+                        }
                     }
                 }
             }
@@ -295,16 +320,15 @@ impl SonarRing {
         world: &O,
         clear: f64,
         rng: &mut R,
-    ) -> Vec<SonarReading> {
+    ) -> ArrayVec<SonarReading, MAX_SONAR_PER_SIP> {
         match self.model {
-            // Room for a reading of every transducer, so firing until the next SIP does not
-            // grow the list one reading at a time.
-            SonarModel::Realistic(_) => {
-                std::mem::replace(&mut self.pending, Vec::with_capacity(self.units.len()))
-            }
+            SonarModel::Realistic(_) => std::mem::take(&mut self.pending),
+            // As many as a SIP has room for.
             SonarModel::MobileSim => self
+                .layout
                 .units
                 .iter()
+                .take(MAX_SONAR_PER_SIP)
                 .map(|u| {
                     let origin = pose * u.offset;
                     let heading = pose.rotation * u.axis;
@@ -694,5 +718,76 @@ mod tests {
             (ideal.artefact_probability, ideal.multipath_probability),
             (0.0, 0.0)
         );
+    }
+
+    #[test]
+    fn rings_of_one_model_share_a_layout_and_another_model_keeps_its_own() {
+        let params = RobotParams::p3dx();
+        let front_only = &params.sonar[..8];
+        let mut shared = Vec::new();
+        let mut a = SonarRing::new(SonarModel::MobileSim, &params.sonar);
+        let mut b = SonarRing::new(SonarModel::MobileSim, &params.sonar);
+        let mut other = SonarRing::new(SonarModel::MobileSim, front_only);
+        assert!(!Arc::ptr_eq(&a.layout, &b.layout));
+        for ring in [&mut a, &mut b, &mut other] {
+            ring.share_layout(&mut shared);
+        }
+        assert!(Arc::ptr_eq(&a.layout, &b.layout));
+        assert!(!Arc::ptr_eq(&a.layout, &other.layout));
+        assert_eq!(shared.len(), 2);
+        // What a client is sent is the same as from a ring of its own.
+        let w = wall_world(2000.0, Surface::Smooth);
+        let pose = Isometry2::identity();
+        let own = SonarRing::new(SonarModel::MobileSim, &params.sonar).take_for_sip(
+            &pose,
+            &w,
+            0.0,
+            &mut rng(),
+        );
+        assert_eq!(b.take_for_sip(&pose, &w, 0.0, &mut rng()), own);
+        let own = SonarRing::new(SonarModel::MobileSim, front_only).take_for_sip(
+            &pose,
+            &w,
+            0.0,
+            &mut rng(),
+        );
+        assert_eq!(other.take_for_sip(&pose, &w, 0.0, &mut rng()), own);
+        assert_eq!(own.len(), 8);
+    }
+
+    #[test]
+    fn a_sip_gets_as_many_readings_as_it_holds_from_an_oversized_ring() {
+        // A parameter file with 100 transducers: each model hands over the 77 a SIP holds,
+        // one per transducer, and the ring goes on firing.
+        let units: Vec<SonarUnit> = (0..100u8)
+            .map(|n| SonarUnit {
+                number: n,
+                x_mm: 0.0,
+                y_mm: 0.0,
+                heading_deg: f64::from(n) * 3.6,
+            })
+            .collect();
+        let w = wall_world(2000.0, Surface::Rough);
+        let pose = Isometry2::identity();
+        let distinct = |r: &[SonarReading]| {
+            let mut n: Vec<u8> = r.iter().map(|s| s.number).collect();
+            n.sort_unstable();
+            n.dedup();
+            n.len()
+        };
+        let mut ms = SonarRing::new(SonarModel::MobileSim, &units);
+        let r = ms.take_for_sip(&pose, &w, 0.0, &mut rng());
+        assert_eq!(r.len(), MAX_SONAR_PER_SIP);
+        assert_eq!(distinct(&r), MAX_SONAR_PER_SIP);
+        let p = RealisticSonar::ideal();
+        let mut ring = SonarRing::new(SonarModel::Realistic(p), &units);
+        let mut g = rng();
+        // 250 firings of each bank: every transducer has fired, some many times.
+        ring.step(10.0, &pose, &w, 0.0, &mut g);
+        let r = ring.take_for_sip(&pose, &w, 0.0, &mut g);
+        assert_eq!(r.len(), MAX_SONAR_PER_SIP);
+        assert_eq!(distinct(&r), MAX_SONAR_PER_SIP);
+        ring.step(10.04, &pose, &w, 0.0, &mut g);
+        assert_eq!(ring.take_for_sip(&pose, &w, 0.0, &mut g).len(), 2);
     }
 }

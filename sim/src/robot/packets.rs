@@ -1,6 +1,7 @@
 //! What a robot reports: the SIP, SIMSTAT, ENCODER, IO and laser packets, built from its
 //! state (the parent module moves it).
 
+use arrayvec::ArrayVec;
 use p3d_protocol::packet::sip::{flag_bits, stall_bits};
 use p3d_protocol::packet::{EncoderPacket, IoPacket, SimStat, Sip, SipTail};
 use p3d_protocol::units::{fix_angle_deg, THPOS_RAD};
@@ -40,7 +41,7 @@ impl SimRobot {
             let clear = self.bodies_clear(world);
             self.sonar.take_for_sip(&pose, world, clear, &mut self.rng)
         } else {
-            Vec::new()
+            ArrayVec::new()
         };
         // Kept for watchers (the live view), with when and from where they were sent.
         for r in &sonar {
@@ -83,10 +84,7 @@ impl SimRobot {
             control_raw: 0,
             flags,
             compass_raw,
-            sonar: sonar
-                .into_iter()
-                .take(p3d_protocol::packet::sip::MAX_SONAR_PER_SIP)
-                .collect(),
+            sonar,
             tail,
         }
     }
