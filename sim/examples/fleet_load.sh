@@ -26,7 +26,9 @@ case $MODE in
   *) echo "MODE is robots or factory" >&2; exit 2 ;;
 esac
 pid=$!
-trap 'kill -INT $pid 2>/dev/null || true' EXIT
+# Wait for the simulator to be gone on the way out, so that a run started right after this
+# one never finds it still shutting down (its ports and its clients' connections).
+trap 'kill -INT $pid 2>/dev/null || true; wait $pid 2>/dev/null || true' EXIT
 # Wait for the last port to listen.
 last=$PORT
 [ "$MODE" = robots ] && last=$((PORT + N - 1))
@@ -34,6 +36,10 @@ for _ in $(seq 1 600); do
   (exec 3<>/dev/tcp/127.0.0.1/$last) 2>/dev/null && break
   sleep 0.1
 done
+if ! kill -0 $pid 2>/dev/null; then
+  echo "the simulator did not start (ports $PORT.. in use?)" >&2
+  exit 1
+fi
 extra=()
 [ "$MODE" = robots ] && extra=(ports)
 "$LOADGEN" "127.0.0.1:$PORT" "$N" $((S + 5)) "${extra[@]}" >/tmp/fleet_load.$$ &
