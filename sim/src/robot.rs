@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use arrayvec::ArrayVec;
 use nalgebra::{Isometry2, Point2};
-use p3d_protocol::units::fix_angle_rad;
+use p3d_protocol::units::{fix_angle_rad, Conversions};
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
@@ -76,13 +76,25 @@ pub struct OdoPose {
     pub th: f64,
 }
 
+/// The part of a robot's [`RobotConfig`] its step and its SIP read.
+#[derive(Debug, Clone, Copy)]
+struct HotConfig {
+    bumpers: bool,
+    mobilesim_timing: bool,
+    compass: Compass,
+    conv: Conversions,
+}
+
 /// A simulated robot.
 #[derive(Debug, Clone)]
 pub struct SimRobot {
-    /// Configuration it was built with (boxed: most of it is read only at the handshake,
-    /// and a fleet's robots are stepped together, so each robot's step state is kept
-    /// small).
-    pub config: Box<RobotConfig>,
+    /// Configuration it was built with, not changed after ([`SimRobot::config`]; boxed:
+    /// most of it is read only at the handshake, and a fleet's robots are stepped together,
+    /// so each robot's step state is kept small).
+    pub(crate) config: Box<RobotConfig>,
+    /// What of `config` is read every step or every SIP, kept here (a fleet's thousand
+    /// boxed configs were a cache miss per robot and step).
+    hot: HotConfig,
     /// Encoder ticks per mm and half the wheel track, mm, from the model (read every step).
     wheels: (f64, f64),
     /// True pose in the world, mm / rad.
@@ -223,6 +235,12 @@ impl SimRobot {
                 .fold(0.0, f64::max),
             body: config.model.body.iter().take(16).copied().collect(),
             wheels: (config.model.ticks_per_mm, config.model.track_mm / 2.0),
+            hot: HotConfig {
+                bumpers: config.bumpers,
+                mobilesim_timing: config.mobilesim_timing,
+                compass: config.compass,
+                conv: config.model.conversions(),
+            },
             config: Box::new(config),
         }
     }
@@ -298,6 +316,11 @@ impl SimRobot {
     pub fn start_clock(&mut self, t: f64) {
         self.time = t;
         self.sonar.reset(t);
+    }
+
+    /// The configuration it was built with.
+    pub fn config(&self) -> &RobotConfig {
+        &self.config
     }
 
     /// Uses the fleet's copy of this robot's sonar layout ([`SonarRing::share_layout`]).

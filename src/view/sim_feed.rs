@@ -48,7 +48,7 @@ pub fn snapshot(sim: &Simulator) -> Vec<RobotView> {
                 let r = core.robot(i)?;
                 let p = r.true_pose;
                 let th = p.rotation.angle().to_degrees();
-                let params = &r.config.model.params;
+                let params = &r.config().model.params;
                 let conv = params.conversions();
                 let sonar = r
                     .last_sonar()
@@ -64,7 +64,7 @@ pub fn snapshot(sim: &Simulator) -> Vec<RobotView> {
                             th: p3d_protocol::units::fix_angle_deg(th + u.heading_deg),
                             range,
                             age: (now - t).max(0.0),
-                            echo: range < r.config.model.sonar_max_range_mm,
+                            echo: range < r.config().model.sonar_max_range_mm,
                         })
                     })
                     .collect();

@@ -226,7 +226,7 @@ impl SimRobot {
                 self.drive.turn_blocked();
             }
         }
-        if self.config.bumpers {
+        if self.hot.bumpers {
             (self.front_bumps, self.rear_bumps) = bumps;
         }
     }

@@ -12,7 +12,7 @@ use crate::fleet::Obstacles;
 impl SimRobot {
     /// The SIP for this moment (protocol.md §4.5, MobileSim's layout and tail).
     pub fn sip<O: Obstacles + ?Sized>(&mut self, world: &O) -> Sip {
-        let conv = self.config.model.conversions();
+        let conv = self.hot.conv;
         let (vel, rot_vel) = self.drive.velocities();
         let wheel = (rot_vel / conv.diff_conv).to_radians();
         let i16r = |v: f64| v.round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16;
@@ -50,7 +50,7 @@ impl SimRobot {
                 None => self.last_sonar.push((r.number, r.range_raw, self.time)),
             }
         }
-        let (x_raw, y_raw, th_raw) = if self.config.mobilesim_timing {
+        let (x_raw, y_raw, th_raw) = if self.hot.mobilesim_timing {
             // MobileSim: pose in whole mm and whole degrees, divided and truncated.
             let deg = self.odo.th.to_degrees().round();
             (
@@ -65,7 +65,7 @@ impl SimRobot {
                 (self.odo.th / THPOS_RAD).round() as i64 as i16,
             )
         };
-        let compass = self.config.compass;
+        let compass = self.hot.compass;
         let compass_raw = compass.reading(self.true_pose.rotation.angle(), &mut self.rng);
         let battery = self.battery_dv.min(255) as u8;
         let mut tail = SipTail::mobilesim(battery, self.dig_out, i16r(rot_vel * 10.0));
