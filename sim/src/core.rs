@@ -411,6 +411,11 @@ impl SimCore {
         slot.generation += 1;
         let mut scfg = scfg;
         scfg.kind = slot.kind;
+        if slot.conn.is_none() {
+            // Its sonar was quiet while nobody was there (see `step`): it starts now, not
+            // with a burst of every firing missed since.
+            slot.robot.restart_sonar();
+        }
         slot.conn = Some(Conn {
             session: Session::new(scfg, now),
             decoder: FrameDecoder::new(),

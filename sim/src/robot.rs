@@ -328,6 +328,12 @@ impl SimRobot {
         self.sonar.share_layout(shared);
     }
 
+    /// Starts the sonar ring afresh from now (the first transducer of each bank, no
+    /// readings waiting), as when a client attaches to a robot nobody was connected to.
+    pub fn restart_sonar(&mut self) {
+        self.sonar.reset(self.time);
+    }
+
     /// Switches sonar on or off (SONAR command, session start).
     pub fn set_sonar(&mut self, on: bool) {
         if on && !self.sonar_on {

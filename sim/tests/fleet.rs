@@ -499,3 +499,36 @@ fn a_robot_added_to_a_running_simulation_fires_from_when_it_came() {
         );
     }
 }
+
+#[test]
+fn a_robot_nobody_is_connected_to_fires_no_sonar_until_a_client_comes() {
+    // Nobody would be sent what it reads: its ring is quiet, and starts when a client
+    // attaches, so the first SIPs carry what fired since, not a reading of every
+    // transducer left from before.
+    let mut c = SimCore::new(
+        cfg(SonarModel::Realistic(RealisticSonar::default())),
+        box10m(),
+    );
+    let watched = robot_at(&mut c, pose(-2000.0, 0.0, 0.0));
+    let idle = c.add_robot_at(SessionKind::MobileSim, false, pose(2000.0, 0.0, 0.0));
+    run(&mut c, 5.0);
+    let _ = sips(&mut c, watched);
+    c.attach(idle).unwrap();
+    send(
+        &mut c,
+        idle,
+        &[Command::Pulse, Command::Sync1, Command::Sync2],
+    );
+    send(&mut c, idle, &[Command::Open, Command::Enable(true)]);
+    let _ = c.take_output(idle);
+    run(&mut c, 0.3);
+    for r in [watched, idle] {
+        let counts: Vec<usize> = sips(&mut c, r).iter().map(|s| s.sonar.len()).collect();
+        assert!(
+            counts.len() >= 2
+                && counts.iter().all(|&n| n <= 6)
+                && counts.iter().skip(1).all(|n| (4..=6).contains(n)),
+            "robot {r}: {counts:?}"
+        );
+    }
+}

@@ -109,7 +109,13 @@ impl SimCore {
         let sense = |i: usize, slot: &mut Option<Slot>| -> Option<(usize, Vec<Action>)> {
             let slot = slot.as_mut()?;
             let scene = Scene::new(&world, bodies, Some(i));
-            slot.robot.sense(&scene);
+            // Nobody would be sent what the sonar of a robot without a client reads: its
+            // ring stays quiet (and starts afresh when one attaches, `SimCore::attach`).
+            if slot.conn.is_some() {
+                slot.robot.sense(&scene);
+            } else {
+                slot.robot.finish_move();
+            }
             if one_pass {
                 session_cycle(now, i, slot, &scene).map(|a| (i, a))
             } else {
@@ -136,7 +142,7 @@ impl SimCore {
         let sip_due = |s: &Slot| s.conn.as_ref().is_some_and(|c| c.session.sip_due(now));
         let parallel = on_every_core
             && busy(&self.slots, |s| {
-                s.robot.sonar_fires_by(now) || (one_pass && sip_due(s))
+                (s.conn.is_some() && s.robot.sonar_fires_by(now)) || (one_pass && sip_due(s))
             });
         let mut all_actions: Vec<(usize, Vec<Action>)> = Vec::new();
         if parallel {
