@@ -54,11 +54,31 @@ fn sips(c: &mut SimCore, r: usize) -> Vec<Sip> {
 /// A robot at `pose` with a client through the handshake, motors on, SIPs flowing.
 fn robot_at(c: &mut SimCore, pose: Isometry2<f64>) -> usize {
     let r = c.add_robot_at(SessionKind::MobileSim, false, pose);
+    connect(c, r);
+    r
+}
+
+/// A client on robot `r`, through the handshake, motors on, SIPs flowing.
+fn connect(c: &mut SimCore, r: usize) {
     c.attach(r).unwrap();
     send(c, r, &[Command::Pulse, Command::Sync1, Command::Sync2]);
     send(c, r, &[Command::Open, Command::Enable(true)]);
     let _ = c.take_output(r);
-    r
+}
+
+/// The SIPs each of `robots` was sent since the last look carry two or three rounds of both
+/// sonar banks (fewer in the first): what its ring fired since its client came, not a
+/// reading of every transducer as if it had fired since 0.
+fn assert_sonar_fired_since_the_client_came(c: &mut SimCore, robots: &[usize]) {
+    for &r in robots {
+        let counts: Vec<usize> = sips(c, r).iter().map(|s| s.sonar.len()).collect();
+        assert!(
+            counts.len() >= 2
+                && counts.iter().all(|&n| n <= 6)
+                && counts.iter().skip(1).all(|n| (4..=6).contains(n)),
+            "robot {r}: {counts:?}"
+        );
+    }
 }
 
 fn pose(x: f64, y: f64, th_deg: f64) -> Isometry2<f64> {
@@ -486,18 +506,8 @@ fn a_robot_added_to_a_running_simulation_fires_from_when_it_came() {
     let _ = sips(&mut c, first);
     let late = robot_at(&mut c, pose(2000.0, 0.0, 0.0));
     run(&mut c, 0.3);
-    // Two or three rounds of both banks between SIPs (fewer before the first), as for the
-    // robot there from the start: not a reading of every transducer, as if the ring had
-    // fired all along since 0.
-    for r in [first, late] {
-        let counts: Vec<usize> = sips(&mut c, r).iter().map(|s| s.sonar.len()).collect();
-        assert!(
-            counts.len() >= 2
-                && counts.iter().all(|&n| n <= 6)
-                && counts.iter().skip(1).all(|n| (4..=6).contains(n)),
-            "robot {r}: {counts:?}"
-        );
-    }
+    // As for the robot there from the start.
+    assert_sonar_fired_since_the_client_came(&mut c, &[first, late]);
 }
 
 #[test]
@@ -513,22 +523,7 @@ fn a_robot_nobody_is_connected_to_fires_no_sonar_until_a_client_comes() {
     let idle = c.add_robot_at(SessionKind::MobileSim, false, pose(2000.0, 0.0, 0.0));
     run(&mut c, 5.0);
     let _ = sips(&mut c, watched);
-    c.attach(idle).unwrap();
-    send(
-        &mut c,
-        idle,
-        &[Command::Pulse, Command::Sync1, Command::Sync2],
-    );
-    send(&mut c, idle, &[Command::Open, Command::Enable(true)]);
-    let _ = c.take_output(idle);
+    connect(&mut c, idle);
     run(&mut c, 0.3);
-    for r in [watched, idle] {
-        let counts: Vec<usize> = sips(&mut c, r).iter().map(|s| s.sonar.len()).collect();
-        assert!(
-            counts.len() >= 2
-                && counts.iter().all(|&n| n <= 6)
-                && counts.iter().skip(1).all(|n| (4..=6).contains(n)),
-            "robot {r}: {counts:?}"
-        );
-    }
+    assert_sonar_fired_since_the_client_came(&mut c, &[watched, idle]);
 }
