@@ -32,6 +32,10 @@ pub type RobotIndex = usize;
 pub const FLOOD_FRAMES_PER_SECOND: u32 = 2000;
 /// Output a client may leave unread before it is dropped, bytes.
 pub const MAX_OUTBOX: usize = 256 * 1024;
+/// How long a robot goes without a client before its sonar falls quiet, simulated s: nobody
+/// would be sent what it reads, but a client that reconnects, or one a moment late (a
+/// scenario's, connecting after the clock started), finds the ring running as it was.
+pub const SONAR_QUIET_AFTER_S: f64 = 5.0;
 
 /// A client attached to a robot.
 #[derive(Debug)]
@@ -58,6 +62,18 @@ struct Slot {
     /// Counts the clients attached, so a displaced client's task can tell it is no longer
     /// the robot's (see [`SimCore::attach`]).
     generation: u64,
+    /// When its last client left (or it was made), simulated s.
+    alone_since: f64,
+    /// Its sonar fell quiet for want of a client ([`SONAR_QUIET_AFTER_S`]).
+    sonar_quiet: bool,
+}
+
+impl Slot {
+    /// Whether its sonar fires at `now`: with a client, or without one for less than
+    /// [`SONAR_QUIET_AFTER_S`].
+    fn sonar_wanted(&self, now: f64) -> bool {
+        self.conn.is_some() || now - self.alone_since < SONAR_QUIET_AFTER_S
+    }
 }
 
 /// Why a client could not be attached.
@@ -312,6 +328,8 @@ impl SimCore {
             conn: None,
             transient,
             generation: 0,
+            alone_since: self.time,
+            sonar_quiet: false,
         };
         let i = match self.slots.iter().position(Option::is_none) {
             Some(i) => {
@@ -411,8 +429,8 @@ impl SimCore {
         slot.generation += 1;
         let mut scfg = scfg;
         scfg.kind = slot.kind;
-        if slot.conn.is_none() {
-            // Its sonar was quiet while nobody was there (see `step`): it starts now, not
+        if std::mem::take(&mut slot.sonar_quiet) {
+            // Its sonar fell quiet while nobody was there (see `step`): it starts now, not
             // with a burst of every firing missed since.
             slot.robot.restart_sonar();
         }
@@ -527,6 +545,7 @@ impl SimCore {
 
     /// The client of robot `i` went away.
     pub fn detach(&mut self, i: RobotIndex) {
+        let now = self.time;
         let Some(slot) = self.slot_mut(i) else { return };
         if let Some(conn) = slot.conn.as_mut() {
             conn.session.on_disconnect(&mut slot.robot);
@@ -534,7 +553,10 @@ impl SimCore {
         match slot.kind {
             // Firmware keeps its session (and may keep sending SIPs into the void).
             SessionKind::Firmware => {}
-            SessionKind::MobileSim => slot.conn = None,
+            SessionKind::MobileSim => {
+                slot.conn = None;
+                slot.alone_since = now;
+            }
         }
         if slot.transient {
             if let Some(s) = self.slots.get_mut(i) {

@@ -7,6 +7,7 @@ use p3d_protocol::packet::sip::stall_bits;
 use p3d_protocol::packet::{ServerPacket, Sip};
 use p3d_protocol::params::RobotParams;
 use p3d_protocol::{decode_all, Command};
+use p3d_sim::core::SONAR_QUIET_AFTER_S;
 use p3d_sim::model::RobotModel;
 use p3d_sim::odometry_error::OdometryErrorMode;
 use p3d_sim::session::SessionKind;
@@ -511,19 +512,36 @@ fn a_robot_added_to_a_running_simulation_fires_from_when_it_came() {
 }
 
 #[test]
-fn a_robot_nobody_is_connected_to_fires_no_sonar_until_a_client_comes() {
-    // Nobody would be sent what it reads: its ring is quiet, and starts when a client
-    // attaches, so the first SIPs carry what fired since, not a reading of every
-    // transducer left from before.
+fn a_robot_long_without_a_client_fires_no_sonar_until_one_comes() {
+    // Nobody would be sent what it reads: after SONAR_QUIET_AFTER_S its ring is quiet, and
+    // starts when a client attaches, so the first SIPs carry what fired since, not a reading
+    // of every transducer left from before. A client within that time (one that reconnects,
+    // or comes a moment late) finds the ring running: its first SIP carries the newest
+    // reading of each of the 16, as from a real robot's ring.
     let mut c = SimCore::new(
         cfg(SonarModel::Realistic(RealisticSonar::default())),
         box10m(),
     );
     let watched = robot_at(&mut c, pose(-2000.0, 0.0, 0.0));
     let idle = c.add_robot_at(SessionKind::MobileSim, false, pose(2000.0, 0.0, 0.0));
-    run(&mut c, 5.0);
+    let late = c.add_robot_at(SessionKind::MobileSim, false, pose(0.0, 2000.0, 0.0));
+    run(&mut c, 1.0);
+    connect(&mut c, late);
+    run(&mut c, 0.3);
+    let first: Vec<usize> = sips(&mut c, late).iter().map(|s| s.sonar.len()).collect();
+    assert_eq!(first.first(), Some(&16), "{first:?}");
+    run(&mut c, SONAR_QUIET_AFTER_S + 1.0);
     let _ = sips(&mut c, watched);
+    let _ = sips(&mut c, late);
     connect(&mut c, idle);
     run(&mut c, 0.3);
     assert_sonar_fired_since_the_client_came(&mut c, &[watched, idle]);
+    // One whose client left: quiet after the same time, afresh when the next comes.
+    c.detach(late);
+    run(&mut c, SONAR_QUIET_AFTER_S + 1.0);
+    let _ = sips(&mut c, watched);
+    let _ = sips(&mut c, idle);
+    connect(&mut c, late);
+    run(&mut c, 0.3);
+    assert_sonar_fired_since_the_client_came(&mut c, &[watched, idle, late]);
 }

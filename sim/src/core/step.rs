@@ -109,11 +109,12 @@ impl SimCore {
         let sense = |i: usize, slot: &mut Option<Slot>| -> Option<(usize, Vec<Action>)> {
             let slot = slot.as_mut()?;
             let scene = Scene::new(&world, bodies, Some(i));
-            // Nobody would be sent what the sonar of a robot without a client reads: its
-            // ring stays quiet (and starts afresh when one attaches, `SimCore::attach`).
-            if slot.conn.is_some() {
+            // Nobody would be sent what the sonar of a robot long without a client reads:
+            // its ring falls quiet (and starts afresh when one attaches, `SimCore::attach`).
+            if slot.sonar_wanted(now) {
                 slot.robot.sense(&scene);
             } else {
+                slot.sonar_quiet = true;
                 slot.robot.finish_move();
             }
             if one_pass {
@@ -142,7 +143,7 @@ impl SimCore {
         let sip_due = |s: &Slot| s.conn.as_ref().is_some_and(|c| c.session.sip_due(now));
         let parallel = on_every_core
             && busy(&self.slots, |s| {
-                (s.conn.is_some() && s.robot.sonar_fires_by(now)) || (one_pass && sip_due(s))
+                (s.sonar_wanted(now) && s.robot.sonar_fires_by(now)) || (one_pass && sip_due(s))
             });
         let mut all_actions: Vec<(usize, Vec<Action>)> = Vec::new();
         if parallel {
