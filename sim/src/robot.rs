@@ -79,6 +79,8 @@ pub struct OdoPose {
 /// The part of a robot's [`RobotConfig`] its step and its SIP read.
 #[derive(Debug, Clone, Copy)]
 struct HotConfig {
+    /// Encoder ticks per mm and half the wheel track, mm, from the model.
+    wheels: (f64, f64),
     bumpers: bool,
     mobilesim_timing: bool,
     compass: Compass,
@@ -95,8 +97,6 @@ pub struct SimRobot {
     /// What of `config` is read every step or every SIP, kept here (a fleet's thousand
     /// boxed configs were a cache miss per robot and step).
     hot: HotConfig,
-    /// Encoder ticks per mm and half the wheel track, mm, from the model (read every step).
-    wheels: (f64, f64),
     /// True pose in the world, mm / rad.
     pub true_pose: Isometry2<f64>,
     /// Where SIM_RESET puts it.
@@ -234,8 +234,8 @@ impl SimRobot {
                 .map(|p| p.coords.norm())
                 .fold(0.0, f64::max),
             body: config.model.body.iter().take(16).copied().collect(),
-            wheels: (config.model.ticks_per_mm, config.model.track_mm / 2.0),
             hot: HotConfig {
+                wheels: (config.model.ticks_per_mm, config.model.track_mm / 2.0),
                 bumpers: config.bumpers,
                 mobilesim_timing: config.mobilesim_timing,
                 compass: config.compass,

@@ -266,7 +266,7 @@ impl SimRobot {
             fix_angle_rad(th)
         };
         // Wheel travel from the odometric motion, for ENCODER packets.
-        let (tpm, half_track) = self.wheels;
+        let (tpm, half_track) = self.hot.wheels;
         let _ = (dt, rot_vel_deg);
         self.encoders.0 += (dist - dth_o * half_track) * tpm;
         self.encoders.1 += (dist + dth_o * half_track) * tpm;
