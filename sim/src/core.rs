@@ -120,6 +120,10 @@ pub struct SimCore {
     keep_awake: keep_awake::KeepAwake,
     /// The sonar layouts the robots share (one per model in use).
     sonar_layouts: Vec<Arc<SonarLayout>>,
+    /// Robots whose clients the core gave output (or a close) to be woken for, since the
+    /// server last took them ([`SimCore::take_ready`]); each listed once (`ready_mark`).
+    ready: Vec<RobotIndex>,
+    ready_mark: Vec<bool>,
 }
 
 impl SimCore {
@@ -132,6 +136,8 @@ impl SimCore {
             bodies_dirty: false,
             keep_awake: keep_awake::KeepAwake::default(),
             sonar_layouts: Vec::new(),
+            ready: Vec::new(),
+            ready_mark: Vec::new(),
             cfg,
             world: Arc::new(world),
             master_map: false,
@@ -574,6 +580,43 @@ impl SimCore {
             .unwrap_or_default()
     }
 
+    /// [`SimCore::take_output`] appended to `out`: the client's outbox keeps its room and
+    /// `out` is the caller's to reuse, so a client sent ten SIPs a second allocates nothing.
+    pub fn take_output_into(&mut self, i: RobotIndex, out: &mut Vec<u8>) {
+        if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
+            out.extend_from_slice(&c.outbox);
+            c.outbox.clear();
+        }
+    }
+
+    /// Appends to `out` the robots whose clients the core gave output or a close since the
+    /// last call: a step's SIPs and replies, a map load's answer, a session closing. Only
+    /// those clients need waking after a step, not every client of a thousand. Output that a
+    /// client's own bytes produced ([`SimCore::feed`]) is not listed: the task that fed
+    /// them takes it next.
+    pub fn take_ready(&mut self, out: &mut Vec<RobotIndex>) {
+        for i in self.ready.drain(..) {
+            if let Some(m) = self.ready_mark.get_mut(i) {
+                *m = false;
+            }
+            out.push(i);
+        }
+    }
+
+    /// Lists robot `i` for [`SimCore::take_ready`], once however often it is marked (the
+    /// list stays as short as the fleet when nobody takes it: a core run without a server).
+    fn mark_ready(&mut self, i: RobotIndex) {
+        if self.ready_mark.len() <= i {
+            self.ready_mark.resize(i + 1, false);
+        }
+        if let Some(m) = self.ready_mark.get_mut(i) {
+            if !*m {
+                *m = true;
+                self.ready.push(i);
+            }
+        }
+    }
+
     /// Whether robot `i` has output waiting.
     pub fn has_output(&self, i: RobotIndex) -> bool {
         self.slot(i)
@@ -698,6 +741,7 @@ impl SimCore {
             if let Err(e) = p.encode(&mut c.outbox) {
                 tracing::error!(error = %e, "could not encode SIM_MAP_CHANGED");
             }
+            self.mark_ready(i);
         }
     }
 }

@@ -92,9 +92,11 @@ impl SerialRobot {
         let cancel = sim.cancelled();
         let mut buf = vec![0u8; 4096];
         let mut noise = Noise(0x9E37_79B9_7F4A_7C15);
+        let mut out = Vec::new();
         let result = loop {
             let matched = self.client_baud() == Some(self.line_baud);
-            let mut out = sim.with_core(|c| c.take_output(self.robot)).to_vec();
+            out.clear();
+            sim.with_core(|c| c.take_output_into(self.robot, &mut out));
             if !out.is_empty() {
                 if !matched {
                     noise.garble(&mut out);

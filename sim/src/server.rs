@@ -188,17 +188,22 @@ impl Simulator {
         W: AsyncWrite + Unpin,
     {
         let mut buf = vec![0u8; 4096];
+        // What goes to the client, copied out of the core under the lock: one buffer for the
+        // whole connection.
+        let mut out = Vec::new();
         // Made once: registering with the token on every packet would cost more than the
         // packet.
         let cancelled = self.cancel.cancelled();
         tokio::pin!(cancelled);
         loop {
-            let (out, closing, displaced) = {
+            out.clear();
+            let (closing, displaced) = {
                 let mut g = self.lock();
                 if g.core.generation(index) != Some(generation) {
-                    (Default::default(), None, true)
+                    (None, true)
                 } else {
-                    (g.core.take_output(index), g.core.closing(index), false)
+                    g.core.take_output_into(index, &mut out);
+                    (g.core.closing(index), false)
                 }
             };
             if displaced {
@@ -256,6 +261,8 @@ async fn tick(sim: Simulator, step: f64, speed: f64) {
     let period = Duration::from_secs_f64(if flat_out { step } else { step / speed }.max(1e-6));
     let mut iv = tokio::time::interval(period);
     iv.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+    // The robots whose clients a step gave something, and those clients' wakers: reused.
+    let (mut ready, mut wake) = (Vec::new(), Vec::new());
     loop {
         if flat_out {
             tokio::select! {
@@ -268,19 +275,21 @@ async fn tick(sim: Simulator, step: f64, speed: f64) {
                 _ = sim.cancel.cancelled() => return,
             }
         }
-        let (wake, exit, loads) = {
+        let (exit, loads) = {
             let mut g = sim.lock();
             g.core.step();
             let loads = g.core.take_map_requests();
-            let wake: Vec<Arc<Notify>> = g
-                .wakers
-                .iter()
-                .filter(|(i, _)| g.core.has_output(**i) || g.core.closing(**i).is_some())
-                .map(|(_, w)| Arc::clone(w))
-                .collect();
-            (wake, g.core.exit_requested(), loads)
+            // Only the clients given output or a close: not a sweep of every client.
+            g.core.take_ready(&mut ready);
+            wake.extend(
+                ready
+                    .drain(..)
+                    .filter_map(|i| g.wakers.get(&i))
+                    .map(Arc::clone),
+            );
+            (g.core.exit_requested(), loads)
         };
-        for w in wake {
+        for w in wake.drain(..) {
             w.notify_one();
         }
         for req in loads {

@@ -545,3 +545,50 @@ fn a_robot_long_without_a_client_fires_no_sonar_until_one_comes() {
     run(&mut c, 0.3);
     assert_sonar_fired_since_the_client_came(&mut c, &[watched, idle, late]);
 }
+
+#[test]
+fn after_a_step_the_clients_to_wake_are_those_it_gave_output_each_listed_once() {
+    // The server wakes, after each step, only the clients the core lists (`take_ready`), not
+    // every client of a thousand: the list must hold every client a step gave output and no
+    // other, and stay as short as the fleet when nobody takes it.
+    let mut c = SimCore::new(cfg(SonarModel::MobileSim), box10m());
+    let a = robot_at(&mut c, pose(-2000.0, 0.0, 0.0));
+    let b = robot_at(&mut c, pose(2000.0, 0.0, 0.0));
+    let alone = c.add_robot_at(SessionKind::MobileSim, false, pose(0.0, 2000.0, 0.0));
+    let mut ready = Vec::new();
+    c.take_ready(&mut ready);
+    ready.clear();
+    // Ten seconds of SIPs nobody took: each client listed once.
+    run(&mut c, 10.0);
+    c.take_ready(&mut ready);
+    ready.sort_unstable();
+    assert_eq!(ready, vec![a, b]);
+    let _ = c.take_output(a);
+    let _ = c.take_output(b);
+    // Step by step: listed exactly when the step left it output (a SIP every 100 ms).
+    let mut listed = [0, 0];
+    for _ in 0..50 {
+        c.step();
+        ready.clear();
+        c.take_ready(&mut ready);
+        assert!(!ready.contains(&alone));
+        for (n, r) in [a, b].into_iter().enumerate() {
+            assert_eq!(ready.contains(&r), c.has_output(r), "robot {r}");
+            if ready.contains(&r) {
+                listed[n] += 1;
+                assert!(!sips(&mut c, r).is_empty());
+            }
+        }
+    }
+    assert!(listed.iter().all(|&n| (4..=6).contains(&n)), "{listed:?}");
+    // A client a step closes is listed too, so that its task flushes and goes: one that
+    // never completes the handshake.
+    c.attach(alone).unwrap();
+    for _ in 0..1100 {
+        c.step();
+    }
+    ready.clear();
+    c.take_ready(&mut ready);
+    assert_eq!(c.closing(alone), Some("handshake timed out"));
+    assert!(ready.contains(&alone), "{ready:?}");
+}

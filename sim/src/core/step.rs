@@ -17,14 +17,17 @@ const PARALLEL_MIN_ROBOTS: usize = 16;
 /// The fewest robots a thread takes at a time in that case.
 const PARALLEL_BLOCK: usize = 8;
 
-/// One session's cycle after its robot's step (SIPs and the rest, into its client's outbox);
-/// the actions it asks of the core.
-fn session_cycle(
-    now: f64,
+/// What a robot's session cycle left the core: whether its client is to be woken (output
+/// waiting, or its connection closing) and the actions the session asks.
+struct Cycled {
     i: RobotIndex,
-    slot: &mut Slot,
-    scene: &Scene<'_>,
-) -> Option<Vec<Action>> {
+    ready: bool,
+    actions: Vec<Action>,
+}
+
+/// One session's cycle after its robot's step (SIPs and the rest, into its client's outbox);
+/// `None` if it left nothing to do.
+fn session_cycle(now: f64, i: RobotIndex, slot: &mut Slot, scene: &Scene<'_>) -> Option<Cycled> {
     let conn = slot.conn.as_mut()?;
     if conn.closing.is_some() {
         return None;
@@ -43,7 +46,8 @@ fn session_cycle(
             }
         }
     }
-    (!actions.is_empty()).then_some(actions)
+    let ready = !conn.outbox.is_empty() || conn.closing.is_some();
+    (ready || !actions.is_empty()).then_some(Cycled { i, ready, actions })
 }
 
 /// Whether at least [`PARALLEL_MIN_ROBOTS`] robots have costly work (`of`) this step.
@@ -106,7 +110,7 @@ impl SimCore {
             }
         }
         let bodies = &self.bodies;
-        let sense = |i: usize, slot: &mut Option<Slot>| -> Option<(usize, Vec<Action>)> {
+        let sense = |i: usize, slot: &mut Option<Slot>| -> Option<Cycled> {
             let slot = slot.as_mut()?;
             let scene = Scene::new(&world, bodies, Some(i));
             // Nobody would be sent what the sonar of a robot long without a client reads:
@@ -118,7 +122,7 @@ impl SimCore {
                 slot.robot.finish_move();
             }
             if one_pass {
-                session_cycle(now, i, slot, &scene).map(|a| (i, a))
+                session_cycle(now, i, slot, &scene)
             } else {
                 None
             }
@@ -145,9 +149,9 @@ impl SimCore {
             && busy(&self.slots, |s| {
                 (s.sonar_wanted(now) && s.robot.sonar_fires_by(now)) || (one_pass && sip_due(s))
             });
-        let mut all_actions: Vec<(usize, Vec<Action>)> = Vec::new();
+        let mut cycled: Vec<Cycled> = Vec::new();
         if parallel {
-            all_actions = self
+            cycled = self
                 .slots
                 .par_iter_mut()
                 .enumerate()
@@ -156,8 +160,8 @@ impl SimCore {
                 .collect();
         } else {
             for (i, slot) in self.slots.iter_mut().enumerate() {
-                if let Some(a) = sense(i, slot) {
-                    all_actions.push(a);
+                if let Some(c) = sense(i, slot) {
+                    cycled.push(c);
                 }
             }
         }
@@ -169,10 +173,10 @@ impl SimCore {
             let cycle = |i: usize, slot: &mut Option<Slot>| {
                 let slot = slot.as_mut()?;
                 let scene = Scene::new(&world, bodies, Some(i));
-                session_cycle(now, i, slot, &scene).map(|a| (i, a))
+                session_cycle(now, i, slot, &scene)
             };
             if on_every_core && busy(&self.slots, sip_due) {
-                all_actions.par_extend(
+                cycled.par_extend(
                     self.slots
                         .par_iter_mut()
                         .enumerate()
@@ -181,11 +185,14 @@ impl SimCore {
                 );
             } else {
                 for (i, slot) in self.slots.iter_mut().enumerate() {
-                    all_actions.extend(cycle(i, slot));
+                    cycled.extend(cycle(i, slot));
                 }
             }
         }
-        for (i, actions) in all_actions {
+        for Cycled { i, ready, actions } in cycled {
+            if ready {
+                self.mark_ready(i);
+            }
             self.apply(i, actions);
         }
     }
@@ -197,6 +204,7 @@ impl SimCore {
                     tracing::info!(robot = i, why, "closing the connection");
                     if let Some(c) = self.slot_mut(i).and_then(|s| s.conn.as_mut()) {
                         c.closing = Some(why);
+                        self.mark_ready(i);
                     }
                 }
                 Action::Exit(code) => {
