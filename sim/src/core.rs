@@ -124,6 +124,8 @@ pub struct SimCore {
     /// server last took them ([`SimCore::take_ready`]); each listed once (`ready_mark`).
     ready: Vec<RobotIndex>,
     ready_mark: Vec<bool>,
+    /// What a step's session cycles left, gone through at its end (kept for the next).
+    cycled: Vec<step::Cycled>,
 }
 
 impl SimCore {
@@ -138,6 +140,7 @@ impl SimCore {
             sonar_layouts: Vec::new(),
             ready: Vec::new(),
             ready_mark: Vec::new(),
+            cycled: Vec::new(),
             cfg,
             world: Arc::new(world),
             master_map: false,

@@ -19,7 +19,8 @@ const PARALLEL_BLOCK: usize = 8;
 
 /// What a robot's session cycle left the core: whether its client is to be woken (output
 /// waiting, or its connection closing) and the actions the session asks.
-struct Cycled {
+#[derive(Debug)]
+pub(super) struct Cycled {
     i: RobotIndex,
     ready: bool,
     actions: Vec<Action>,
@@ -33,6 +34,7 @@ fn session_cycle(now: f64, i: RobotIndex, slot: &mut Slot, scene: &Scene<'_>) ->
         return None;
     }
     let mut actions = Vec::new();
+    let before = conn.outbox.len();
     conn.session
         .on_step(now, &mut slot.robot, scene, &mut conn.outbox, &mut actions);
     if conn.outbox.len() > MAX_OUTBOX {
@@ -46,7 +48,8 @@ fn session_cycle(now: f64, i: RobotIndex, slot: &mut Slot, scene: &Scene<'_>) ->
             }
         }
     }
-    let ready = !conn.outbox.is_empty() || conn.closing.is_some();
+    // Woken for what this cycle gave it (output left from before woke it then).
+    let ready = conn.outbox.len() > before || conn.closing.is_some();
     (ready || !actions.is_empty()).then_some(Cycled { i, ready, actions })
 }
 
@@ -149,15 +152,17 @@ impl SimCore {
             && busy(&self.slots, |s| {
                 (s.sonar_wanted(now) && s.robot.sonar_fires_by(now)) || (one_pass && sip_due(s))
             });
-        let mut cycled: Vec<Cycled> = Vec::new();
+        // Kept from step to step: a step that sends SIPs lists every robot with a client.
+        let mut cycled = std::mem::take(&mut self.cycled);
+        cycled.clear();
         if parallel {
-            cycled = self
-                .slots
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(PARALLEL_BLOCK)
-                .filter_map(|(i, slot)| sense(i, slot))
-                .collect();
+            cycled.par_extend(
+                self.slots
+                    .par_iter_mut()
+                    .enumerate()
+                    .with_min_len(PARALLEL_BLOCK)
+                    .filter_map(|(i, slot)| sense(i, slot)),
+            );
         } else {
             for (i, slot) in self.slots.iter_mut().enumerate() {
                 if let Some(c) = sense(i, slot) {
@@ -189,12 +194,15 @@ impl SimCore {
                 }
             }
         }
-        for Cycled { i, ready, actions } in cycled {
+        for Cycled { i, ready, actions } in cycled.drain(..) {
             if ready {
                 self.mark_ready(i);
             }
-            self.apply(i, actions);
+            if !actions.is_empty() {
+                self.apply(i, actions);
+            }
         }
+        self.cycled = cycled;
     }
 
     pub(super) fn apply(&mut self, i: RobotIndex, actions: Vec<Action>) {
