@@ -31,7 +31,8 @@ pub struct Bodies {
     /// Cells per mm (one over the side of a cell).
     per_mm: f64,
     nx: usize,
-    ny: usize,
+    /// The last cell's number along x and along y, as floats (for [`Bodies::cell_xy`]).
+    last: (f64, f64),
     travel: f64,
     /// The square of the largest move of the current step, mm².
     step_max2: f64,
@@ -60,7 +61,7 @@ impl Bodies {
             lo,
             per_mm: 1.0 / cell,
             nx,
-            ny,
+            last: ((nx - 1) as f64, (ny - 1) as f64),
             travel: 0.0,
             step_max2: 0.0,
             epoch: 0,
@@ -95,18 +96,23 @@ impl Bodies {
     }
 
     fn cell_xy(&self, p: Point2<f64>) -> (usize, usize) {
-        // Truncation is the floor for the non-negative values kept; NaN fails `c > 0.0`, so
-        // it goes to 0, and `as` saturates the rest.
-        let f = |v: f64, lo: f64, n: usize| {
+        // NaN fails `c > 0.0`, so it goes to 0. The rest is clamped to the last cell before
+        // the cast, whose truncation is then the floor of a small non-negative number: a
+        // `u32` cast, a few instructions where a saturating `usize` one takes a dozen (this
+        // is on every query's path, several times).
+        let f = |v: f64, lo: f64, last: f64| {
             let c = (v - lo) * self.per_mm;
             // Not `f64::max`: NaN-aware, and this is on every query's path.
             if c > 0.0 {
-                (c as usize).min(n - 1)
+                c.min(last) as u32 as usize
             } else {
                 0
             }
         };
-        (f(p.x, self.lo.x, self.nx), f(p.y, self.lo.y, self.ny))
+        (
+            f(p.x, self.lo.x, self.last.0),
+            f(p.y, self.lo.y, self.last.1),
+        )
     }
 
     /// The index cell a body at `pose` is filed in.
