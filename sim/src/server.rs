@@ -212,7 +212,42 @@ impl Simulator {
                 return Ok(());
             }
             if !out.is_empty() {
-                wr.write_all(&out).await?;
+                // As the client takes it; but a client that stops reading would hold this
+                // write, and so its robot, for ever: once the session closes it (its outbox
+                // overflowed, say) or a new client displaces it, or the simulation stops,
+                // what is left gets `FLUSH_GRACE` to go out.
+                let mut rest = out.as_slice();
+                let mut give_up: Option<tokio::time::Instant> = None;
+                while !rest.is_empty() {
+                    let grace = async {
+                        match give_up {
+                            Some(t) => tokio::time::sleep_until(t).await,
+                            None => std::future::pending().await,
+                        }
+                    };
+                    tokio::select! {
+                        biased;
+                        n = wr.write(rest) => match n? {
+                            0 => return Err(std::io::ErrorKind::WriteZero.into()),
+                            n => rest = rest.get(n..).unwrap_or_default(),
+                        },
+                        _ = waker.notified(), if give_up.is_none() => {
+                            let g = self.lock();
+                            if g.core.generation(index) != Some(generation)
+                                || g.core.closing(index).is_some()
+                            {
+                                give_up = Some(tokio::time::Instant::now() + FLUSH_GRACE);
+                            }
+                        }
+                        _ = &mut cancelled, if give_up.is_none() => {
+                            give_up = Some(tokio::time::Instant::now() + FLUSH_GRACE);
+                        }
+                        _ = grace => {
+                            tracing::debug!(robot = index, "client does not take its packets; dropped");
+                            return Ok(());
+                        }
+                    }
+                }
                 wr.flush().await?;
             }
             if let Some(why) = closing {
@@ -253,6 +288,10 @@ impl Simulator {
         client
     }
 }
+
+/// How long a client's last packets may take to go out once its connection is to close
+/// (or the simulation stops) and the client is not taking them, tokio time.
+const FLUSH_GRACE: Duration = Duration::from_secs(5);
 
 /// The clock: one physics step per tick, then wake the clients that have output.
 async fn tick(sim: Simulator, step: f64, speed: f64) {

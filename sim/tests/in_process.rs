@@ -114,3 +114,52 @@ async fn ten_simulated_minutes_take_little_real_time() {
     );
     sim.shutdown().await;
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_client_that_stops_reading_is_dropped_and_its_robot_freed() {
+    // A client that completes the handshake and then never reads: its pipe (4 KiB here, a
+    // TCP socket's buffers on a network) fills, the SIPs pile up in the simulator, and at
+    // 256 KiB the session drops it, even though the task serving it is stuck in a write
+    // nobody will take. Its robot is free for the next client.
+    let sim = Simulator::start(SimConfig::mobilesim(), world("box10m"));
+    let robot = sim.add_robot(p3d_sim::session::SessionKind::MobileSim);
+    let (client, server) = tokio::io::duplex(4096);
+    let serving = sim.clone();
+    let served = tokio::spawn(async move { serving.serve(server, Some(robot)).await });
+    let mut stuck = Client::new(client);
+    stuck.handshake().await;
+    stuck.send(Command::Enable(true)).await;
+    // Ten SIPs a second of about a hundred bytes: 256 KiB in well under an hour.
+    let t0 = tokio::time::Instant::now();
+    let done = tokio::time::timeout(Duration::from_secs(3 * 3600), served).await;
+    assert!(
+        matches!(done, Ok(Ok(Ok(())))),
+        "the client that stopped reading is still served: {done:?}"
+    );
+    // Dropped for what piled up, not for anything sooner.
+    let after = t0.elapsed();
+    eprintln!("dropped after {after:?}");
+    assert!(after > Duration::from_secs(120), "dropped after {after:?}");
+    let mut next = Client::new(sim.connect_in_process(Some(robot)));
+    next.handshake().await;
+    assert!(
+        next.wait_for(Duration::from_secs(1), |p| p.id() == 0x32)
+            .await,
+        "the robot is served again"
+    );
+    drop(stuck);
+    sim.shutdown().await;
+}
+
+#[tokio::test(start_paused = true)]
+async fn with_mobilesims_timing_a_client_is_answered_and_sent_sips() {
+    // MobileSim's timing reads the clients' commands inside the step: their replies are that
+    // step's output, and the client's task must be woken for them as for its SIPs.
+    let sim = Simulator::start(SimConfig::mobilesim(), world("box10m"));
+    let mut c = Client::new(sim.connect_in_process(None));
+    c.handshake().await;
+    c.pump(Duration::from_secs(1)).await;
+    let sips = c.sips().len();
+    assert!((9..=11).contains(&sips), "{sips} SIPs in a second");
+    sim.shutdown().await;
+}

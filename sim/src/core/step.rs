@@ -173,6 +173,11 @@ impl SimCore {
         if !one_pass {
             for (i, bytes) in deferred {
                 self.process(i, &bytes);
+                // Its replies are this step's output too: the client's task is not the one
+                // that fed them now, so it waits to be woken.
+                if self.has_output(i) {
+                    self.mark_ready(i);
+                }
             }
             let bodies = &self.bodies;
             let cycle = |i: usize, slot: &mut Option<Slot>| {
