@@ -6,6 +6,11 @@
 //! Under `tokio::time::pause()` the whole simulation is deterministic and runs as fast as the
 //! CPU allows; in-process clients ([`Simulator::connect_in_process`]) use an in-memory pipe
 //! so that paused time never races ahead of data in flight.
+//!
+//! After a step the clock wakes only the client tasks the step gave output or a close
+//! ([`SimCore::take_ready`]); a task takes what its own reads produced itself. A client that
+//! stops reading cannot hold its task (and robot) in a write for ever: once its session
+//! closes it, it is dropped.
 
 use std::collections::HashMap;
 use std::future::Future;
@@ -293,7 +298,7 @@ impl Simulator {
 /// (or the simulation stops) and the client is not taking them, tokio time.
 const FLUSH_GRACE: Duration = Duration::from_secs(5);
 
-/// The clock: one physics step per tick, then wake the clients that have output.
+/// The clock: one physics step per tick, then wake the clients the step gave output.
 async fn tick(sim: Simulator, step: f64, speed: f64) {
     let map_dirs = sim.lock().core.config().map_dirs.clone();
     let flat_out = speed <= 0.0;
