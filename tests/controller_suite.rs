@@ -17,7 +17,9 @@
 //!   (measured 87.4% / 83.8%, worst 78.7% in random:46, closest approach 118 mm).
 //! * The realistic sonar (30° cones, specular surfaces, multipath, artefacts, echoing
 //!   edges): the same bounds (measured 85.5% / 81.2%, worst 72.4% in random:44, no
-//!   collision, closest approach 148 mm). Before the sonar model let edges and corners echo
+//!   collision, closest approach 148 mm; measured again on 2026-12-25 at eefa9e7, after
+//!   later changes not traced one by one: 85.0% / 80.5%, worst 71.9% in random:44, closest
+//!   approach 129 mm in random:18, so the median is at its bound with no margin). Before the sonar model let edges and corners echo
 //!   (a smooth wall's end met obliquely was silent up to contact) the robot touched door
 //!   jambs and pillar corners in 32 of the 50 worlds; before the target moved from 400 to
 //!   370 mm the band was 73.1% / 66.2%.
