@@ -163,3 +163,23 @@ async fn with_mobilesims_timing_a_client_is_answered_and_sent_sips() {
     assert!((9..=11).contains(&sips), "{sips} SIPs in a second");
     sim.shutdown().await;
 }
+
+#[tokio::test(start_paused = true)]
+async fn with_mobilesims_timing_a_flooding_client_is_dropped_though_it_then_only_reads() {
+    // MobileSim's timing reads the flood inside the step: the close it decides there is that
+    // step's news for the client's task, as a reply would be, though no output comes with it.
+    let sim = Simulator::start(SimConfig::mobilesim(), world("box10m"));
+    let mut c = Client::new(sim.connect_in_process(None));
+    c.handshake().await;
+    let pulse = Command::Pulse.to_bytes().unwrap();
+    let flood: Vec<u8> = pulse
+        .iter()
+        .copied()
+        .cycle()
+        .take(pulse.len() * 5000)
+        .collect();
+    c.send_raw(&flood).await;
+    c.pump(Duration::from_secs(2)).await;
+    assert!(c.eof, "the flooding client is still connected");
+    sim.shutdown().await;
+}

@@ -173,9 +173,9 @@ impl SimCore {
         if !one_pass {
             for (i, bytes) in deferred {
                 self.process(i, &bytes);
-                // Its replies are this step's output too: the client's task is not the one
-                // that fed them now, so it waits to be woken.
-                if self.has_output(i) {
+                // Its replies, or its close (a flood), are this step's news too: the
+                // client's task is not the one that fed them now, so it waits to be woken.
+                if self.has_output(i) || self.closing(i).is_some() {
                     self.mark_ready(i);
                 }
             }
