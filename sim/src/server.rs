@@ -221,9 +221,10 @@ impl Simulator {
                 // write, and so its robot, for ever: once the session closes it (its outbox
                 // overflowed, say) or a new client displaces it, or the simulation stops,
                 // what is left gets `FLUSH_GRACE` to go out.
-                let mut rest = out.as_slice();
+                let write = wr.write_all(&out);
+                tokio::pin!(write);
                 let mut give_up: Option<tokio::time::Instant> = None;
-                while !rest.is_empty() {
+                loop {
                     let grace = async {
                         match give_up {
                             Some(t) => tokio::time::sleep_until(t).await,
@@ -232,10 +233,7 @@ impl Simulator {
                     };
                     tokio::select! {
                         biased;
-                        n = wr.write(rest) => match n? {
-                            0 => return Err(std::io::ErrorKind::WriteZero.into()),
-                            n => rest = rest.get(n..).unwrap_or_default(),
-                        },
+                        done = &mut write => break done?,
                         _ = waker.notified(), if give_up.is_none() => {
                             let g = self.lock();
                             if g.core.generation(index) != Some(generation)
