@@ -171,14 +171,7 @@ async fn with_mobilesims_timing_a_flooding_client_is_dropped_though_it_then_only
     let sim = Simulator::start(SimConfig::mobilesim(), world("box10m"));
     let mut c = Client::new(sim.connect_in_process(None));
     c.handshake().await;
-    let pulse = Command::Pulse.to_bytes().unwrap();
-    let flood: Vec<u8> = pulse
-        .iter()
-        .copied()
-        .cycle()
-        .take(pulse.len() * 5000)
-        .collect();
-    c.send_raw(&flood).await;
+    c.send_raw(&support::pulse_flood(5000)).await;
     c.pump(Duration::from_secs(2)).await;
     assert!(c.eof, "the flooding client is still connected");
     sim.shutdown().await;

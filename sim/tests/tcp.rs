@@ -77,14 +77,7 @@ async fn factory_serves_concurrent_clients_and_garbage_does_not_hurt_the_others(
     bad.send_raw(&noise).await;
     bad.send_raw(&[0xFA, 0xFB, 0x06, 0x0B, 0x3B]).await; // truncated VEL
     bad.send_raw(&[0xFA, 0xFB, 0x03, 0x00, 0x12, 0x34]).await; // bad checksum
-    let pulse = Command::Pulse.to_bytes().unwrap();
-    let flood: Vec<u8> = pulse
-        .iter()
-        .copied()
-        .cycle()
-        .take(pulse.len() * 5000)
-        .collect();
-    bad.send_raw(&flood).await;
+    bad.send_raw(&support::pulse_flood(5000)).await;
     good.packets.clear();
     other.packets.clear();
     // 2 simulated seconds: the good clients keep getting their 20 SIPs.

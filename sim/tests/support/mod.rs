@@ -8,6 +8,17 @@ use p3d_protocol::packet::{ServerPacket, Sip};
 use p3d_protocol::{Command, FrameDecoder};
 use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 
+/// `n` PULSE commands back to back: more than a client may send in a second.
+pub fn pulse_flood(n: usize) -> Vec<u8> {
+    let pulse = Command::Pulse.to_bytes().unwrap();
+    pulse
+        .iter()
+        .copied()
+        .cycle()
+        .take(pulse.len() * n)
+        .collect()
+}
+
 pub struct Client<S> {
     pub stream: S,
     decoder: FrameDecoder,
