@@ -32,6 +32,10 @@ pub use bodies::{Bodies, CELL_MM};
 /// The first radius searched for other robots, mm: a crowd's neighbours are nearer.
 const NEAR_MM: f64 = 1000.0;
 
+/// What a beam's reach must fall short of a known wall clearance by for the walls to be
+/// skipped, mm (two distances computed two ways may differ in their last bits).
+const WALLS_BEYOND_SLACK_MM: f64 = 1e-3;
+
 /// What a ray or a beam met first: a wall or another robot's body.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Seen {
@@ -218,12 +222,48 @@ pub struct Scene<'a> {
     world: &'a World,
     bodies: &'a Bodies,
     me: Option<usize>,
+    /// No wall is nearer than `.1` to the point `.0` ([`Scene::knowing_walls_beyond`]).
+    walls_beyond: Option<(Point2<f64>, f64)>,
 }
 
 impl<'a> Scene<'a> {
     /// `world` with the bodies of every robot but `me`.
     pub fn new(world: &'a World, bodies: &'a Bodies, me: Option<usize>) -> Scene<'a> {
-        Scene { world, bodies, me }
+        Scene {
+            world,
+            bodies,
+            me,
+            walls_beyond: None,
+        }
+    }
+
+    /// The same scene, knowing that no wall is nearer than `distance` to the point `at`
+    /// (a robot's cached wall clearance, [`SimRobot::wall_clearance`](crate::robot::SimRobot::wall_clearance)).
+    /// A beam that meets another robot nearer than the walls can be from its origin then
+    /// needs no walk through the walls' grid: in a crowd, most beams.
+    pub fn knowing_walls_beyond(self, walls_beyond: Option<(Point2<f64>, f64)>) -> Scene<'a> {
+        Scene {
+            walls_beyond,
+            ..self
+        }
+    }
+
+    /// The nearest wall in `beam` from `origin` along `heading`; none without a look when the
+    /// walls are known to be farther from `origin` than the beam reaches.
+    fn walls_in_beam(
+        &self,
+        origin: Point2<f64>,
+        heading: UnitComplex<f64>,
+        beam: &Beam,
+    ) -> Option<Seen> {
+        if let Some((at, distance)) = self.walls_beyond {
+            // No wall within `distance` of `at`, so none within `distance - |origin - at|` of
+            // `origin`; a micrometre off for the rounding of the two distances.
+            if beam.max_range() < distance - (origin - at).norm() - WALLS_BEYOND_SLACK_MM {
+                return None;
+            }
+        }
+        self.world.see_beam(origin, heading, beam, 0.0)
     }
 
     /// A hit on robot `k`'s body (shape frame) taken back into the world frame.
@@ -441,15 +481,14 @@ impl Obstacles for Scene<'_> {
         };
         if let Some(b) = near.filter(|b| b.distance <= first) {
             return self
-                .world
-                .see_beam(origin, heading, &beam.with_range(b.distance), 0.0)
+                .walls_in_beam(origin, heading, &beam.with_range(b.distance))
                 .or(Some(b));
         }
         // None that near (a body whose bounding circle comes within `first` may be met
         // farther on, behind a wall or another body). The walls, as far as that body if one
         // was met.
         let reach = near.map_or(*beam, |b| beam.with_range(b.distance));
-        let wall = self.world.see_beam(origin, heading, &reach, 0.0);
+        let wall = self.walls_in_beam(origin, heading, &reach);
         if wall.is_some_and(|w| w.distance <= clear.max(first)) {
             // Nearer than any body: none within `clear`, and none met within `first`.
             return wall;

@@ -391,6 +391,12 @@ impl SimRobot {
         }
     }
 
+    /// The wall clearance this robot's moves keep (see `surely_clear_of_walls`): no wall
+    /// is nearer than `.1` to the point `.0`, if known.
+    pub fn wall_clearance(&self) -> Option<(Point2<f64>, f64)> {
+        self.clearance
+    }
+
     /// Whether [`SimRobot::sense`] at time `now` fires sonar (the costly part of sensing).
     pub fn sonar_fires_by(&self, now: f64) -> bool {
         self.sonar_on && self.sonar.fires_by(now)

@@ -115,7 +115,10 @@ impl SimCore {
         let bodies = &self.bodies;
         let sense = |i: usize, slot: &mut Option<Slot>| -> Option<Cycled> {
             let slot = slot.as_mut()?;
-            let scene = Scene::new(&world, bodies, Some(i));
+            // What its moves know of the walls around it spares the beams that meet another
+            // robot nearer a look at the walls.
+            let scene = Scene::new(&world, bodies, Some(i))
+                .knowing_walls_beyond(slot.robot.wall_clearance());
             // Nobody would be sent what the sonar of a robot long without a client reads:
             // its ring falls quiet (and starts afresh when one attaches, `SimCore::attach`).
             if slot.sonar_wanted(now) {

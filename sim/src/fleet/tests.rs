@@ -67,6 +67,8 @@ proptest! {
         others in proptest::collection::vec(pose(), 1..6),
         ox in -4000.0..4000.0f64, oy in -4000.0..4000.0f64, h in -3.2..3.2f64,
         half in 0.0..0.6f64, range in 100.0..12000.0f64, share in 0.0..1.0f64,
+        near_o in proptest::bool::ANY, ax in -4000.0..4000.0f64, ay in -4000.0..4000.0f64,
+        walls_share in 0.0..1.2f64,
     ) {
         let w = walls();
         let b = bodies(&w, &others);
@@ -108,6 +110,17 @@ proptest! {
         let told = scene.see_ray(o, heading, range, clear).map(|s| (s.distance, s.robot));
         let untold = scene.see_ray(o, heading, range, 0.0).map(|s| (s.distance, s.robot));
         prop_assert_eq!(told, untold);
+        // Told that no wall is nearer a point than it is (any share of the true distance,
+        // up to all of it; the point the origin itself or near it), the beam's answer is the
+        // same, whatever it met.
+        let at = if near_o { o + Vector2::new(ax, ay) / 40.0 } else { Point2::new(ax, ay) };
+        let wall_gap = w.nearest_surface(at, f64::INFINITY).map_or(1e9, |n| n.distance);
+        let knowing = scene.knowing_walls_beyond(Some((at, wall_gap * walls_share.min(1.0))));
+        for c in [0.0, clear] {
+            let told = knowing.see_beam(o, heading, &beam, c);
+            let untold = scene.see_beam(o, heading, &beam, c);
+            prop_assert_eq!(told, untold);
+        }
         let fan = [heading, heading * UnitComplex::new(0.3), heading * UnitComplex::new(-1.0)];
         for (k, s) in scene.see_rays(o, &fan, range, 0.0).into_iter().enumerate() {
             let r = reference.ray_cast_heading(o, fan[k], range);
