@@ -345,6 +345,19 @@ impl<'a> Scene<'a> {
         let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
         let (sin_hw, cos_hw) = sin_cos;
         let wide = half_width >= std::f64::consts::FRAC_PI_2;
+        // The sector's edges, and their normals pointing into it: below 90 deg of half-width
+        // the sector is where both normals and the axis point to, so a circle of radius
+        // `radius` can meet it only if its centre is within `radius` of each of the three
+        // half-planes. A superset of the circles that meet the sector (and a few
+        // multiplications where the angles would take two square roots and a division per
+        // body, in a crowd most of a query's time): what is let through is cast against, and
+        // only what a cast meets counts.
+        let right = Vector2::new(u.x * cos_hw + u.y * sin_hw, u.y * cos_hw - u.x * sin_hw);
+        let left = Vector2::new(u.x * cos_hw - u.y * sin_hw, u.y * cos_hw + u.x * sin_hw);
+        let (n_right, n_left) = (
+            Vector2::new(-right.y, right.x),
+            Vector2::new(left.y, -left.x),
+        );
         let (lo, hi) = sector_box(origin, heading, half_width, sin_cos, r);
         let mut candidates: ArrayVec<(f64, usize, Isometry2<f64>), 32> = ArrayVec::new();
         let mut overflow = Vec::new();
@@ -356,19 +369,14 @@ impl<'a> Scene<'a> {
             if d2 > reach2 {
                 return;
             }
+            if !wide
+                && (u.dot(&v) < -radius || n_right.dot(&v) < -radius || n_left.dot(&v) < -radius)
+            {
+                return;
+            }
             let d = d2.sqrt();
             if d - radius > r {
                 return;
-            }
-            // Outside the circle, the circle spans s = asin(radius / d) either side of its
-            // centre: it meets the sector if the angle to its centre is within half-width + s,
-            // that is cos(angle) >= cos(half-width + s).
-            if !wide && d > radius {
-                let rho = radius / d;
-                let cos_limit = cos_hw * (1.0 - rho * rho).sqrt() - sin_hw * rho;
-                if u.dot(&v) < cos_limit * d - 1e-9 {
-                    return;
-                }
             }
             let c = ((d - radius).max(0.0), k, *pose);
             if let Err(e) = candidates.try_push(c) {
