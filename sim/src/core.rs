@@ -66,8 +66,6 @@ struct Slot {
     alone_since: f64,
     /// Its sonar fell quiet for want of a client ([`SONAR_QUIET_AFTER_S`]).
     sonar_quiet: bool,
-    /// It moved in the current step already, on its own (see [`SimCore::step`]).
-    moved_alone: bool,
 }
 
 impl Slot {
@@ -128,14 +126,6 @@ pub struct SimCore {
     ready_mark: Vec<bool>,
     /// What a step's session cycles left, gone through at its end (kept for the next).
     cycled: Vec<step::Cycled>,
-    /// No robot here drives faster than this, mm/s ([`Drive::speed_bound`](crate::drive::Drive::speed_bound)
-    /// of every robot there has been).
-    fastest: f64,
-}
-
-/// The speed its robot's drive never exceeds, mm/s.
-fn robot_speed_bound(slot: &Slot) -> f64 {
-    slot.robot.drive.speed_bound()
 }
 
 impl SimCore {
@@ -151,7 +141,6 @@ impl SimCore {
             ready: Vec::new(),
             ready_mark: Vec::new(),
             cycled: Vec::new(),
-            fastest: 0.0,
             cfg,
             world: Arc::new(world),
             master_map: false,
@@ -350,9 +339,7 @@ impl SimCore {
             generation: 0,
             alone_since: self.time,
             sonar_quiet: false,
-            moved_alone: false,
         };
-        self.fastest = self.fastest.max(robot_speed_bound(&slot));
         let i = match self.slots.iter().position(Option::is_none) {
             Some(i) => {
                 if let Some(s) = self.slots.get_mut(i) {

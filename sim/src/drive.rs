@@ -54,9 +54,8 @@ pub const ESTOP_DECEL: f64 = 9999.0;
 /// The motion controller.
 #[derive(Debug, Clone)]
 pub struct Drive {
-    /// Current limits (private: [`Drive::speed_bound`] holds because only SETV and the rest
-    /// change them, capped).
-    limits: Limits,
+    /// Current limits.
+    pub limits: Limits,
     hard: Limits,
     trans: TransGoal,
     rot: RotGoal,
@@ -69,8 +68,6 @@ pub struct Drive {
     /// MobileSim's ramp: a command of the opposite sign takes effect at once (observed in
     /// the AMRISim captures: 200 → −200 mm/s and 30 → −15 °/s within one update).
     pub instant_reversal: bool,
-    /// See [`Drive::speed_bound`].
-    speed_bound: f64,
 }
 
 /// Whether a goal was reached this step (for logs and tests).
@@ -96,20 +93,7 @@ impl Drive {
             motors,
             held: false,
             instant_reversal: false,
-            speed_bound: limits.max_vel.abs().max(hard.max_vel.abs()),
         }
-    }
-
-    /// The current limits.
-    pub fn limits(&self) -> Limits {
-        self.limits
-    }
-
-    /// No speed this drive reaches exceeds this, mm/s: the larger of its power-on and its
-    /// hardware maximum (SETV is capped by the latter, every goal by the current maximum, and
-    /// the ramps never overshoot a goal).
-    pub fn speed_bound(&self) -> f64 {
-        self.speed_bound
     }
 
     /// Motors enabled.
@@ -351,42 +335,6 @@ mod tests {
             rot_decel: 600.0,
         };
         Drive::new(l, hard, true)
-    }
-
-    /// The fleet moves robots no other can reach on every core, trusting this bound: no
-    /// command sequence drives faster, with power-on limits below or above the hardware's.
-    #[test]
-    fn no_command_sequence_exceeds_the_speed_bound() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
-        for power_on in [800.0, 1500.0, 2200.0] {
-            let mut d = drive();
-            d.limits.max_vel = power_on;
-            d = Drive::new(d.limits, d.hard, true);
-            let bound = d.speed_bound();
-            assert_eq!(bound, f64::max(power_on, 1500.0));
-            for round in 0..20_000 {
-                if round % 7 == 0 {
-                    let x: f64 = rng.random_range(-4000.0..4000.0);
-                    match rng.random_range(0..11) {
-                        0 => d.set_vel(x),
-                        1 => d.set_rot_vel(x / 10.0),
-                        2 => d.set_wheels(x, -x / 2.0, 0.0056),
-                        3 => d.move_by(x),
-                        4 => d.set_max_vel(x),
-                        5 => d.set_accel(x),
-                        6 => d.stop(),
-                        7 => d.estop(),
-                        8 => d.set_motors(x > -3000.0),
-                        9 => d.instant_reversal = !d.instant_reversal,
-                        _ => d.set_heading(x / 10.0),
-                    }
-                }
-                let out = d.step(if round % 3 == 0 { 0.1 } else { 0.01 }, 0.0);
-                assert!(out.vel.abs() <= bound, "{} over {bound}", out.vel);
-                assert!(d.velocities().0.abs() <= bound);
-            }
-        }
     }
 
     #[test]

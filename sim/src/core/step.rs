@@ -67,49 +67,13 @@ impl SimCore {
         self.time = self.steps as f64 * dt;
         let now = self.time;
         let world = Arc::clone(&self.world);
-        // A robot moved from outside (a test, a map load) has jumped (and may have been given
-        // another drive).
+        // A robot moved from outside (a test, a map load) has jumped.
         if std::mem::take(&mut self.bodies_dirty) {
             for (i, slot) in self.slots.iter().enumerate() {
                 if let Some(slot) = slot {
                     self.bodies.sync(i, slot.robot.true_pose);
-                    self.fastest = self.fastest.max(super::robot_speed_bound(slot));
                 }
             }
-        }
-        // On every core only faster than real time (or flat out): at real time a step has
-        // its 10 ms to spare, and handing the work to other threads only costs CPU. And only
-        // from a thread of a rayon pool, which takes its own share and lets the others steal
-        // theirs: from any other thread each step hands all of it over and waits, which on
-        // this project's 2-core machine was slower than one thread doing it all.
-        let hurried = self.cfg.speed <= 0.0 || self.cfg.speed > 1.0;
-        // The cheap tests first: asking rayon costs a lone robot's step more than it saves.
-        let on_every_core = hurried
-            && self.slots.len() >= PARALLEL_MIN_ROBOTS
-            && rayon::current_thread_index().is_some()
-            && rayon::current_num_threads() > 1;
-        if on_every_core {
-            self.keep_awake.step();
-            // First, on every core, the robots no other can reach in this step (nothing
-            // moves faster than `fastest`): such a robot meets only the walls, so its move is
-            // the same whichever robots moved before it, and the bytes are those of the moves
-            // one after the other below. Each robot stays on the thread that senses it next,
-            // so its state does not cross between the cores' caches twice a step.
-            let step_reach = self.fastest * dt;
-            let bodies = &self.bodies;
-            self.slots
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(PARALLEL_BLOCK)
-                .for_each(|(i, slot)| {
-                    let Some(slot) = slot.as_mut() else { return };
-                    let scene = Scene::new(&world, bodies, Some(i));
-                    if slot.robot.alone_this_step(&scene, step_reach) {
-                        slot.robot.unstrike();
-                        slot.robot.move_step(dt, &scene);
-                        slot.moved_alone = true;
-                    }
-                });
         }
         // Every robot moves, one after the other, among the others where they are now (those
         // before it in the order have moved already), as two robots must not both move into
@@ -127,17 +91,12 @@ impl SimCore {
         let mut strikes = Vec::new();
         for (i, slot) in self.slots.iter_mut().enumerate() {
             let Some(slot) = slot.as_mut() else { continue };
-            if std::mem::take(&mut slot.moved_alone) {
-                // Moved above, touching nobody.
-                self.bodies.moved(i, slot.robot.true_pose);
-            } else {
-                slot.robot.unstrike();
-                slot.robot
-                    .move_step(dt, &Scene::new(&world, &self.bodies, Some(i)));
-                self.bodies.moved(i, slot.robot.true_pose);
-                if let Some(body) = slot.robot.take_pressed() {
-                    strikes.extend(Scene::new(&world, &self.bodies, Some(i)).pressed_into(&body));
-                }
+            slot.robot.unstrike();
+            slot.robot
+                .move_step(dt, &Scene::new(&world, &self.bodies, Some(i)));
+            self.bodies.moved(i, slot.robot.true_pose);
+            if let Some(body) = slot.robot.take_pressed() {
+                strikes.extend(Scene::new(&world, &self.bodies, Some(i)).pressed_into(&body));
             }
             if !one_pass {
                 if let Some(conn) = slot.conn.as_mut() {
@@ -174,9 +133,23 @@ impl SimCore {
                 None
             }
         };
-        // Sensing on every core only in a step with enough costly work to share (sonar
-        // firing, SIPs going out): the others cost less than handing them out (most steps, as
-        // a fleet started together fires and reports together).
+        // On every core only faster than real time (or flat out): at real time a step has
+        // its 10 ms to spare, and handing the work to other threads only costs CPU. And only
+        // from a thread of a rayon pool, which takes its own share and lets the others steal
+        // theirs: from any other thread each step hands all of it over and waits, which on
+        // this project's 2-core machine was slower than one thread doing it all.
+        // And only in a step with enough costly work to share (sonar firing, SIPs going out):
+        // the others cost less than handing them out (most steps, as a fleet started
+        // together fires and reports together).
+        let hurried = self.cfg.speed <= 0.0 || self.cfg.speed > 1.0;
+        // The cheap tests first: asking rayon costs a lone robot's step more than it saves.
+        let on_every_core = hurried
+            && self.slots.len() >= PARALLEL_MIN_ROBOTS
+            && rayon::current_thread_index().is_some()
+            && rayon::current_num_threads() > 1;
+        if on_every_core {
+            self.keep_awake.step();
+        }
         let sip_due = |s: &Slot| s.conn.as_ref().is_some_and(|c| c.session.sip_due(now));
         let parallel = on_every_core
             && busy(&self.slots, |s| {

@@ -94,28 +94,8 @@ impl SimRobot {
         world: &O,
         pose: &Isometry2<f64>,
     ) -> bool {
-        self.clear_of_bodies_by(world, pose, 0.0)
-    }
-
-    /// Whether no other robot can touch this one in a step in which every body, this one
-    /// included, moves its centre `step_reach` mm at most: the gap to the nearest other body
-    /// ([`SimRobot::surely_clear_of_bodies`]) is wider than this body's radius by two such
-    /// moves. Such a robot's move meets the walls only, so it is the same whether the others
-    /// moved before it or not.
-    pub fn alone_this_step<O: Obstacles + ?Sized>(&mut self, world: &O, step_reach: f64) -> bool {
-        let pose = self.true_pose;
-        self.clear_of_bodies_by(world, &pose, 2.0 * step_reach)
-    }
-
-    /// [`SimRobot::surely_clear_of_bodies`] with `extra` mm more to spare.
-    fn clear_of_bodies_by<O: Obstacles + ?Sized>(
-        &mut self,
-        world: &O,
-        pose: &Isometry2<f64>,
-        extra: f64,
-    ) -> bool {
         let centre = Point2::from(pose.translation.vector);
-        let margin = self.body_radius + 1.0 + extra;
+        let margin = self.body_radius + 1.0;
         let (travel, epoch) = world.body_clock();
         let left = |(at, gap, t0, e0): (Point2<f64>, f64, f64, u64)| {
             if e0 != epoch {
