@@ -29,7 +29,9 @@ use crate::world::{Beam, ConeHit, Contact, Segment, World};
 mod bodies;
 pub use bodies::{Bodies, CELL_MM};
 
-/// The first radius searched for other robots, mm: a crowd's neighbours are nearer.
+/// The first radius searched for other robots, mm: a crowd's neighbours are nearer. A
+/// beam looks that far past what is known free of them (a fleet spread out, a robot to a
+/// maze cell, is known free nearly up to its neighbours).
 const NEAR_MM: f64 = 1000.0;
 
 /// What a beam's reach must fall short of a known wall clearance by for the walls to be
@@ -477,9 +479,9 @@ impl Obstacles for Scene<'_> {
             sin_cos: beam.half_sin_cos(),
         };
         let query = |shape: &World, o, h| shape.beam_cast(o, h, beam);
-        let first = NEAR_MM.min(max);
-        // Another robot may be within a short radius (in a crowd one nearly always is): the
-        // bodies there first. The nearest of them met that near is the nearest body, and only
+        let first = (clear + NEAR_MM).min(max);
+        // Another robot may be within a short radius past `clear` (in a crowd one nearly
+        // always is): the bodies there first. The nearest of them met that near is the nearest body, and only
         // a wall as near as it (a wall wins a tie) can beat it: the walls need a walk through
         // the world's grid only as far as that body.
         let near = if clear < first {
