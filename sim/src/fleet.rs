@@ -481,9 +481,10 @@ impl Obstacles for Scene<'_> {
         let query = |shape: &World, o, h| shape.beam_cast(o, h, beam);
         let first = (clear + NEAR_MM).min(max);
         // Another robot may be within a short radius past `clear` (in a crowd one nearly
-        // always is): the bodies there first. The nearest of them met that near is the nearest body, and only
-        // a wall as near as it (a wall wins a tie) can beat it: the walls need a walk through
-        // the world's grid only as far as that body.
+        // always is): the bodies there first. The nearest of them met that near is the
+        // nearest body, and only a wall as near as it (a wall wins a tie) can beat it: the
+        // walls need a walk through the world's grid only as far as that body, and none when
+        // they are known to be farther.
         let near = if clear < first {
             self.nearest_body_within(None, &look, first, &query)
         } else {
