@@ -24,7 +24,7 @@
 use arrayvec::ArrayVec;
 use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
 
-use crate::world::{Beam, ConeHit, Contact, Segment, World};
+use crate::world::{Beam, ConeHit, Contact, Segment, Wedge, World};
 
 mod bodies;
 pub use bodies::{Bodies, CELL_MM};
@@ -344,21 +344,18 @@ impl<'a> Scene<'a> {
             sin_cos,
         } = *look;
         let radius = self.bodies.radius;
-        let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
-        let (sin_hw, cos_hw) = sin_cos;
         let wide = half_width >= std::f64::consts::FRAC_PI_2;
-        // The sector's edges, and their normals pointing into it: below 90 deg of half-width
-        // the sector is where both normals and the axis point to, so a circle of radius
-        // `radius` can meet it only if its centre is within `radius` of each of the three
-        // half-planes. A superset of the circles that meet the sector (and a few
-        // multiplications where the angles would take two square roots and a division per
-        // body, in a crowd most of a query's time): what is let through is cast against, and
-        // only what a cast meets counts.
-        let right = Vector2::new(u.x * cos_hw + u.y * sin_hw, u.y * cos_hw - u.x * sin_hw);
-        let left = Vector2::new(u.x * cos_hw - u.y * sin_hw, u.y * cos_hw + u.x * sin_hw);
-        let (n_right, n_left) = (
-            Vector2::new(-right.y, right.x),
-            Vector2::new(left.y, -left.x),
+        // Below 90 deg of half-width the sector is the wedge's three half-planes: a body's
+        // circle that lies wholly outside one of them cannot meet it. That lets through a
+        // superset of the circles that meet the sector, with a few multiplications where
+        // the angles took two square roots and a division per body (in a crowd most of a
+        // query's time): what is let through is cast against, and only what a cast meets
+        // counts.
+        let wedge = Wedge::from_sin_cos(
+            origin,
+            (heading.sin_angle(), heading.cos_angle()),
+            sin_cos,
+            r,
         );
         let (lo, hi) = sector_box(origin, heading, half_width, sin_cos, r);
         let mut candidates: ArrayVec<(f64, usize, Isometry2<f64>), 32> = ArrayVec::new();
@@ -371,9 +368,7 @@ impl<'a> Scene<'a> {
             if d2 > reach2 {
                 return;
             }
-            if !wide
-                && (u.dot(&v) < -radius || n_right.dot(&v) < -radius || n_left.dot(&v) < -radius)
-            {
+            if !wide && !wedge.may_meet_circle(pose.translation.vector.into(), radius) {
                 return;
             }
             let d = d2.sqrt();

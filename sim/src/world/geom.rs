@@ -107,7 +107,7 @@ impl Wedge {
 
     /// From `(sin, cos)` of heading and half-width, so callers that already have them skip the
     /// trigonometry: the edges are the axis rotated by -/+ half_width.
-    pub(super) fn from_sin_cos(
+    pub(crate) fn from_sin_cos(
         o: Point2<f64>,
         (sh, ch): (f64, f64),
         (sw, cw): (f64, f64),
@@ -173,6 +173,15 @@ impl Wedge {
         let q = a + seg.d * t;
         let d2 = q.norm_squared();
         (d2 <= best2).then_some((d2, t))
+    }
+
+    /// Whether the circle of radius `r` about `c` may meet the wedge: false only if it lies
+    /// wholly outside one of the half-planes (a superset of the circles that meet it, loose
+    /// near the apex, as [`Wedge::may_touch_box`]); no square root.
+    #[inline]
+    pub(crate) fn may_meet_circle(&self, c: Point2<f64>, r: f64) -> bool {
+        let v = c - self.o;
+        self.g.iter().all(|g| g.dot(&v) >= -r)
     }
 
     /// Whether the closed axis-aligned box `[lo, hi]` may touch the wedge: false only if the box lies

@@ -23,6 +23,7 @@ use nalgebra::{Isometry2, Point2};
 
 pub use bundled::{bundled, bundled_names, is_built_in, resolve, GENERATED_PREFIX};
 pub use cone::Beam;
+pub(crate) use geom::Wedge;
 pub use mapfile::{
     Cairn, LatLongAlt, MapError, MapFile, MapFormat, MapLine, MetaEntry, SourceSection,
 };
