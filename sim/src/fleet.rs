@@ -480,11 +480,7 @@ impl Obstacles for Scene<'_> {
         // nearest body, and only a wall as near as it (a wall wins a tie) can beat it: the
         // walls need a walk through the world's grid only as far as that body, and none when
         // they are known to be farther.
-        let near = if clear < first {
-            self.nearest_body_within(None, &look, first, &query)
-        } else {
-            None
-        };
+        let near = self.nearest_body_within(None, &look, first, &query);
         if let Some(b) = near.filter(|b| b.distance <= first) {
             return self
                 .walls_in_beam(origin, heading, &beam.with_range(b.distance))
@@ -495,8 +491,8 @@ impl Obstacles for Scene<'_> {
         // was met.
         let reach = near.map_or(*beam, |b| beam.with_range(b.distance));
         let wall = self.walls_in_beam(origin, heading, &reach);
-        if wall.is_some_and(|w| w.distance <= clear.max(first)) {
-            // Nearer than any body: none within `clear`, and none met within `first`.
+        if wall.is_some_and(|w| w.distance <= first) {
+            // Nearer than any body: none met within `first` (which is past `clear`).
             return wall;
         }
         // A wall as near as the body wins (a body replaces what was met only when strictly
@@ -506,7 +502,7 @@ impl Obstacles for Scene<'_> {
             (None, b) => b,
             (w, _) => w,
         };
-        self.nearest_body(met, &look, max, first.max(clear), query)
+        self.nearest_body(met, &look, max, first, query)
     }
 
     fn see_ray(
