@@ -165,50 +165,6 @@ impl Obstacles for World {
     }
 }
 
-/// The bounding box of the sector with apex `o`, axis `heading`, half-width `half` and radius
-/// `r`: the apex, the arc's ends and each axis direction the arc crosses.
-/// (`sin_cos` is that of `half`.)
-fn sector_box(
-    o: Point2<f64>,
-    heading: UnitComplex<f64>,
-    half: f64,
-    sin_cos: (f64, f64),
-    r: f64,
-) -> (Point2<f64>, Point2<f64>) {
-    if half >= std::f64::consts::FRAC_PI_2 {
-        return (Point2::new(o.x - r, o.y - r), Point2::new(o.x + r, o.y + r));
-    }
-    let (sin_h, cos_h) = sin_cos;
-    let u = Vector2::new(heading.cos_angle(), heading.sin_angle());
-    let (mut lo, mut hi) = (o, o);
-    let mut add = |d: Vector2<f64>| {
-        let p = o + d * r;
-        lo = Point2::new(lo.x.min(p.x), lo.y.min(p.y));
-        hi = Point2::new(hi.x.max(p.x), hi.y.max(p.y));
-    };
-    // The arc's ends: the axis turned by -half and +half.
-    add(Vector2::new(
-        u.x * cos_h + u.y * sin_h,
-        u.y * cos_h - u.x * sin_h,
-    ));
-    add(Vector2::new(
-        u.x * cos_h - u.y * sin_h,
-        u.y * cos_h + u.x * sin_h,
-    ));
-    // An axis direction within half of the heading: the arc reaches its extreme there.
-    for a in [
-        Vector2::new(1.0, 0.0),
-        Vector2::new(0.0, 1.0),
-        Vector2::new(-1.0, 0.0),
-        Vector2::new(0.0, -1.0),
-    ] {
-        if u.dot(&a) >= cos_h {
-            add(a);
-        }
-    }
-    (lo, hi)
-}
-
 /// A sector looked along: apex, axis, half-width (0 for a ray) and its sine and cosine.
 #[derive(Debug, Clone, Copy)]
 struct Look {
@@ -357,7 +313,16 @@ impl<'a> Scene<'a> {
             sin_cos,
             r,
         );
-        let (lo, hi) = sector_box(origin, heading, half_width, sin_cos, r);
+        // The sector's bounding box: a wedge's own below 90 deg of half-width, else the
+        // square round the circle.
+        let (lo, hi) = if wide {
+            (
+                Point2::new(origin.x - r, origin.y - r),
+                Point2::new(origin.x + r, origin.y + r),
+            )
+        } else {
+            wedge.bounding_box(r)
+        };
         let mut candidates: ArrayVec<(f64, usize, Isometry2<f64>), 32> = ArrayVec::new();
         let mut overflow = Vec::new();
         let reach2 = (r + radius) * (r + radius);

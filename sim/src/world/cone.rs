@@ -2,7 +2,7 @@
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use nalgebra::{Point2, UnitComplex, Vector2};
+use nalgebra::{Point2, UnitComplex};
 
 use super::geom::{self, Prepared, Wedge};
 use super::index::floor_i64;
@@ -159,9 +159,7 @@ impl World {
             return self.cone_grid(wedge);
         }
         let mut best = ConeBest::new(wedge.max);
-        for (index, seg) in self.facing(wedge.o) {
-            best.offer(wedge, index, seg);
-        }
+        self.for_each_facing(wedge.o, |index, seg| best.offer(wedge, index, seg));
         best.best
     }
 
@@ -359,35 +357,11 @@ fn gap(k: usize, o: f64, lo: f64, cell: f64) -> f64 {
     }
 }
 
-/// Bounding box of the sector (apex, both edge ends and any axis-extreme point of the arc). The
-/// radius is capped by an upper bound on the distance to the farthest grid corner, so infinite
-/// ranges stay finite; no trigonometry, the wedge carries its unit vectors.
+/// Bounding box of the sector ([`Wedge::bounding_box`]), its radius capped by an upper bound on
+/// the distance to the farthest grid corner, so infinite ranges stay finite.
 fn sector_box(w: &Wedge, grid_lo: Point2<f64>, grid_hi: Point2<f64>) -> (Point2<f64>, Point2<f64>) {
     let o = w.o;
     let far = (o.x - grid_lo.x).abs().max((o.x - grid_hi.x).abs())
         + (o.y - grid_lo.y).abs().max((o.y - grid_hi.y).abs());
-    let r = w.max.min(far);
-    let mut lo = o;
-    let mut hi = o;
-    let mut add = |u: Vector2<f64>| {
-        let p = o + u * r;
-        lo = Point2::new(lo.x.min(p.x), lo.y.min(p.y));
-        hi = Point2::new(hi.x.max(p.x), hi.y.max(p.y));
-    };
-    add(w.right);
-    add(w.left);
-    let c = w.cos_half_width;
-    if w.axis.x >= c {
-        hi.x = hi.x.max(o.x + r);
-    }
-    if -w.axis.x >= c {
-        lo.x = lo.x.min(o.x - r);
-    }
-    if w.axis.y >= c {
-        hi.y = hi.y.max(o.y + r);
-    }
-    if -w.axis.y >= c {
-        lo.y = lo.y.min(o.y - r);
-    }
-    (lo, hi)
+    w.bounding_box(w.max.min(far))
 }

@@ -131,6 +131,37 @@ impl Wedge {
         }
     }
 
+    /// The bounding box of the wedge cut at radius `r` from its apex: the apex, both edges'
+    /// ends and each axis direction within the wedge (where the arc reaches farthest that
+    /// way). No trigonometry: the wedge carries its unit vectors. Below 90 deg of half-width
+    /// (a wedge's domain).
+    pub(crate) fn bounding_box(&self, r: f64) -> (Point2<f64>, Point2<f64>) {
+        let o = self.o;
+        let mut lo = o;
+        let mut hi = o;
+        let mut add = |u: Vector2<f64>| {
+            let p = o + u * r;
+            lo = Point2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Point2::new(hi.x.max(p.x), hi.y.max(p.y));
+        };
+        add(self.right);
+        add(self.left);
+        let c = self.cos_half_width;
+        if self.axis.x >= c {
+            hi.x = hi.x.max(o.x + r);
+        }
+        if -self.axis.x >= c {
+            lo.x = lo.x.min(o.x - r);
+        }
+        if self.axis.y >= c {
+            hi.y = hi.y.max(o.y + r);
+        }
+        if -self.axis.y >= c {
+            lo.y = lo.y.min(o.y - r);
+        }
+        (lo, hi)
+    }
+
     /// The closest point of `seg` inside the wedge, as `(distance^2, t)` with the point at
     /// `a + t d`, if not farther than `best` (`best2` = `best^2`, passed to keep a sqrt out of the
     /// loop).

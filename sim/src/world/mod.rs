@@ -278,19 +278,32 @@ impl World {
         world
     }
 
-    /// The segments a query from `o` need look at, with their indices: all of them, but on a
-    /// convex outline only the edges facing `o` (all of them again if none does: `o` is
-    /// inside). See [`World::convex_outline`].
-    pub(super) fn facing(
+    /// `f` for each segment a query from `o` need look at, with its index, in index order:
+    /// all of them, but on a convex outline only the edges facing `o` (all of them again if
+    /// none does: `o` is inside). See [`World::convex_outline`]. One pass over the edges
+    /// when `o` is outside (a body seen by another robot, the common case): each edge is
+    /// tested once, and offered as soon as it is found to face `o`.
+    #[inline]
+    pub(super) fn for_each_facing(
         &self,
         o: Point2<f64>,
-    ) -> impl Iterator<Item = (usize, &geom::Prepared)> + '_ {
-        let inside = self.convex && !self.prepared.iter().any(|s| geom::faces(s, o));
-        let cull = self.convex && !inside;
-        self.prepared
-            .iter()
-            .enumerate()
-            .filter(move |(_, s)| !cull || geom::faces(s, o))
+        mut f: impl FnMut(usize, &geom::Prepared),
+    ) {
+        if self.convex {
+            let mut any = false;
+            for (index, seg) in self.prepared.iter().enumerate() {
+                if geom::faces(seg, o) {
+                    any = true;
+                    f(index, seg);
+                }
+            }
+            if any {
+                return;
+            }
+        }
+        for (index, seg) in self.prepared.iter().enumerate() {
+            f(index, seg);
+        }
     }
 
     /// A world without obstacles (MobileSim's `--nomap`), robot at the origin.

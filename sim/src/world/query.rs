@@ -62,9 +62,9 @@ impl World {
         let max = max_range.max(0.0);
         let best = if self.prepared.len() <= LINEAR_MAX {
             let mut best = None;
-            for (index, seg) in self.facing(origin) {
+            self.for_each_facing(origin, |index, seg| {
                 self.offer_ray(&mut best, origin, u, max, index, seg);
-            }
+            });
             best
         } else {
             self.ray_grid(origin, u, max)
