@@ -383,7 +383,8 @@ impl SimRobot {
     /// Fires the sonar transducers due by now, from where the robot is.
     pub fn sense<O: Obstacles + ?Sized>(&mut self, world: &O) {
         self.finish_move();
-        if self.sonar_on {
+        // Most steps no transducer is due: then nothing here needs the other robots.
+        if self.sonar_on && self.sonar.fires_by(self.time) {
             let pose = self.true_pose;
             let clear = self.bodies_clear(world);
             self.sonar
