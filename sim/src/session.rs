@@ -484,6 +484,21 @@ impl Session {
         self.sending && now + tolerance >= self.next_sip
     }
 
+    /// Whether [`Session::on_step`] at time `now` has anything to do: a handshake to time,
+    /// a watchdog to trip or a SIP to send. Most steps it has not (a SIP goes out every
+    /// tenth), and the cycle is then skipped whole.
+    #[inline]
+    pub fn has_work(&self, now: f64) -> bool {
+        matches!(self.phase, Phase::Handshake { .. }) || self.watchdog_due(now) || self.sip_due(now)
+    }
+
+    /// Whether the watchdog trips at time `now`: SIPs going out and no packet from the
+    /// client for longer than the watchdog time.
+    #[inline]
+    fn watchdog_due(&self, now: f64) -> bool {
+        self.sending && !self.watchdog_tripped && now - self.last_packet > self.cfg.watchdog
+    }
+
     /// Called after every physics step: handshake timeout, watchdog, and the SIP cycle.
     pub fn on_step<O: Obstacles + ?Sized>(
         &mut self,
@@ -503,7 +518,7 @@ impl Session {
             }
             return;
         }
-        if self.sending && !self.watchdog_tripped && now - self.last_packet > self.cfg.watchdog {
+        if self.watchdog_due(now) {
             self.watchdog_tripped = true;
             self.stats.watchdog_trips += 1;
             robot.drive.held = true;

@@ -30,7 +30,8 @@ pub(super) struct Cycled {
 /// `None` if it left nothing to do.
 fn session_cycle(now: f64, i: RobotIndex, slot: &mut Slot, scene: &Scene<'_>) -> Option<Cycled> {
     let conn = slot.conn.as_mut()?;
-    if conn.closing.is_some() {
+    // Nothing to do this step (most steps): nothing sent, nothing asked.
+    if conn.closing.is_some() || !conn.session.has_work(now) {
         return None;
     }
     let mut actions = Vec::new();

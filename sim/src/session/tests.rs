@@ -198,6 +198,37 @@ fn watchdog_stops_the_robot_and_motion_resumes() {
 }
 
 #[test]
+fn watchdog_trips_at_the_first_step_past_its_time() {
+    // At the step the silence first exceeds the watchdog time, not at the next SIP: most
+    // steps send none, and a session's cycle with nothing to do is skipped.
+    let (mut c, r) = core(SessionKind::MobileSim);
+    handshake(&mut c, r);
+    send(&mut c, r, &[Command::Enable(true), Command::Vel(300)]);
+    // The last packet a few steps off the SIPs' cycle (a trip put off to the next SIP
+    // would then come late).
+    for _ in 0..3 {
+        c.step();
+    }
+    send(&mut c, r, &[Command::Pulse]);
+    let (sent, watchdog) = (c.time(), c.config().watchdog);
+    let step = c.config().step;
+    let mut tripped_at = None;
+    for _ in 0..((watchdog + 1.0) / step).round() as usize {
+        c.step();
+        if tripped_at.is_none() && c.session_stats(r).unwrap().watchdog_trips == 1 {
+            tripped_at = Some(c.time());
+        }
+    }
+    let t = tripped_at.expect("the watchdog tripped");
+    assert!(t - sent > watchdog, "tripped after {} s", t - sent);
+    assert!(
+        t - sent <= watchdog + step * 1.01,
+        "tripped {} s after the watchdog time",
+        t - sent - watchdog
+    );
+}
+
+#[test]
 fn stuck_handshakes_and_eleventh_sync_are_dropped() {
     let (mut c, r) = core(SessionKind::MobileSim);
     send(&mut c, r, &[Command::Pulse]);
