@@ -384,7 +384,7 @@ impl SimRobot {
     pub fn sense<O: Obstacles + ?Sized>(&mut self, world: &O) {
         self.finish_move();
         // Most steps no transducer is due: then nothing here needs the other robots.
-        if self.sonar_on && self.sonar.fires_by(self.time) {
+        if self.sonar_fires_by(self.time) {
             let pose = self.true_pose;
             let clear = self.bodies_clear(world);
             self.sonar
