@@ -6,8 +6,9 @@
 //! CPUs.
 //!
 //! `cargo run --release -p p3d-sim --example core_latency [ROUND_TRIPS]` (200,000 by
-//! default). It needs two CPUs to run on, and says so otherwise (on one, the two threads
-//! would take turns by the scheduler's time slice: milliseconds a round trip).
+//! default). It needs two CPUs to run on, and says so otherwise: on one, the two threads
+//! would take turns by the scheduler's time slice, milliseconds a round trip, and the
+//! figure would say nothing about the cores.
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
@@ -23,8 +24,6 @@ fn main() {
             }
         },
     };
-    // On one CPU the two threads would take turns by the scheduler's time slice, not by
-    // the cache: milliseconds a round trip, and nothing about the cores.
     let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
     if cpus < 2 {
         eprintln!("core_latency: this process may run on {cpus} CPU; it needs two");
